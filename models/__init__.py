@@ -1,0 +1,1 @@
+"""The world the vehicle lives in: vehicle, currents, map, obstacles, curves, generators."""
