@@ -1,0 +1,54 @@
+"""Clamped B-spline curves through control points (Eq. 9, Fig. 4).
+
+A path from start to goal is the clamped uniform B-spline of the control polygon
+[start, ϑ¹ … ϑⁿ, goal]: clamping makes the curve start and end exactly at the first
+and last control points. The basis matrix for a given number of control points and
+samples is computed once (scipy's ``BSpline.design_matrix``) and cached, so a whole
+population of paths is one matrix product.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+from scipy.interpolate import BSpline
+
+MAX_DEGREE = 3
+
+
+def spline_degree(n_points: int) -> int:
+    """Cubic where possible; lower when the polygon has fewer than four points."""
+    return min(MAX_DEGREE, n_points - 1)
+
+
+def clamped_knots(n_points: int, degree: int) -> np.ndarray:
+    """Clamped uniform knot vector on [0, 1] for ``n_points`` control points."""
+    interior = np.linspace(0.0, 1.0, n_points - degree + 1)
+    return np.concatenate([np.zeros(degree), interior, np.ones(degree)])
+
+
+@lru_cache(maxsize=64)
+def basis_matrix(n_points: int, n_samples: int) -> np.ndarray:
+    """Dense (n_samples, n_points) basis at ``n_samples`` uniform parameters in [0, 1].
+
+    Rows sum to one; the first row picks the first control point and the last row the
+    last one (end interpolation). The returned array is read-only and shared.
+    """
+    if n_points < 2:
+        raise ValueError("a B-spline needs at least two control points")
+    degree = spline_degree(n_points)
+    knots = clamped_knots(n_points, degree)
+    parameters = np.linspace(0.0, 1.0, n_samples)
+    matrix = BSpline.design_matrix(parameters, knots, degree).toarray()
+    matrix.flags.writeable = False
+    return matrix
+
+
+def evaluate_curves(control_polygons: np.ndarray, n_samples: int) -> np.ndarray:
+    """Sample curves of control polygons (pop, n_points, dim) at ``n_samples`` points.
+
+    Returns (pop, n_samples, dim).
+    """
+    basis = basis_matrix(control_polygons.shape[-2], n_samples)
+    return np.einsum("sk,pkd->psd", basis, control_polygons, optimize=True)

@@ -1,0 +1,98 @@
+"""Reading and writing riimpii's JSON files: strict parsing, atomic writes.
+
+Python's ``json`` accepts ``NaN`` and ``Infinity``; riimpii's files must not contain
+them (FORMATS.md), so they are rejected when read and never written. Every file is
+written to a temporary name in the same folder and renamed, so a reader never sees a
+half-written file.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from riimpii.errors import DataError, ProblemError
+from riimpii.problem import Problem
+from riimpii.result import json_safe
+from riimpii.route import RouteProblem
+from riimpii.trajectory import TrajectoryProblem
+
+PROBLEM_KINDS: dict[str, type[Problem]] = {"route": RouteProblem, "trajectory": TrajectoryProblem}
+
+
+def _reject_constant(name: str) -> Any:
+    raise ValueError(f"{name} is not allowed (JSON numbers must be finite)")
+
+
+def loads(text: str, source: str = "input") -> Any:
+    """Parse JSON text strictly; errors name the source and the position."""
+    try:
+        return json.loads(text, parse_constant=_reject_constant)
+    except json.JSONDecodeError as error:
+        raise DataError(
+            f"{source}: invalid JSON at line {error.lineno} column {error.colno}: {error.msg}"
+        ) from None
+    except ValueError as error:
+        raise DataError(f"{source}: {error}") from None
+
+
+def read_json(path: str | Path) -> Any:
+    """Read a JSON file strictly."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise DataError(f"{path}: no such file") from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise DataError(f"{path}: cannot read: {error}") from None
+    return loads(text, str(path))
+
+
+def dumps(data: Any, indent: int | None = 2) -> str:
+    """Serialise to JSON with plain types; NaN and infinity are refused."""
+    return json.dumps(json_safe(data), indent=indent, allow_nan=False)
+
+
+def write_json(path: str | Path, data: Any, indent: int | None = 2) -> Path:
+    """Write JSON atomically (temporary file in the same folder, then rename)."""
+    return write_text(path, dumps(data, indent) + "\n")
+
+
+def write_text(path: str | Path, text: str | bytes) -> Path:
+    """Write a file atomically."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        with os.fdopen(handle, "wb") as stream:
+            stream.write(text.encode("utf-8") if isinstance(text, str) else text)
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def problem_from_dict(data: Any, base_dir: str | Path | None = None) -> Problem:
+    """Build a problem from its JSON form, dispatching on ``kind``."""
+    if not isinstance(data, Mapping):
+        raise ProblemError(f"problem: expected a JSON object, got {type(data).__name__}")
+    kind = data.get("kind")
+    if kind not in PROBLEM_KINDS:
+        raise ProblemError(f"kind: must be one of {', '.join(PROBLEM_KINDS)}, got {kind!r}")
+    return PROBLEM_KINDS[kind].from_dict(data, base_dir=base_dir)
+
+
+def load_problem(path: str | Path) -> Problem:
+    """Read a problem file; relative paths inside it resolve against its folder."""
+    path = Path(path)
+    return problem_from_dict(read_json(path), base_dir=path.parent)
+
+
+def save_problem(problem: Problem, path: str | Path) -> Path:
+    """Write a problem file atomically."""
+    return write_json(path, problem.to_dict())
