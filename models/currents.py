@@ -1,0 +1,775 @@
+"""Ocean current fields: horizontal water velocity (u east, v north) in m/s.
+
+A :class:`CurrentField` maps horizontal positions ``xy`` (metres, x east, y north) and
+times ``t`` (seconds, the mission clock) to the water velocity there. Currents are
+horizontal and act at every depth. Every field is an immutable, picklable frozen
+dataclass; ``velocity`` is fully vectorised because it is the hot path of every path
+evaluation (population x samples, ~10^5 points a call).
+
+The JSON form of each field (``to_dict`` / :func:`current_from_dict`) is the
+``current`` entry of the trajectory problem in ``FORMATS.md``; ``None`` is still water.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from abc import ABC, abstractmethod
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+
+from riimpii.errors import DataError, ProblemError
+from riimpii.validation import (
+    check_keys,
+    finite_array,
+    finite_number,
+    integer,
+    mapping,
+    positive,
+)
+
+__all__ = [
+    "CurrentField",
+    "GridCurrent",
+    "LambVortex",
+    "LambVortexField",
+    "LinearCurrent",
+    "ScheduledCurrent",
+    "StillWater",
+    "SumCurrent",
+    "current_from_dict",
+    "speed_bounds",
+]
+
+
+class CurrentField(ABC):
+    """A horizontal ocean current field c(x, y, t) in m/s.
+
+    Subclasses are frozen dataclasses whose init fields fully describe them; derived
+    arrays are rebuilt on unpickling (``__reduce__`` re-runs the constructor), so they
+    stay read-only and validated.
+    """
+
+    type_name: ClassVar[str]  # the JSON "type" that current_from_dict dispatches on
+
+    @abstractmethod
+    def velocity(self, xy: np.ndarray, t: float | np.ndarray = 0.0) -> np.ndarray:
+        """Water velocity at positions ``xy`` and times ``t``.
+
+        Parameters
+        ----------
+        xy : array_like, shape (..., 2)
+            Horizontal positions (x east, y north), metres.
+        t : float or array_like, shape broadcastable to ``xy.shape[:-1]``
+            Times, seconds on the mission clock (a single time or one per point).
+
+        Returns
+        -------
+        ndarray, shape (..., 2)
+            (u east, v north), m/s.
+        """
+
+    @property
+    @abstractmethod
+    def is_steady(self) -> bool:
+        """True when the field does not depend on time."""
+
+    @abstractmethod
+    def to_dict(self) -> dict | None:
+        """The ``FORMATS.md`` form; :func:`current_from_dict` rebuilds the same field."""
+
+    def __reduce__(self) -> tuple:
+        return (type(self), tuple(getattr(self, f.name) for f in fields(self) if f.init))
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def _points(xy: Any) -> np.ndarray:
+    """``xy`` as a float array of shape (..., 2) (no copy when it already is one)."""
+    xy = np.asarray(xy, dtype=float)
+    if xy.shape[-1:] != (2,):
+        raise ProblemError(f"xy: expected shape (..., 2), got {xy.shape}")
+    return xy
+
+
+def _times(t: Any, shape: tuple[int, ...]) -> np.ndarray:
+    """``t`` broadcast (without copying) to one time per point, seconds."""
+    t = np.asarray(t, dtype=float)
+    try:
+        return np.broadcast_to(t, shape)
+    except ValueError:
+        raise ProblemError(f"t: shape {t.shape} does not broadcast to the points {shape}") from None
+
+
+def _readonly(value: Any) -> np.ndarray:
+    array = np.array(value, dtype=float)
+    array.flags.writeable = False
+    return array
+
+
+@contextmanager
+def _within(prefix: str) -> Iterator[None]:
+    """Prefix the field path of errors raised by a constructor (``radius: ...``)."""
+    try:
+        yield
+    except (ProblemError, DataError) as error:
+        raise type(error)(f"{prefix}.{error}") from None
+
+
+def _sequence(value: Any, field: str) -> Sequence:
+    if isinstance(value, (str, bytes, Mapping)) or not isinstance(value, Sequence):
+        raise ProblemError(f"{field}: expected a list, got {type(value).__name__}")
+    return value
+
+
+def _text(value: Any, field: str) -> str:
+    if not isinstance(value, str) or not value:
+        raise ProblemError(f"{field}: expected a non-empty string, got {value!r}")
+    return value
+
+
+# ------------------------------------------------------------------ analytic fields
+
+
+@dataclass(frozen=True)
+class StillWater(CurrentField):
+    """No current anywhere; its JSON form is ``null``."""
+
+    def velocity(self, xy: np.ndarray, t: float | np.ndarray = 0.0) -> np.ndarray:
+        return np.zeros(_points(xy).shape)
+
+    @property
+    def is_steady(self) -> bool:
+        return True
+
+    def to_dict(self) -> None:
+        return None
+
+
+@dataclass(frozen=True)
+class LinearCurrent(CurrentField):
+    """c(x, y) = offset + gradient · [x, y]: uniform (zero gradient) or linear shear.
+
+    Parameters
+    ----------
+    offset : (u0, v0)
+        Current at the origin, m/s.
+    gradient : ((du/dx, du/dy), (dv/dx, dv/dy))
+        Spatial gradient, 1/s. Zero by default (a uniform current).
+    """
+
+    offset: tuple[float, float]
+    gradient: tuple[tuple[float, float], tuple[float, float]] = ((0.0, 0.0), (0.0, 0.0))
+    _offset: np.ndarray = field(init=False, repr=False, compare=False)
+    _gradient_t: np.ndarray = field(init=False, repr=False, compare=False)
+
+    type_name: ClassVar[str] = "linear"
+
+    def __post_init__(self) -> None:
+        offset = finite_array(self.offset, "offset", shape=(2,))
+        gradient = finite_array(self.gradient, "gradient", shape=(2, 2))
+        object.__setattr__(self, "offset", tuple(offset.tolist()))
+        object.__setattr__(self, "gradient", tuple(map(tuple, gradient.tolist())))
+        object.__setattr__(self, "_offset", _readonly(offset))
+        object.__setattr__(self, "_gradient_t", _readonly(gradient.T))
+
+    def velocity(self, xy: np.ndarray, t: float | np.ndarray = 0.0) -> np.ndarray:
+        out = _points(xy) @ self._gradient_t
+        out += self._offset
+        return out
+
+    @property
+    def is_steady(self) -> bool:
+        return True
+
+    def to_dict(self) -> dict:
+        return {"type": "linear", "offset": list(self.offset),
+                "gradient": [list(row) for row in self.gradient]}
+
+    @classmethod
+    def from_dict(cls, value: Mapping, base_dir: str | Path | None = None,
+                  field: str = "current") -> LinearCurrent:
+        check_keys(value, field, ("type", "gradient"), required=("offset",))
+        with _within(field):
+            return cls(value["offset"], value.get("gradient", ((0.0, 0.0), (0.0, 0.0))))
+
+
+@dataclass(frozen=True)
+class LambVortex:
+    """One viscous Lamb vortex (paper Eq. 8).
+
+    Parameters
+    ----------
+    center : (x0, y0)
+        Vortex centre, metres.
+    strength : float
+        Circulation Γ, m²/s; positive turns counter-clockwise (seen from above).
+    radius : float
+        Core radius l > 0, metres; the speed peaks at r ≈ 1.1209 l.
+    """
+
+    center: tuple[float, float]
+    strength: float
+    radius: float
+
+    def __post_init__(self) -> None:
+        center = finite_array(self.center, "center", shape=(2,))
+        object.__setattr__(self, "center", tuple(center.tolist()))
+        object.__setattr__(self, "strength", finite_number(self.strength, "strength"))
+        object.__setattr__(self, "radius", positive(self.radius, "radius"))
+
+    def to_dict(self) -> dict:
+        return {"center": list(self.center), "strength": self.strength, "radius": self.radius}
+
+
+@dataclass(frozen=True)
+class LambVortexField(CurrentField):
+    """Superposition of Lamb vortices (paper Eq. 8, after Garau et al. 2006).
+
+    For each vortex, with r² = (x−x0)² + (y−y0)²::
+
+        u = −Γ (y−y0) / (2π r²) · [1 − exp(−r²/l²)]
+        v =  Γ (x−x0) / (2π r²) · [1 − exp(−r²/l²)]
+
+    At a centre (r = 0) the velocity is its limit, 0. No vortices: still water.
+    """
+
+    vortices: tuple[LambVortex, ...]
+    _center: np.ndarray = field(init=False, repr=False, compare=False)
+    _neg_inv_l2: np.ndarray = field(init=False, repr=False, compare=False)
+    _neg_coef: np.ndarray = field(init=False, repr=False, compare=False)
+
+    type_name: ClassVar[str] = "lamb"
+
+    def __post_init__(self) -> None:
+        vortices = tuple(self.vortices)
+        for i, vortex in enumerate(vortices):
+            if not isinstance(vortex, LambVortex):
+                raise ProblemError(f"vortices[{i}]: expected a LambVortex, got "
+                                   f"{type(vortex).__name__}")
+        object.__setattr__(self, "vortices", vortices)
+        object.__setattr__(self, "_center",
+                           _readonly(np.reshape([v.center for v in vortices], (-1, 2))))
+        object.__setattr__(self, "_neg_inv_l2", _readonly([-1.0 / v.radius**2 for v in vortices]))
+        object.__setattr__(self, "_neg_coef",
+                           _readonly([-v.strength / (2.0 * math.pi) for v in vortices]))
+
+    def velocity(self, xy: np.ndarray, t: float | np.ndarray = 0.0) -> np.ndarray:
+        xy = _points(xy)
+        points = xy.reshape(-1, 2)
+        x = points[:, 0]
+        y = points[:, 1]
+        u = np.zeros(x.shape)
+        v = np.zeros(x.shape)
+        # Eq. 8, superposed. A loop over the (few) vortices with in-place point arrays
+        # is about twice as fast as broadcasting a (points x vortices) array, and
+        # needs memory for the points only.
+        for (x0, y0), neg_inv_l2, neg_coef in zip(self._center, self._neg_inv_l2,
+                                                  self._neg_coef, strict=True):
+            dx = x - x0
+            dy = y - y0
+            r2 = dx * dx
+            r2 += dy * dy
+            q = r2 * neg_inv_l2
+            np.expm1(q, out=q)                       # exp(−r²/l²) − 1, exact for small r
+            np.divide(q, r2, out=q, where=r2 > 0.0)  # at r = 0, q stays 0: Eq. 8's limit
+            q *= neg_coef                            # Γ/(2π r²) · [1 − exp(−r²/l²)]
+            dy *= q
+            dx *= q
+            u -= dy
+            v += dx
+        return np.stack((u, v), axis=-1).reshape(xy.shape)
+
+    @property
+    def is_steady(self) -> bool:
+        return True
+
+    def to_dict(self) -> dict:
+        return {"type": "lamb", "vortices": [v.to_dict() for v in self.vortices]}
+
+    @classmethod
+    def from_dict(cls, value: Mapping, base_dir: str | Path | None = None,
+                  field: str = "current") -> LambVortexField:
+        check_keys(value, field, ("type",), required=("vortices",))
+        vortices = []
+        for i, item in enumerate(_sequence(value["vortices"], f"{field}.vortices")):
+            path = f"{field}.vortices[{i}]"
+            check_keys(mapping(item, path), path, (), required=("center", "strength", "radius"))
+            with _within(path):
+                vortices.append(LambVortex(item["center"], item["strength"], item["radius"]))
+        return cls(tuple(vortices))
+
+
+# ------------------------------------------------------------------- gridded fields
+
+
+@dataclass(frozen=True)
+class _Axis:
+    """A strictly increasing grid coordinate that locates values for interpolation.
+
+    Uniform grids (the usual projected model grid) use index arithmetic, about 25x
+    faster than the binary search that non-uniform grids need.
+    """
+
+    grid: np.ndarray
+    _spacing: np.ndarray = field(init=False, repr=False)
+    _step: float = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        spacing = np.diff(self.grid)
+        uniform = np.allclose(spacing, spacing[0], rtol=1e-9, atol=0.0)
+        object.__setattr__(self, "_spacing", _readonly(spacing))
+        object.__setattr__(self, "_step", float(spacing[0]) if uniform else 0.0)
+
+    def locate(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Cell index i and weight w in [0, 1] of each of the 1-D ``values``.
+
+        Values outside the grid get w = 0 or 1 in the edge cell: the edge value.
+        """
+        last = self.grid.size - 2
+        if self._step:
+            w = values - self.grid[0]
+            w /= self._step
+            i = np.floor(w)
+            np.clip(i, 0, last, out=i)
+            w -= i
+            i = np.nan_to_num(i, copy=False).astype(np.intp)  # NaN in: cell 0, w NaN out
+        else:
+            i = np.searchsorted(self.grid, values, side="right") - 1
+            np.clip(i, 0, last, out=i)
+            w = values - self.grid[i]
+            w /= self._spacing[i]
+        np.clip(w, 0.0, 1.0, out=w)
+        return i, w
+
+
+_SPEED_UNITS = {"m/s": 1.0, "ms-1": 1.0, "cm/s": 0.01, "cms-1": 0.01}
+_LENGTH_UNITS = {"m", "meter", "meters", "metre", "metres"}
+_TIME_UNITS = {
+    **dict.fromkeys(("s", "sec", "secs", "second", "seconds"), 1.0),
+    **dict.fromkeys(("min", "mins", "minute", "minutes"), 60.0),
+    **dict.fromkeys(("h", "hr", "hrs", "hour", "hours"), 3600.0),
+    **dict.fromkeys(("d", "day", "days"), 86400.0),
+}
+
+
+def _speed_scale(units: str, field: str) -> float:
+    """Factor to m/s of a CF/UDUNITS speed spelling (``m s-1``, ``cm/s``, ...)."""
+    text = units.strip().lower()
+    text = re.sub(r"\bcenti(meters?|metres?)\b", "cm", text)
+    text = re.sub(r"\b(meters?|metres?)\b", "m", text)
+    text = re.sub(r"\b(seconds?|secs?)\b", "s", text)
+    text = re.sub(r"\bper\b", "/", text)
+    text = re.sub(r"[\s.*^·_]", "", text)
+    if text not in _SPEED_UNITS:
+        raise DataError(f"{field}: units {units!r} are not m/s")
+    return _SPEED_UNITS[text]
+
+
+def _time_scale(units: str, field: str) -> float:
+    """Factor to seconds of ``seconds`` / ``hours since <epoch>`` (the epoch is t = 0)."""
+    match = re.fullmatch(r"\s*(\w+)(\s+since\s+.*)?", units.lower())
+    if match is None or match.group(1) not in _TIME_UNITS:
+        raise DataError(f"{field}: units {units!r} are not seconds, minutes, hours or days")
+    return _TIME_UNITS[match.group(1)]
+
+
+def _check_length_units(units: str, field: str) -> None:
+    text = units.strip().lower()
+    if text.startswith("deg"):
+        raise DataError(f"{field}: units {units!r} are geographic; project the grid to "
+                        "metres (x east, y north) first")
+    if text not in _LENGTH_UNITS:
+        raise DataError(f"{field}: units {units!r} are not metres")
+
+
+@dataclass(frozen=True, eq=False)
+class GridCurrent(CurrentField):
+    """A gridded current, bilinear in x/y and linear in time.
+
+    Built from arrays, or from a NetCDF file with :meth:`from_dict` (the ``"grid"``
+    form). Decreasing coordinates are flipped to increasing at construction. Outside
+    the grid the field takes its nearest edge value (clamping), in space and in time:
+    before the first time the first map applies, after the last the last one.
+
+    Parameters
+    ----------
+    x, y : array_like, shape (nx,), (ny,)
+        Strictly monotonic cell-centre coordinates, metres; at least 2 each.
+    u, v : array_like, shape (ny, nx) or (nt, ny, nx)
+        East and north velocity, m/s, finite.
+    time : array_like, shape (nt,), optional
+        Strictly monotonic times, seconds on the mission clock (a time-varying field).
+    source : tuple of (key, value) pairs, optional
+        The JSON form the field was read from (returned by ``to_dict``).
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    u: np.ndarray
+    v: np.ndarray
+    time: np.ndarray | None = None
+    source: tuple[tuple[str, Any], ...] | None = None
+    _axes: tuple[_Axis, ...] = field(init=False, repr=False)
+    _flat: np.ndarray = field(init=False, repr=False)
+
+    type_name: ClassVar[str] = "grid"
+    _KEYS: ClassVar[tuple[str, ...]] = ("u", "v", "x", "y")
+
+    def __post_init__(self) -> None:
+        axes = [finite_array(self.y, "y", shape=(None,)), finite_array(self.x, "x", shape=(None,))]
+        names = ["y", "x"]
+        if self.time is not None:
+            axes.insert(0, finite_array(self.time, "time", shape=(None,)))
+            names.insert(0, "time")
+        shape = tuple(a.size for a in axes)
+        data = []
+        for name in ("u", "v"):
+            values = np.array(getattr(self, name), dtype=float)
+            if values.shape != shape:
+                raise ProblemError(f"{name}: expected shape {shape} from "
+                                   f"({', '.join(names)}), got {values.shape}")
+            bad = int(np.count_nonzero(~np.isfinite(values)))
+            if bad:
+                raise DataError(f"{name}: {bad} NaN or infinite cells; give \"fill_nan\" "
+                                "(e.g. 0.0 for still water over land) to replace them")
+            data.append(values)
+        stacked = np.stack(data, axis=-1)
+        for dim, (name, axis) in enumerate(zip(names, axes, strict=True)):
+            steps = np.diff(axis)
+            if axis.size < 2 or not (np.all(steps > 0) or np.all(steps < 0)):
+                raise ProblemError(f"{name}: must be strictly monotonic with at least 2 values")
+            if steps[0] < 0:
+                axes[dim] = axis[::-1]
+                stacked = np.flip(stacked, axis=dim)
+        stacked = _readonly(stacked if self.time is not None else stacked[None])
+        for name, axis in zip(names, axes, strict=True):
+            object.__setattr__(self, name, _readonly(axis))
+        view = stacked if self.time is not None else stacked[0]
+        object.__setattr__(self, "u", view[..., 0])
+        object.__setattr__(self, "v", view[..., 1])
+        object.__setattr__(self, "_axes", tuple(_Axis(getattr(self, name)) for name in names))
+        object.__setattr__(self, "_flat", stacked.reshape(-1, 2))
+        if self.source is not None:
+            object.__setattr__(self, "source", tuple((str(k), v) for k, v in self.source))
+
+    def velocity(self, xy: np.ndarray, t: float | np.ndarray = 0.0) -> np.ndarray:
+        xy = _points(xy)
+        points = xy.reshape(-1, 2)
+        ny, nx = self.u.shape[-2:]
+        i, wx = self._axes[-1].locate(points[:, 0])
+        j, wy = self._axes[-2].locate(points[:, 1])
+        base = j * nx
+        base += i
+        wx = wx[:, None]
+        wy = wy[:, None]
+        if self.time is None:
+            return self._bilinear(base, nx, wx, wy).reshape(xy.shape)
+        k, wt = self._axes[0].locate(_times(t, xy.shape[:-1]).reshape(-1))
+        base += k * (ny * nx)
+        out = self._bilinear(base, nx, wx, wy)
+        base += ny * nx
+        out += wt[:, None] * (self._bilinear(base, nx, wx, wy) - out)
+        return out.reshape(xy.shape)
+
+    def _bilinear(self, base: np.ndarray, nx: int, wx: np.ndarray, wy: np.ndarray,
+                  ) -> np.ndarray:
+        """Bilinear blend of the four cell corners at flat indices base, +1, +nx, +nx+1."""
+        flat = self._flat
+        low = np.take(flat, base, axis=0)
+        low += wx * (np.take(flat, base + 1, axis=0) - low)
+        high = np.take(flat, base + nx, axis=0)
+        high += wx * (np.take(flat, base + (nx + 1), axis=0) - high)
+        high -= low
+        high *= wy
+        high += low
+        return high
+
+    @property
+    def is_steady(self) -> bool:
+        return self.time is None
+
+    def to_dict(self) -> dict:
+        if self.source is None:
+            raise ProblemError("current: a GridCurrent built from arrays has no JSON form; "
+                               "write it to NetCDF and use the \"grid\" form")
+        return dict(self.source)
+
+    @classmethod
+    def from_dict(cls, value: Mapping, base_dir: str | Path | None = None,
+                  field: str = "current") -> GridCurrent:
+        """Read the ``"grid"`` form: ``{"type": "grid", "path": "file.nc", "u": "u",
+        "v": "v", "x": "x", "y": "y", "time": null, "fill_nan": null}``.
+
+        A relative ``path`` is resolved against ``base_dir`` (the problem file's
+        directory). ``time`` names a time coordinate (seconds, or minutes/hours/days,
+        optionally ``since`` an epoch that is taken as t = 0). Length-1 extra dimensions
+        (a single depth level) are dropped. ``fill_nan`` replaces NaN cells (land).
+        """
+        check_keys(value, field, ("type", *cls._KEYS, "time", "fill_nan"), required=("path",))
+        names = {key: _text(value.get(key, key), f"{field}.{key}") for key in cls._KEYS}
+        time_name = value.get("time")
+        if time_name is not None:
+            time_name = _text(time_name, f"{field}.time")
+        fill = value.get("fill_nan")
+        if fill is not None:
+            fill = finite_number(fill, f"{field}.fill_nan")
+        shown = _text(value["path"], f"{field}.path")
+        path = Path(base_dir or ".") / shown
+        arrays = _read_netcdf(path, shown, names, time_name, field)
+        if fill is not None:
+            for key in ("u", "v"):
+                arrays[key][np.isnan(arrays[key])] = fill
+        with _within(field):
+            return cls(**arrays, source=tuple(value.items()))
+
+
+def _read_netcdf(path: Path, shown: str, names: dict[str, str], time_name: str | None,
+                 field: str) -> dict[str, np.ndarray | None]:
+    """Load u, v, x, y (and time) of a NetCDF file into numpy, checking names and units."""
+    try:
+        import xarray
+    except ImportError:
+        raise DataError(f"{field}.path: reading NetCDF needs xarray; "
+                        "pip install 'riimpii[netcdf]'") from None
+    if not path.is_file():
+        raise DataError(f"{field}.path: file {shown!r} not found (looked for {str(path)!r})")
+    try:
+        dataset = xarray.open_dataset(path, decode_times=False, decode_timedelta=False)
+    except Exception as error:  # any backend failure is one user-facing line
+        reason = str(error).splitlines()[0] if str(error) else type(error).__name__
+        raise DataError(f"{field}.path: cannot read {shown!r} as NetCDF: {reason}") from None
+    with dataset:
+        coords = {"x": names["x"], "y": names["y"]}
+        if time_name is not None:
+            coords["time"] = time_name
+        arrays: dict[str, np.ndarray | None] = {"time": None}
+        dims = []
+        for key, name in coords.items():
+            var = _variable(dataset, name, f"{field}.{key}", shown)
+            if var.ndim != 1:
+                raise DataError(f"{field}.{key}: coordinate {name!r} must be 1-D, "
+                                f"has dimensions {var.dims}")
+            units = var.attrs.get("units")
+            scale = 1.0
+            if key == "time":
+                scale = 1.0 if units is None else _time_scale(str(units), f"{field}.time")
+            elif units is not None:
+                _check_length_units(str(units), f"{field}.{key}")
+            if not np.issubdtype(var.dtype, np.number):
+                raise DataError(f"{field}.{key}: coordinate {name!r} is not numeric")
+            arrays[key] = np.asarray(var.values, dtype=float) * scale
+            dims.append(var.dims[0])
+        order = (dims[2], dims[1], dims[0]) if time_name is not None else (dims[1], dims[0])
+        for key in ("u", "v"):
+            var = _variable(dataset, names[key], f"{field}.{key}", shown)
+            var = var.squeeze([d for d in var.dims if d not in order and var.sizes[d] == 1])
+            if set(var.dims) != set(order) or var.ndim != len(order):
+                raise DataError(f"{field}.{key}: dimensions {var.dims} of {names[key]!r} must "
+                                f"be {order} (set \"time\" for a time dimension)")
+            units = var.attrs.get("units")
+            scale = 1.0 if units is None else _speed_scale(str(units), f"{field}.{key}")
+            arrays[key] = np.asarray(var.transpose(*order).values, dtype=float) * scale
+    return arrays
+
+
+def _variable(dataset: Any, name: str, field: str, shown: str) -> Any:
+    if name not in dataset.variables:
+        known = ", ".join(sorted(map(str, dataset.variables)))
+        raise DataError(f"{field}: variable {name!r} not in file {shown!r} (has: {known})")
+    return dataset[name]
+
+
+# ------------------------------------------------------------------ composed fields
+
+
+@dataclass(frozen=True)
+class ScheduledCurrent(CurrentField):
+    """Current maps taking effect at given times (the paper's current-map updates).
+
+    Field i is in effect from ``times[i]`` (seconds); the first also applies before
+    ``times[0]``, the last after ``times[-1]``. With ``interpolation="step"`` the switch
+    is instantaneous (at exactly ``times[i]`` field i applies); with ``"linear"`` the
+    field blends linearly from map i to map i+1 over [times[i], times[i+1]].
+    """
+
+    fields: tuple[CurrentField, ...]
+    times: tuple[float, ...]
+    interpolation: str = "step"
+    _times: np.ndarray = field(init=False, repr=False, compare=False)
+
+    type_name: ClassVar[str] = "schedule"
+    _MODES: ClassVar[tuple[str, ...]] = ("step", "linear")
+
+    def __post_init__(self) -> None:
+        subfields = _field_tuple(self.fields)
+        if not subfields:
+            raise ProblemError("fields: needs at least one current field")
+        times = finite_array(self.times, "times", shape=(len(subfields),))
+        if np.any(np.diff(times) <= 0):
+            raise ProblemError("times: must be strictly increasing")
+        if self.interpolation not in self._MODES:
+            raise ProblemError(f"interpolation: must be one of {', '.join(self._MODES)}, "
+                               f"got {self.interpolation!r}")
+        object.__setattr__(self, "fields", subfields)
+        object.__setattr__(self, "times", tuple(times.tolist()))
+        object.__setattr__(self, "_times", _readonly(times))
+
+    def _weights(self, t: np.ndarray) -> np.ndarray:
+        """Weight of each field at each time, shape (n_fields, *t.shape)."""
+        n = len(self.fields)
+        if self.interpolation == "linear":
+            eye = np.eye(n)
+            return np.stack([np.interp(t, self._times, row) for row in eye])
+        index = np.searchsorted(self._times, t, side="right") - 1
+        return (np.maximum(index, 0) == np.arange(n).reshape((n,) + (1,) * t.ndim)).astype(float)
+
+    def velocity(self, xy: np.ndarray, t: float | np.ndarray = 0.0) -> np.ndarray:
+        xy = _points(xy)
+        t = _times(t, xy.shape[:-1])
+        out = np.zeros(xy.shape)
+        for sub, weight in zip(self.fields, self._weights(t), strict=True):
+            used = weight != 0.0
+            if used.all():
+                out += weight[..., None] * sub.velocity(xy, t)
+            elif used.any():
+                out[used] += weight[used, None] * sub.velocity(xy[used], t[used])
+        return out
+
+    @property
+    def is_steady(self) -> bool:
+        return len(self.fields) == 1 and self.fields[0].is_steady
+
+    def to_dict(self) -> dict:
+        return {"type": "schedule", "fields": [f.to_dict() for f in self.fields],
+                "times": list(self.times), "interpolation": self.interpolation}
+
+    @classmethod
+    def from_dict(cls, value: Mapping, base_dir: str | Path | None = None,
+                  field: str = "current") -> ScheduledCurrent:
+        check_keys(value, field, ("type", "interpolation"), required=("fields", "times"))
+        subfields = _fields_from_list(value["fields"], base_dir, field)
+        with _within(field):
+            return cls(subfields, value["times"], value.get("interpolation", "step"))
+
+
+@dataclass(frozen=True)
+class SumCurrent(CurrentField):
+    """The sum of several current fields (e.g. a uniform drift plus vortices)."""
+
+    fields: tuple[CurrentField, ...]
+
+    type_name: ClassVar[str] = "sum"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "fields", _field_tuple(self.fields))
+
+    def velocity(self, xy: np.ndarray, t: float | np.ndarray = 0.0) -> np.ndarray:
+        xy = _points(xy)
+        out = np.zeros(xy.shape)
+        for sub in self.fields:
+            out += sub.velocity(xy, t)
+        return out
+
+    @property
+    def is_steady(self) -> bool:
+        return all(sub.is_steady for sub in self.fields)
+
+    def to_dict(self) -> dict:
+        return {"type": "sum", "fields": [f.to_dict() for f in self.fields]}
+
+    @classmethod
+    def from_dict(cls, value: Mapping, base_dir: str | Path | None = None,
+                  field: str = "current") -> SumCurrent:
+        check_keys(value, field, ("type",), required=("fields",))
+        return cls(_fields_from_list(value["fields"], base_dir, field))
+
+
+def _field_tuple(value: Any) -> tuple[CurrentField, ...]:
+    subfields = tuple(value)
+    for i, sub in enumerate(subfields):
+        if not isinstance(sub, CurrentField):
+            raise ProblemError(f"fields[{i}]: expected a CurrentField, got {type(sub).__name__}")
+    return subfields
+
+
+def _fields_from_list(value: Any, base_dir: str | Path | None, field: str,
+                      ) -> tuple[CurrentField, ...]:
+    items = _sequence(value, f"{field}.fields")
+    return tuple(current_from_dict(item, base_dir, f"{field}.fields[{i}]")
+                 for i, item in enumerate(items))
+
+
+# ------------------------------------------------------------------------ public API
+
+_TYPES: dict[str, type[CurrentField]] = {
+    cls.type_name: cls
+    for cls in (LinearCurrent, LambVortexField, GridCurrent, ScheduledCurrent, SumCurrent)
+}
+
+
+def current_from_dict(
+    value: Mapping | None, base_dir: str | Path | None = None, field: str = "current"
+) -> CurrentField:
+    """Build a current field from its ``FORMATS.md`` form.
+
+    Parameters
+    ----------
+    value : dict or None
+        ``None`` is still water; otherwise ``{"type": "linear" | "lamb" | "grid" |
+        "schedule" | "sum", ...}``.
+    base_dir : path, optional
+        Directory that relative ``"grid"`` paths are resolved against (the problem
+        file's directory); the working directory by default.
+    field : str
+        Field path used in error messages, e.g. ``"current.fields[1]"``.
+
+    Raises
+    ------
+    ProblemError
+        Unknown type or key, or an invalid value; the message names the field path.
+    DataError
+        A ``"grid"`` file that is missing or unusable.
+    """
+    if value is None:
+        return StillWater()
+    mapping(value, field)
+    kind = value.get("type")
+    if kind not in _TYPES:
+        raise ProblemError(f"{field}.type: unknown current type {kind!r} "
+                           f"(known: {', '.join(sorted(_TYPES))})")
+    return _TYPES[kind].from_dict(value, base_dir, field)
+
+
+def speed_bounds(
+    field: CurrentField,
+    xy_low: Sequence[float],
+    xy_high: Sequence[float],
+    times: Sequence[float] = (0.0,),
+    n: int = 64,
+) -> tuple[float, float]:
+    """Minimum and maximum current speed (m/s) sampled over a box.
+
+    Samples an ``n`` x ``n`` grid spanning ``xy_low``..``xy_high`` (metres, corners
+    included) at each of ``times`` (seconds). It is a sample, not a bound: use it to
+    warn about or refuse a current faster than the vehicle everywhere.
+    """
+    low = finite_array(xy_low, "xy_low", shape=(2,))
+    high = finite_array(xy_high, "xy_high", shape=(2,))
+    if np.any(high < low):
+        raise ProblemError("xy_high: must be >= xy_low in both coordinates")
+    n = integer(n, "n")
+    if n < 2:
+        raise ProblemError(f"n: must be >= 2, got {n}")
+    times = finite_array(times, "times", shape=(None,))
+    grid = np.stack(np.meshgrid(np.linspace(low[0], high[0], n),
+                                np.linspace(low[1], high[1], n)), axis=-1)
+    points = np.broadcast_to(grid, (times.size, n, n, 2))
+    speed = np.linalg.norm(field.velocity(points, times[:, None, None]), axis=-1)
+    return float(speed.min()), float(speed.max())

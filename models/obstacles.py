@@ -1,0 +1,206 @@
+"""Obstacles: static or moving, with an uncertainty radius growing linearly in time.
+
+The paper (§4, Fig. 7) models obstacles "configured individually with random position
+and velocity" whose "position uncertainty [is] assumed to grow linearly with time"; a
+path collides when it enters an obstacle's uncertainty boundary at the time the vehicle
+is there. Units are SI: metres, seconds, m/s; x east, y north, z depth (down).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from riimpii.errors import ProblemError
+from riimpii.validation import (
+    check_keys,
+    finite_array,
+    finite_number,
+    mapping,
+    non_negative,
+    positive,
+)
+
+__all__ = ["SHAPES", "Obstacle", "ObstacleSet"]
+
+SHAPES = ("disc", "sphere")
+"""``"disc"``: a vertical cylinder through all depths (horizontal distance only, the
+conservative reading for an AUV); ``"sphere"``: 3-D distance."""
+
+_KEYS = ("center", "radius", "velocity", "growth", "time", "shape")
+
+
+def _vector(value: Any, field: str) -> tuple[float, float, float]:
+    """A 3-vector from ``[x, y, z]`` or ``[x, y]`` (z = 0)."""
+    array = finite_array(value, field, shape=(None,))
+    if array.size not in (2, 3):
+        raise ProblemError(f"{field}: expected [x, y] or [x, y, z], got {array.size} numbers")
+    return (*array.tolist(), 0.0)[:3]
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """One obstacle whose uncertainty boundary moves and grows linearly.
+
+    At time t the centre is ``center + velocity · (t − time)`` and the uncertainty radius
+    is ``radius + growth · max(0, t − time)``: before its reference ``time`` the centre
+    is extrapolated backwards and the radius stays ``radius``.
+
+    Parameters
+    ----------
+    center : (x, y, z) or (x, y)
+        Centre at the reference time, metres (z = 0 when omitted).
+    radius : float
+        Uncertainty radius at the reference time, metres, > 0.
+    velocity : (vx, vy, vz) or (vx, vy)
+        Velocity over ground, m/s.
+    growth : float
+        Growth rate of the radius, m/s, >= 0.
+    time : float
+        Reference time of ``center`` and ``radius``, seconds on the mission clock.
+    shape : {"disc", "sphere"}
+        ``"disc"``: vertical cylinder, horizontal distance; ``"sphere"``: 3-D distance.
+    """
+
+    center: tuple[float, float, float]
+    radius: float
+    velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    growth: float = 0.0
+    time: float = 0.0
+    shape: str = "disc"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "center", _vector(self.center, "center"))
+        object.__setattr__(self, "radius", positive(self.radius, "radius"))
+        object.__setattr__(self, "velocity", _vector(self.velocity, "velocity"))
+        object.__setattr__(self, "growth", non_negative(self.growth, "growth"))
+        object.__setattr__(self, "time", finite_number(self.time, "time"))
+        if self.shape not in SHAPES:
+            raise ProblemError(f"shape: must be one of {', '.join(SHAPES)}, got {self.shape!r}")
+
+    def to_dict(self) -> dict:
+        """The ``FORMATS.md`` form (every key written, so it round-trips exactly)."""
+        return {"center": list(self.center), "radius": self.radius,
+                "velocity": list(self.velocity), "growth": self.growth,
+                "time": self.time, "shape": self.shape}
+
+
+@dataclass(frozen=True)
+class ObstacleSet:
+    """A set of obstacles, queried for many points and times at once.
+
+    An empty set has ``clearance`` +inf everywhere (nothing to collide with).
+    """
+
+    obstacles: tuple[Obstacle, ...] = ()
+    _center: np.ndarray = field(init=False, repr=False, compare=False)
+    _velocity: np.ndarray = field(init=False, repr=False, compare=False)
+    _radius: np.ndarray = field(init=False, repr=False, compare=False)
+    _growth: np.ndarray = field(init=False, repr=False, compare=False)
+    _time: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        obstacles = tuple(self.obstacles)
+        for i, obstacle in enumerate(obstacles):
+            if not isinstance(obstacle, Obstacle):
+                raise ProblemError(f"obstacles[{i}]: expected an Obstacle, got "
+                                   f"{type(obstacle).__name__}")
+        object.__setattr__(self, "obstacles", obstacles)
+        columns = {
+            "_center": np.reshape([o.center for o in obstacles], (-1, 3)),
+            "_velocity": np.reshape([o.velocity for o in obstacles], (-1, 3)),
+            "_radius": [o.radius for o in obstacles],
+            "_growth": [o.growth for o in obstacles],
+            "_time": [o.time for o in obstacles],
+        }
+        for name, rows in columns.items():
+            array = np.array(rows, dtype=float)
+            array.flags.writeable = False
+            object.__setattr__(self, name, array)
+
+    def __len__(self) -> int:
+        return len(self.obstacles)
+
+    def __reduce__(self) -> tuple:
+        return (type(self), (self.obstacles,))
+
+    def _elapsed(self, t: float | np.ndarray) -> np.ndarray:
+        """t − time of each obstacle, shape (*t.shape, k), seconds."""
+        return np.asarray(t, dtype=float)[..., None] - self._time
+
+    def centers_at(self, t: float | np.ndarray) -> np.ndarray:
+        """Centres at times ``t`` (seconds), shape (*t.shape, k, 3), metres."""
+        return self._center + self._velocity * self._elapsed(t)[..., None]
+
+    def radii_at(self, t: float | np.ndarray) -> np.ndarray:
+        """Uncertainty radii at times ``t`` (seconds), shape (*t.shape, k), metres."""
+        return self._radius + self._growth * np.maximum(self._elapsed(t), 0.0)
+
+    def clearance(self, points: np.ndarray, t: float | np.ndarray = 0.0) -> np.ndarray:
+        """Signed distance to the nearest uncertainty boundary, negative inside.
+
+        Parameters
+        ----------
+        points : array_like, shape (..., 3)
+            Query positions (x, y, z), metres.
+        t : float or array_like, shape broadcastable to ``points.shape[:-1]``
+            The time each point is occupied, seconds (one for all or one per point).
+
+        Returns
+        -------
+        ndarray, shape (...)
+            min over obstacles of (distance to the centre − radius) at that time,
+            metres; +inf for an empty set.
+        """
+        points = np.asarray(points, dtype=float)
+        if points.shape[-1:] != (3,):
+            raise ProblemError(f"points: expected shape (..., 3), got {points.shape}")
+        t = np.asarray(t, dtype=float)
+        x, y, z = (points[..., axis] for axis in range(3))
+        best = np.full(np.broadcast_shapes(x.shape, t.shape), np.inf)
+        # A loop over the (few) obstacles with in-place point arrays: about 4x faster
+        # than a (points x obstacles) array, and memory for the points only.
+        for obstacle in self.obstacles:
+            elapsed = t - obstacle.time
+            distance = np.zeros(best.shape)
+            axes = (x, y, z) if obstacle.shape == "sphere" else (x, y)
+            for coordinate, center, speed in zip(axes, obstacle.center, obstacle.velocity,
+                                                 strict=False):
+                offset = coordinate - speed * elapsed
+                offset -= center
+                offset *= offset
+                distance += offset
+            np.sqrt(distance, out=distance)
+            distance -= obstacle.radius + obstacle.growth * np.maximum(elapsed, 0.0)
+            np.minimum(best, distance, out=best)
+        return best
+
+    def to_list(self) -> list[dict]:
+        """The ``FORMATS.md`` ``obstacles`` list."""
+        return [o.to_dict() for o in self.obstacles]
+
+    @classmethod
+    def from_list(cls, value: Sequence[Mapping] | None, field: str = "obstacles",
+                  default_time: float = 0.0) -> ObstacleSet:
+        """Build from the ``obstacles`` list; ``None`` is no obstacles.
+
+        ``default_time`` (the problem's ``start_time``) fills a missing ``"time"``.
+        Errors name the entry, e.g. ``"obstacles[2].radius: must be > 0, got 0"``.
+        """
+        if value is None:
+            return cls()
+        if isinstance(value, (str, bytes, Mapping)) or not isinstance(value, Sequence):
+            raise ProblemError(f"{field}: expected a list, got {type(value).__name__}")
+        obstacles = []
+        for i, item in enumerate(value):
+            path = f"{field}[{i}]"
+            check_keys(mapping(item, path), path, _KEYS, required=("center", "radius"))
+            try:
+                obstacles.append(Obstacle(**{"time": default_time, **item}))
+            except ProblemError as error:
+                raise ProblemError(f"{path}.{error}") from None
+        return cls(tuple(obstacles))
+
