@@ -1,0 +1,121 @@
+"""Seeded generators of the paper's random worlds (Eq. 3–5, §4).
+
+Every generator takes a :class:`numpy.random.Generator` and nothing global, so a
+scenario is reproduced by its seed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from riimpii.models.currents import LambVortex, LambVortexField
+from riimpii.models.land import LandMask
+from riimpii.models.obstacles import Obstacle, ObstacleSet
+
+LAMB_PEAK_RADIUS = 1.12091
+"""A Lamb vortex's speed Γ/(2πr)·(1 − exp(−r²/l²)) peaks at r ≈ 1.12091 l (Eq. 8)."""
+LAMB_PEAK_FACTOR = (1.0 - np.exp(-(LAMB_PEAK_RADIUS**2))) / (2.0 * np.pi * LAMB_PEAK_RADIUS)
+"""The peak speed is this × Γ / l."""
+
+
+def waypoints(
+    rng: np.random.Generator,
+    land: LandMask,
+    n_nodes: int,
+    depth: tuple[float, float] = (0.0, 100.0),
+    clearance: float = 100.0,
+) -> np.ndarray:
+    """(n_nodes, 3) waypoints: x, y uniform in water (Eq. 4), z ~ U(depth) metres.
+
+    ``clearance`` keeps each waypoint at least that far from land (metres).
+    """
+    xy = land.water_points(rng, n_nodes, clearance=clearance)
+    z = rng.uniform(depth[0], depth[1], size=n_nodes)
+    return np.column_stack([xy, z])
+
+
+def task_edges(
+    rng: np.random.Generator,
+    nodes: np.ndarray,
+    n_tasks: int,
+    mean: float = 20.0,
+    std: float = 10.0,
+    neighbours: int = 6,
+) -> np.ndarray:
+    """(n_tasks, 3) rows (i, j, w): tasks on distinct edges with w ~ N(mean, std) (Eq. 3).
+
+    A task joins two nearby waypoints (each edge is drawn among a node's ``neighbours``
+    nearest), since a task's start and end are waypoints of one local operation.
+    Weights are redrawn until they exceed 1, the weight of an edge without a task (Eq. 6).
+    """
+    k = len(nodes)
+    distance = np.linalg.norm(nodes[:, None, :2] - nodes[None, :, :2], axis=-1)
+    nearest = np.argsort(distance, axis=1)[:, 1 : neighbours + 1]
+    candidates = np.unique(np.sort(np.column_stack(
+        [np.repeat(np.arange(k), nearest.shape[1]), nearest.ravel()]), axis=1), axis=0)
+    if n_tasks > len(candidates):
+        raise ValueError(f"n_tasks: at most {len(candidates)} task edges for {k} nodes")
+    chosen = candidates[rng.choice(len(candidates), size=n_tasks, replace=False)]
+    weights = rng.normal(mean, std, size=n_tasks)
+    while np.any(low := weights <= 1.0):
+        weights[low] = rng.normal(mean, std, size=int(low.sum()))
+    return np.column_stack([chosen, weights])
+
+
+def lamb_vortices(
+    rng: np.random.Generator,
+    bounds: tuple[float, float, float, float],
+    n_vortices: int,
+    radius: tuple[float, float] = (400.0, 1500.0),
+    peak_speed: tuple[float, float] = (0.2, 0.8),
+) -> LambVortexField:
+    """A field of ``n_vortices`` Lamb vortices (Eq. 8) with centres uniform in ``bounds``.
+
+    Core radii are uniform in ``radius`` (m); each vortex's peak speed is uniform in
+    ``peak_speed`` (m/s, below the vehicle's 2 m/s) and its sense of rotation random.
+    """
+    xmin, ymin, xmax, ymax = bounds
+    centres = rng.uniform([xmin, ymin], [xmax, ymax], size=(n_vortices, 2))
+    radii = rng.uniform(*radius, size=n_vortices)
+    speeds = rng.uniform(*peak_speed, size=n_vortices)
+    signs = rng.choice([-1.0, 1.0], size=n_vortices)
+    strengths = signs * speeds * radii / LAMB_PEAK_FACTOR
+    return LambVortexField(tuple(
+        LambVortex(center=(float(c[0]), float(c[1])), strength=float(s), radius=float(r))
+        for c, s, r in zip(centres, strengths, radii, strict=True)
+    ))
+
+
+def obstacles(
+    rng: np.random.Generator,
+    land: LandMask,
+    n_obstacles: int,
+    keep_clear: np.ndarray,
+    radius: tuple[float, float] = (60.0, 250.0),
+    max_speed: float = 0.5,
+    growth: tuple[float, float] = (0.0, 0.05),
+    depth: tuple[float, float] = (0.0, 100.0),
+    time: float = 0.0,
+) -> ObstacleSet:
+    """Random obstacles in water, half static and half moving (§4.2).
+
+    ``keep_clear`` (m, 3) points (start, goal) stay outside every obstacle's disc for
+    the first hour with a 100 m margin. Moving ones drift at up to ``max_speed`` m/s in
+    a random horizontal direction; every uncertainty radius grows at a rate uniform in
+    ``growth`` (m/s).
+    """
+    found: list[Obstacle] = []
+    while len(found) < n_obstacles:
+        xy = land.water_points(rng, 1, clearance=50.0)[0]
+        r = float(rng.uniform(*radius))
+        moving = len(found) % 2 == 1
+        heading = rng.uniform(0.0, 2.0 * np.pi)
+        speed = float(rng.uniform(0.1, max_speed)) if moving else 0.0
+        velocity = (speed * np.cos(heading), speed * np.sin(heading), 0.0)
+        rate = float(rng.uniform(*growth))
+        candidate = Obstacle(center=(float(xy[0]), float(xy[1]), float(rng.uniform(*depth))),
+                             radius=r, velocity=velocity, growth=rate, time=time)
+        reach = r + 3600.0 * (rate + speed) + 100.0
+        if np.all(np.linalg.norm(keep_clear[:, :2] - xy, axis=1) > reach):
+            found.append(candidate)
+    return ObstacleSet(tuple(found))

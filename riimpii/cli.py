@@ -1,0 +1,221 @@
+"""The ``riimpii`` command line.
+
+Every error a user can cause prints one line ``riimpii: error: <field>: <reason>`` on
+standard error and exits with status 2; no traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from riimpii import io
+from riimpii.api import solve
+from riimpii.errors import DataError, RiimpiiError
+from riimpii.options import option_docs
+from riimpii.registry import backends, get_backend, is_installed
+from riimpii.result import json_safe
+
+EXIT_USAGE = 2
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, exit 2, as argparse does
+        self.exit(EXIT_USAGE, f"riimpii: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="riimpii", description="AUV mission and path planning (R^II MP^II).")
+    commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    listing = commands.add_parser("backends", help="list the backends, or one backend's options")
+    listing.add_argument("name", nargs="?", help="show this backend's capabilities and options")
+    listing.set_defaults(run=_backends)
+
+    generate = commands.add_parser("generate", help="write a paper-style problem file")
+    generate.add_argument("kind", choices=("route", "trajectory"))
+    generate.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    generate.add_argument("--nodes", type=int, default=40, help="route: number of waypoints")
+    generate.add_argument("--tasks", type=int, default=30, help="route: number of tasks on edges")
+    generate.add_argument("--budget", type=float, default=None,
+                          help="route: time budget T_tau in s (default: the paper's 34,200)")
+    generate.add_argument("--objective", choices=("prize", "paper"), default="prize")
+    generate.add_argument("--vortices", type=int, default=None,
+                          help="trajectory: number of Lamb vortices (default: 5-10 at random)")
+    generate.add_argument("--obstacles", type=int, default=None,
+                          help="trajectory: number of obstacles (default: 3-6 at random)")
+    generate.add_argument("-o", "--output", required=True, type=Path, help="problem file to write")
+    generate.set_defaults(run=_generate)
+
+    solver = commands.add_parser("solve", help="solve a problem file with a backend")
+    solver.add_argument("problem", type=Path)
+    solver.add_argument("--backend", default=None, help="backend name (default: the kind's default)")
+    solver.add_argument("--seed", type=int, default=None)
+    solver.add_argument("--time-limit", type=float, default=None, help="seconds")
+    solver.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
+                        help="a backend option (repeatable); see 'riimpii backends NAME'")
+    solver.add_argument("--json", action="store_true", help="print the result as JSON")
+    solver.add_argument("-o", "--output", type=Path, help="write the result JSON here")
+    solver.set_defaults(run=_solve)
+
+    evaluate = commands.add_parser("evaluate", help="evaluate a solution (or a result file)")
+    evaluate.add_argument("problem", type=Path)
+    evaluate.add_argument("solution", type=Path)
+    evaluate.add_argument("--json", action="store_true", help="print the evaluation as JSON")
+    evaluate.set_defaults(run=_evaluate)
+
+    plot = commands.add_parser("plot", help="draw a problem and a result")
+    plot.add_argument("problem", type=Path)
+    plot.add_argument("result", type=Path, nargs="?", help="result or solution file")
+    plot.add_argument("--land", default=None,
+                      help="route plots: draw this land under the graph (e.g. 'whitsunday')")
+    plot.add_argument("-o", "--output", required=True, type=Path, help="figure file (.png, .pdf, .svg)")
+    plot.set_defaults(run=_plot)
+
+    demo = commands.add_parser("demo", help="solve the embedded default scenario and draw it")
+    demo.add_argument("--out", type=Path, default=Path("riimpii-demo"), help="output folder")
+    demo.add_argument("--seed", type=int, default=1)
+    demo.set_defaults(run=_demo)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.run(args) or 0
+    except RiimpiiError as error:
+        print(f"riimpii: error: {error}", file=sys.stderr)
+        return EXIT_USAGE
+    except OSError as error:
+        print(f"riimpii: error: {error.filename or ''}: {error.strerror or error}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("riimpii: interrupted", file=sys.stderr)
+        return 130
+
+
+def _backends(args: argparse.Namespace) -> int:
+    if args.name is None:
+        registry = backends()
+        width = max(map(len, registry))
+        for name, backend in registry.items():
+            kinds = ",".join(sorted(backend.capabilities.problem_kinds))
+            state = "" if is_installed(backend) else f"  [needs riimpii[{backend.capabilities.extra}]]"
+            print(f"{name:<{width}}  {kinds:<16}  {backend.summary}{state}")
+        return 0
+    registry = backends()
+    backend = registry.get(args.name)
+    if backend is None:
+        get_backend(args.name, "route")  # raises the standard unknown-backend error
+    capabilities = backend.capabilities
+    print(f"{backend.name}: {backend.summary}")
+    print(f"  problem kinds: {', '.join(sorted(capabilities.problem_kinds))}")
+    for flag in ("is_exact", "is_stochastic", "supports_time_limit", "supports_warm_start",
+                 "can_prove_infeasible"):
+        print(f"  {flag}: {getattr(capabilities, flag)}")
+    docs = option_docs(backend.Options)
+    print("  options:" if docs else "  options: none")
+    for name, kind, default, doc in docs:
+        print(f"    {name} ({kind}, default {default!r}): {doc}")
+    return 0
+
+
+def _generate(args: argparse.Namespace) -> int:
+    from riimpii import scenarios
+
+    if args.kind == "route":
+        problem = scenarios.paper_route_problem(
+            seed=args.seed, n_nodes=args.nodes, n_tasks=args.tasks, budget=args.budget,
+            objective=args.objective)
+    else:
+        problem = scenarios.paper_trajectory_problem(
+            seed=args.seed, n_vortices=args.vortices, n_obstacles=args.obstacles)
+    io.save_problem(problem, args.output)
+    print(f"wrote {args.output}")
+    return 0
+
+
+def _parse_options(pairs: Sequence[str]) -> dict[str, str]:
+    options = {}
+    for pair in pairs:
+        key, sep, value = pair.partition("=")
+        if not sep or not key:
+            raise DataError(f"--option: expected KEY=VALUE, got {pair!r}")
+        options[key] = value
+    return options
+
+
+def _solve(args: argparse.Namespace) -> int:
+    problem = io.load_problem(args.problem)
+    result = solve(problem, args.backend, seed=args.seed, time_limit=args.time_limit,
+                   options_from_strings=True, **_parse_options(args.option))
+    if args.output is not None:
+        io.write_json(args.output, result.to_dict())
+    if args.json:
+        print(io.dumps(result.to_dict()))
+    else:
+        print(result.summary())
+        if args.output is not None:
+            print(f"wrote {args.output}")
+    return 0
+
+
+def _read_solution(path: Path) -> Any:
+    data = io.read_json(path)
+    if isinstance(data, dict) and "solution" in data and "status" in data:
+        if data["solution"] is None:
+            raise DataError(f"{path}: the result holds no solution (status {data['status']})")
+        return data["solution"]
+    return data
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    problem = io.load_problem(args.problem)
+    evaluation = problem.evaluate(_read_solution(args.solution))
+    if args.json:
+        print(io.dumps(evaluation))
+    else:
+        shown = {k: v for k, v in evaluation.items() if k not in ("samples", "route")}
+        for key, value in json_safe(shown).items():
+            print(f"{key:<11} {value}")
+    return 0
+
+
+def _plot(args: argparse.Namespace) -> int:
+    from riimpii import plotting
+    from riimpii.models.land import LandMask
+
+    problem = io.load_problem(args.problem)
+    solution = None if args.result is None else _read_solution(args.result)
+    land = None if args.land is None else LandMask.from_dict(args.land)
+    plotting.save_figure(plotting.plot_problem(problem, solution, land=land), args.output)
+    print(f"wrote {args.output}")
+    return 0
+
+
+def _demo(args: argparse.Namespace) -> int:
+    from riimpii import plotting, scenarios
+    from riimpii.models.land import LandMask
+
+    out: Path = args.out
+    route, trajectory = scenarios.default_route_problem(), scenarios.default_trajectory_problem()
+    figures = []
+    for name, problem in (("route", route), ("trajectory", trajectory)):
+        result = solve(problem, seed=args.seed)
+        io.save_problem(problem, out / f"{name}_problem.json")
+        io.write_json(out / f"{name}_result.json", result.to_dict())
+        print(f"== {name} ==\n{result.summary()}\n")
+        figures.append((problem, result))
+    land = LandMask.from_dict("whitsunday")
+    figure = plotting.plot_pair(figures, land=land)
+    plotting.save_figure(figure, out / "scenario.png")
+    print(f"wrote {out}/route_problem.json, route_result.json, trajectory_problem.json, "
+          f"trajectory_result.json and scenario.png")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

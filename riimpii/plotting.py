@@ -1,0 +1,146 @@
+"""Figures of problems and results: the map, coast, currents, obstacles, route or path.
+
+Drawn with matplotlib's object interface (no global pyplot state), so it works in
+scripts, notebooks and headless machines alike.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.collections import LineCollection
+from matplotlib.colors import ListedColormap
+from matplotlib.figure import Figure
+from matplotlib.patches import Circle
+
+from riimpii.io import write_text
+from riimpii.models.land import LandMask
+from riimpii.problem import Problem
+from riimpii.result import Result
+from riimpii.route import RouteProblem
+from riimpii.trajectory import TrajectoryProblem
+
+LAND_COLOURS = ListedColormap(["#dcecf7", "#c8b88a"])
+"""Water, land."""
+
+
+def plot_problem(
+    problem: Problem,
+    solution: Mapping[str, Any] | Result | None = None,
+    land: LandMask | None = None,
+    ax: Axes | None = None,
+) -> Figure:
+    """Draw ``problem`` and, when given, a solution or result on it.
+
+    Trajectory problems show land, the current at the start time as arrows, obstacles
+    at the start time (solid) and at arrival (dashed, grown and moved), and the path
+    coloured by time. Route problems show waypoints, task edges (width ∝ prize) and
+    the route; ``land`` draws a coast under the graph.
+    """
+    if ax is None:
+        figure = Figure(figsize=(7.5, 7.0), layout="constrained")
+        ax = figure.add_subplot()
+    else:
+        figure = ax.figure
+    if isinstance(solution, Result):
+        solution = solution.solution
+    if isinstance(problem, TrajectoryProblem):
+        _draw_trajectory(ax, problem, solution)
+    elif isinstance(problem, RouteProblem):
+        _draw_route(ax, problem, solution, land)
+    else:
+        raise TypeError(f"cannot plot a {type(problem).__name__}")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x east (m)")
+    ax.set_ylabel("y north (m)")
+    return figure
+
+
+def plot_pair(items: Sequence[tuple[Problem, Result]], land: LandMask | None = None) -> Figure:
+    """Side-by-side panels, one per (problem, result)."""
+    figure = Figure(figsize=(7.0 * len(items), 6.8), layout="constrained")
+    for ax, (problem, result) in zip(figure.subplots(1, len(items), squeeze=False)[0], items,
+                                     strict=True):
+        plot_problem(problem, result, land=land, ax=ax)
+        ax.set_title(f"{problem.kind}: {result.backend}, {result.status}", fontsize=10)
+    return figure
+
+
+def save_figure(figure: Figure, path: str | Path, dpi: int = 130) -> Path:
+    """Render to a file atomically (format from the suffix)."""
+    from io import BytesIO
+
+    path = Path(path)
+    buffer = BytesIO()
+    figure.savefig(buffer, format=path.suffix.lstrip(".") or "png", dpi=dpi)
+    return write_text(path, buffer.getvalue())
+
+
+def draw_land(ax: Axes, land: LandMask) -> None:
+    xmin, ymin, xmax, ymax = land.bounds
+    ax.imshow(land.land, origin="lower", extent=(xmin, xmax, ymin, ymax), cmap=LAND_COLOURS,
+              vmin=0, vmax=1, interpolation="nearest")
+
+
+def _draw_trajectory(ax: Axes, problem: TrajectoryProblem, solution: Any) -> None:
+    low, high = problem.bounds_low, problem.bounds_high
+    if problem.land is not None:
+        draw_land(ax, problem.land)
+    gx, gy = np.meshgrid(np.linspace(low[0], high[0], 24), np.linspace(low[1], high[1], 24))
+    grid = np.stack([gx, gy], axis=-1)
+    flow = problem.current.velocity(grid, problem.start_time)
+    if np.any(flow):
+        ax.quiver(gx, gy, flow[..., 0], flow[..., 1], color="#3b6e9e", alpha=0.7, width=0.0025)
+    evaluation = None if solution is None else problem.evaluate(solution)
+    arrival = problem.start_time + (evaluation["time"] if evaluation else 0.0)
+    obstacles = problem.obstacles
+    if len(obstacles):
+        for time, style in ((problem.start_time, "-"), (arrival, "--")):
+            centres, radii = obstacles.centers_at(time), obstacles.radii_at(time)
+            for centre, radius in zip(centres, radii, strict=True):
+                ax.add_patch(Circle(centre[:2], radius, fill=style == "-", alpha=0.35,
+                                    color="#b33", linestyle=style))
+    if evaluation is not None:
+        samples = np.asarray(evaluation["samples"])
+        segments = np.stack([samples[:-1, :2], samples[1:, :2]], axis=1)
+        lines = LineCollection(segments, cmap="viridis", linewidth=2.2)
+        lines.set_array(samples[:-1, 3] - problem.start_time)
+        ax.add_collection(lines)
+        ax.figure.colorbar(lines, ax=ax, label="time since start (s)", shrink=0.7)
+        label = "feasible" if evaluation["feasible"] else "infeasible"
+        ax.text(0.02, 0.02, f"time {evaluation['time']:.0f} s, {label}", transform=ax.transAxes,
+                fontsize=9, bbox={"facecolor": "white", "alpha": 0.8})
+    ax.plot(*problem.start[:2], "o", color="#2a2", markersize=8, label="start")
+    ax.plot(*problem.goal[:2], "*", color="#d22", markersize=12, label="goal")
+    ax.set_xlim(low[0], high[0])
+    ax.set_ylim(low[1], high[1])
+    ax.legend(loc="upper right", fontsize=8)
+
+
+def _draw_route(ax: Axes, problem: RouteProblem, solution: Any, land: LandMask | None) -> None:
+    if land is not None:
+        draw_land(ax, land)
+    nodes = problem.nodes
+    if problem.edge_prize is not None and len(problem.edge_prize):
+        rows = problem.edge_prize
+        pairs = rows[:, :2].astype(int)
+        widths = 0.5 + 3.0 * rows[:, 2] / max(float(rows[:, 2].max()), 1e-12)
+        ax.add_collection(LineCollection(nodes[pairs][:, :, :2], linewidths=widths,
+                                         colors="#e08a1e", alpha=0.8, label="tasks"))
+    ax.scatter(nodes[:, 0], nodes[:, 1], s=18 + 6 * problem.node_prizes, color="#333", zorder=3)
+    if solution is not None:
+        evaluation = problem.evaluate(solution)
+        route = np.asarray(evaluation["route"])
+        ax.plot(nodes[route, 0], nodes[route, 1], "-", color="#1f5fbf", linewidth=1.8, zorder=4,
+                label="route")
+        ax.text(0.02, 0.02, f"prize {evaluation['prize']:.1f}, time {evaluation['time']:.0f} s "
+                f"of {problem.budget:.0f} s", transform=ax.transAxes, fontsize=9,
+                bbox={"facecolor": "white", "alpha": 0.8})
+    ax.plot(*nodes[problem.start, :2], "o", color="#2a2", markersize=10, zorder=5, label="start")
+    ax.plot(*nodes[problem.end, :2], "*", color="#d22", markersize=13, zorder=5, label="end")
+    ax.legend(loc="upper right", fontsize=8)
+    ax.autoscale_view()
