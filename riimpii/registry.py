@@ -1,7 +1,8 @@
 """The backend registry: built-ins, entry-point plug-ins, and ``register_backend``.
 
-Backends register under a short unique name; a collision is an error. Built-in
-modules are imported on first use of the registry; third-party packages add backends
+Backends register under a short unique name; a collision is an error. Every module
+of ``riimpii.solvers`` is a built-in backend family, imported on first use of the
+registry (so a module must not import its native solver at import time); third-party packages add backends
 through the entry-point group ``riimpii.backends`` (each entry point names a
 :class:`~riimpii.backend.Backend` subclass). Availability of optional solvers is
 checked with ``importlib.util.find_spec``, without importing them.
@@ -11,6 +12,7 @@ from __future__ import annotations
 
 import importlib
 import importlib.util
+import pkgutil
 import warnings
 from importlib.metadata import entry_points
 
@@ -18,7 +20,6 @@ from riimpii.backend import Backend
 from riimpii.errors import BackendError, BackendNotInstalledError
 
 ENTRY_POINT_GROUP = "riimpii.backends"
-BUILTIN_MODULES = ("riimpii.solvers.baselines",)
 DEFAULT_BACKENDS = {"route": "greedy", "trajectory": "straight"}
 
 _registry: dict[str, Backend] = {}
@@ -44,8 +45,11 @@ def _load() -> None:
     if _loaded:
         return
     _loaded = True
-    for module in BUILTIN_MODULES:
-        importlib.import_module(module)
+    from riimpii import solvers
+
+    for module in pkgutil.iter_modules(solvers.__path__, prefix="riimpii.solvers."):
+        if not module.name.rpartition(".")[2].startswith("_"):
+            importlib.import_module(module.name)
     for entry in entry_points(group=ENTRY_POINT_GROUP):
         try:
             register_backend(entry.load())
