@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from riimpii.errors import ProblemError
 from riimpii.models.currents import LambVortex, LambVortexField
 from riimpii.models.land import LandMask
 from riimpii.models.obstacles import Obstacle, ObstacleSet
@@ -53,8 +54,8 @@ def task_edges(
     nearest = np.argsort(distance, axis=1)[:, 1 : neighbours + 1]
     candidates = np.unique(np.sort(np.column_stack(
         [np.repeat(np.arange(k), nearest.shape[1]), nearest.ravel()]), axis=1), axis=0)
-    if n_tasks > len(candidates):
-        raise ValueError(f"n_tasks: at most {len(candidates)} task edges for {k} nodes")
+    if not 0 <= n_tasks <= len(candidates):
+        raise ProblemError(f"n_tasks: must lie in 0..{len(candidates)} for {k} nodes, got {n_tasks}")
     chosen = candidates[rng.choice(len(candidates), size=n_tasks, replace=False)]
     weights = rng.normal(mean, std, size=n_tasks)
     while np.any(low := weights <= 1.0):

@@ -22,6 +22,21 @@ from riimpii.result import json_safe
 EXIT_USAGE = 2
 
 
+def _count(minimum: int):
+    """An argparse type: an integer >= ``minimum``."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be >= {minimum}, got {value}")
+        return value
+
+    return parse
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # one line, exit 2, as argparse does
         self.exit(EXIT_USAGE, f"riimpii: error: {message}\n")
@@ -38,14 +53,14 @@ def build_parser() -> argparse.ArgumentParser:
     generate = commands.add_parser("generate", help="write a paper-style problem file")
     generate.add_argument("kind", choices=("route", "trajectory"))
     generate.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    generate.add_argument("--nodes", type=int, default=40, help="route: number of waypoints")
-    generate.add_argument("--tasks", type=int, default=30, help="route: number of tasks on edges")
+    generate.add_argument("--nodes", type=_count(2), default=40, help="route: number of waypoints")
+    generate.add_argument("--tasks", type=_count(0), default=30, help="route: number of tasks on edges")
     generate.add_argument("--budget", type=float, default=None,
                           help="route: time budget T_tau in s (default: the paper's 34,200)")
     generate.add_argument("--objective", choices=("prize", "paper"), default="prize")
-    generate.add_argument("--vortices", type=int, default=None,
+    generate.add_argument("--vortices", type=_count(0), default=None,
                           help="trajectory: number of Lamb vortices (default: 5-10 at random)")
-    generate.add_argument("--obstacles", type=int, default=None,
+    generate.add_argument("--obstacles", type=_count(0), default=None,
                           help="trajectory: number of obstacles (default: 3-6 at random)")
     generate.add_argument("-o", "--output", required=True, type=Path, help="problem file to write")
     generate.set_defaults(run=_generate)
@@ -83,7 +98,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as stop:  # --help, or a usage error already printed on one line
+        return int(stop.code or 0)
     try:
         return args.run(args) or 0
     except RiimpiiError as error:

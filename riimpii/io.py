@@ -9,6 +9,7 @@ half-written file.
 from __future__ import annotations
 
 import json
+import math
 import os
 import tempfile
 from collections.abc import Mapping
@@ -28,16 +29,25 @@ def _reject_constant(name: str) -> Any:
     raise ValueError(f"{name} is not allowed (JSON numbers must be finite)")
 
 
+def _finite_float(text: str) -> float:
+    value = float(text)
+    if not math.isfinite(value):
+        raise ValueError(f"{text} overflows (JSON numbers must be finite)")
+    return value
+
+
 def loads(text: str, source: str = "input") -> Any:
     """Parse JSON text strictly; errors name the source and the position."""
     try:
-        return json.loads(text, parse_constant=_reject_constant)
+        return json.loads(text, parse_constant=_reject_constant, parse_float=_finite_float)
     except json.JSONDecodeError as error:
         raise DataError(
             f"{source}: invalid JSON at line {error.lineno} column {error.colno}: {error.msg}"
         ) from None
     except ValueError as error:
         raise DataError(f"{source}: {error}") from None
+    except RecursionError:
+        raise DataError(f"{source}: JSON nested too deeply") from None
 
 
 def read_json(path: str | Path) -> Any:
@@ -66,12 +76,18 @@ def write_text(path: str | Path, text: str | bytes) -> Path:
     """Write a file atomically."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    except OSError as error:
+        raise DataError(f"{path}: cannot write: {error.strerror or error}") from None
     try:
         with os.fdopen(handle, "wb") as stream:
             stream.write(text.encode("utf-8") if isinstance(text, str) else text)
         os.chmod(temporary, 0o666 & ~_umask())
         os.replace(temporary, path)
+    except OSError as error:
+        Path(temporary).unlink(missing_ok=True)
+        raise DataError(f"{path}: cannot write: {error.strerror or error}") from None
     except BaseException:
         Path(temporary).unlink(missing_ok=True)
         raise
@@ -89,7 +105,7 @@ def problem_from_dict(data: Any, base_dir: str | Path | None = None) -> Problem:
     if not isinstance(data, Mapping):
         raise ProblemError(f"problem: expected a JSON object, got {type(data).__name__}")
     kind = data.get("kind")
-    if kind not in PROBLEM_KINDS:
+    if not isinstance(kind, str) or kind not in PROBLEM_KINDS:
         raise ProblemError(f"kind: must be one of {', '.join(PROBLEM_KINDS)}, got {kind!r}")
     return PROBLEM_KINDS[kind].from_dict(data, base_dir=base_dir)
 

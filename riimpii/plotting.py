@@ -17,6 +17,7 @@ from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
+from riimpii.errors import DataError
 from riimpii.io import write_text
 from riimpii.models.land import LandMask
 from riimpii.problem import Problem
@@ -75,8 +76,12 @@ def save_figure(figure: Figure, path: str | Path, dpi: int = 130) -> Path:
     from io import BytesIO
 
     path = Path(path)
+    kind = path.suffix.lstrip(".").lower()
+    supported = figure.canvas.get_supported_filetypes()
+    if kind not in supported:
+        raise DataError(f"{path}: cannot draw a '{kind}' figure (formats: {', '.join(sorted(supported))})")
     buffer = BytesIO()
-    figure.savefig(buffer, format=path.suffix.lstrip(".") or "png", dpi=dpi)
+    figure.savefig(buffer, format=kind, dpi=dpi)
     return write_text(path, buffer.getvalue())
 
 

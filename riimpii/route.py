@@ -36,6 +36,8 @@ from riimpii.validation import (
 )
 
 OBJECTIVES = ("prize", "paper")
+MAX_NODES = 20_000
+"""Largest graph: the dense k × k time matrix then takes 3.2 GB."""
 BUDGET_TOLERANCE = 1e-9
 """Relative slack on the budget that absorbs summation-order rounding only."""
 
@@ -97,6 +99,10 @@ class RouteProblem(Problem):
             raise ProblemError(f"nodes: expected k points [x, y] or [x, y, z], got shape {nodes.shape}")
         if len(nodes) == 0:
             raise ProblemError("nodes: the graph has no nodes")
+        if len(nodes) > MAX_NODES:
+            raise ProblemError(
+                f"nodes: {len(nodes)} nodes exceed the limit of {MAX_NODES} (dense k × k times)"
+            )
         if nodes.shape[1] == 2:
             nodes = np.column_stack([nodes, np.zeros(len(nodes))])
         k = len(nodes)
