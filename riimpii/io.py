@@ -50,16 +50,20 @@ def loads(text: str, source: str = "input") -> Any:
         raise DataError(f"{source}: JSON nested too deeply") from None
 
 
-def read_json(path: str | Path) -> Any:
-    """Read a JSON file strictly."""
+def read_text(path: str | Path) -> str:
+    """Read a UTF-8 text file; a missing or unreadable file is a one-line DataError."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        return path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise DataError(f"{path}: no such file") from None
     except (OSError, UnicodeDecodeError) as error:
         raise DataError(f"{path}: cannot read: {error}") from None
-    return loads(text, str(path))
+
+
+def read_json(path: str | Path) -> Any:
+    """Read a JSON file strictly."""
+    return loads(read_text(path), str(path))
 
 
 def dumps(data: Any, indent: int | None = 2) -> str:

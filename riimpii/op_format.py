@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from riimpii.errors import DataError, ProblemError
+from riimpii.io import read_text
 from riimpii.route import RouteProblem
 
 PathLike = str | os.PathLike[str]
@@ -421,13 +422,7 @@ def _single_list(path: Path, sections: _Sections, name: str, k: int) -> list[int
 
 
 def _lines(path: Path) -> list[str]:
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise DataError(f"{path}: no such file") from None
-    except (OSError, UnicodeDecodeError) as error:
-        raise DataError(f"{path}: cannot read: {error}") from None
-    return text.splitlines()
+    return read_text(path).splitlines()
 
 
 def _float(token: str, where: str) -> float:
