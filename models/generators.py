@@ -87,6 +87,9 @@ def lamb_vortices(
     ))
 
 
+MAX_OBSTACLE_DRAWS = 10_000
+
+
 def obstacles(
     rng: np.random.Generator,
     land: LandMask,
@@ -97,26 +100,37 @@ def obstacles(
     growth: tuple[float, float] = (0.0, 0.05),
     depth: tuple[float, float] = (0.0, 100.0),
     time: float = 0.0,
+    horizon: float = 3600.0,
+    margin: float = 100.0,
 ) -> ObstacleSet:
     """Random obstacles in water, half static and half moving (§4.2).
 
-    ``keep_clear`` (m, 3) points (start, goal) stay outside every obstacle's disc for
-    the first hour with a 100 m margin. Moving ones drift at up to ``max_speed`` m/s in
-    a random horizontal direction; every uncertainty radius grows at a rate uniform in
-    ``growth`` (m/s).
+    Moving ones drift at up to ``max_speed`` m/s in a random horizontal direction; every
+    uncertainty radius grows at a rate uniform in ``growth`` (m/s). The ``keep_clear``
+    (m, 3) points (start and goal, or a mission's waypoints) stay ``margin`` metres
+    outside every disc during ``horizon`` seconds from ``time``: the segment a disc's
+    centre sweeps keeps that far from each point, beyond the disc's final radius.
     """
     found: list[Obstacle] = []
-    while len(found) < n_obstacles:
+    for _ in range(MAX_OBSTACLE_DRAWS):
+        if len(found) == n_obstacles:
+            return ObstacleSet(tuple(found))
         xy = land.water_points(rng, 1, clearance=50.0)[0]
         r = float(rng.uniform(*radius))
         moving = len(found) % 2 == 1
         heading = rng.uniform(0.0, 2.0 * np.pi)
-        speed = float(rng.uniform(0.1, max_speed)) if moving else 0.0
-        velocity = (speed * np.cos(heading), speed * np.sin(heading), 0.0)
+        speed = float(rng.uniform(0.1 * max_speed, max_speed)) if moving else 0.0
+        velocity = np.array([speed * np.cos(heading), speed * np.sin(heading)])
         rate = float(rng.uniform(*growth))
-        candidate = Obstacle(center=(float(xy[0]), float(xy[1]), float(rng.uniform(*depth))),
-                             radius=r, velocity=velocity, growth=rate, time=time)
-        reach = r + 3600.0 * (rate + speed) + 100.0
-        if np.all(np.linalg.norm(keep_clear[:, :2] - xy, axis=1) > reach):
-            found.append(candidate)
-    return ObstacleSet(tuple(found))
+        sweep = velocity * horizon
+        offsets = keep_clear[:, :2] - xy
+        along = np.clip(offsets @ sweep / max(float(sweep @ sweep), 1e-12), 0.0, 1.0)
+        closest = np.linalg.norm(offsets - along[:, None] * sweep, axis=1)
+        if np.all(closest > r + rate * horizon + margin):
+            found.append(Obstacle(center=(float(xy[0]), float(xy[1]), float(rng.uniform(*depth))),
+                                  radius=r, velocity=(float(velocity[0]), float(velocity[1]), 0.0),
+                                  growth=rate, time=time))
+    raise ProblemError(
+        f"n_obstacles: could place only {len(found)} of {n_obstacles} obstacles clear of "
+        f"{len(keep_clear)} points in {MAX_OBSTACLE_DRAWS} draws"
+    )
