@@ -51,10 +51,11 @@ def build_parser() -> argparse.ArgumentParser:
     listing.set_defaults(run=_backends)
 
     generate = commands.add_parser("generate", help="write a paper-style problem file")
-    generate.add_argument("kind", choices=("route", "trajectory"))
+    generate.add_argument("kind", choices=("route", "trajectory", "mission"))
     generate.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    generate.add_argument("--nodes", type=_count(2), default=40, help="route: number of waypoints")
-    generate.add_argument("--tasks", type=_count(0), default=30, help="route: number of tasks on edges")
+    generate.add_argument("--nodes", type=_count(2), default=40, help="route, mission: number of waypoints")
+    generate.add_argument("--tasks", type=_count(0), default=30,
+                          help="route, mission: number of tasks on edges")
     generate.add_argument("--budget", type=float, default=None,
                           help="route: time budget T_tau in s (default: the paper's 34,200)")
     generate.add_argument("--objective", choices=("prize", "paper"), default="prize")
@@ -89,6 +90,23 @@ def build_parser() -> argparse.ArgumentParser:
                       help="route plots: draw this land under the graph (e.g. 'whitsunday')")
     plot.add_argument("-o", "--output", required=True, type=Path, help="figure file (.png, .pdf, .svg)")
     plot.set_defaults(run=_plot)
+
+    mission = commands.add_parser(
+        "mission", help="fly the closed-loop R^II MP^II mission (default: the embedded scenario)")
+    mission.add_argument("--scenario", type=Path, default=None,
+                         help="scenario file ('riimpii generate mission'); default: drawn from --seed")
+    mission.add_argument("--seed", type=int, default=1, help="scenario and planner seed (default 1)")
+    mission.add_argument("--tamp", default=None, help="route backend (default: ga, else greedy)")
+    mission.add_argument("--opp", default=None, help="trajectory backend (default: de, else straight)")
+    mission.add_argument("--tamp-option", action="append", default=[], metavar="KEY=VALUE")
+    mission.add_argument("--opp-option", action="append", default=[], metavar="KEY=VALUE")
+    mission.add_argument("--budget", type=float, default=None, help="mission time T_total, s (10,800)")
+    mission.add_argument("--no-compute-time", action="store_true",
+                         help="do not add planning time to the clock (exactly reproducible runs)")
+    mission.add_argument("--out", type=Path, default=Path("riimpii-mission"), help="output folder")
+    mission.add_argument("--json", action="store_true", help="print report.json to standard output")
+    mission.add_argument("--quiet", action="store_true", help="no progress lines")
+    mission.set_defaults(run=_mission)
 
     demo = commands.add_parser("demo", help="solve the embedded default scenario and draw it")
     demo.add_argument("--out", type=Path, default=Path("riimpii-demo"), help="output folder")
@@ -144,6 +162,16 @@ def _backends(args: argparse.Namespace) -> int:
 def _generate(args: argparse.Namespace) -> int:
     from riimpii import scenarios
 
+    if args.kind == "mission":
+        from riimpii.mission_scenario import MISSION_BUDGET, generate_mission_scenario
+
+        scenario = generate_mission_scenario(
+            seed=args.seed, n_waypoints=args.nodes, n_tasks=args.tasks,
+            budget=MISSION_BUDGET if args.budget is None else args.budget,
+            n_vortices=args.vortices, n_obstacles=args.obstacles)
+        io.write_json(args.output, scenario.to_dict())
+        print(f"wrote {args.output}")
+        return 0
     if args.kind == "route":
         problem = scenarios.paper_route_problem(
             seed=args.seed, n_nodes=args.nodes, n_tasks=args.tasks, budget=args.budget,
@@ -156,12 +184,12 @@ def _generate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _parse_options(pairs: Sequence[str]) -> dict[str, str]:
+def _parse_options(pairs: Sequence[str], flag: str = "--option") -> dict[str, str]:
     options = {}
     for pair in pairs:
         key, sep, value = pair.partition("=")
         if not sep or not key:
-            raise DataError(f"--option: expected KEY=VALUE, got {pair!r}")
+            raise DataError(f"{flag}: expected KEY=VALUE, got {pair!r}")
         options[key] = value
     return options
 
@@ -212,6 +240,53 @@ def _plot(args: argparse.Namespace) -> int:
     plotting.save_figure(plotting.plot_problem(problem, solution, land=land), args.output)
     print(f"wrote {args.output}")
     return 0
+
+
+def _mission(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    from riimpii import plotting
+    from riimpii.mission import MissionSettings, run_mission
+    from riimpii.mission_scenario import MissionScenario, generate_mission_scenario
+
+    if args.scenario is not None:
+        scenario = MissionScenario.from_dict(io.read_json(args.scenario), base_dir=args.scenario.parent)
+    else:
+        scenario = generate_mission_scenario(seed=args.seed)
+    if args.budget is not None:
+        scenario = dataclasses.replace(scenario, budget=args.budget)
+    settings = MissionSettings(tamp=args.tamp, opp=args.opp,
+                               count_compute=not args.no_compute_time).resolved()
+    settings = dataclasses.replace(
+        settings,
+        tamp_options=_typed_options(settings.tamp, "route",
+                                    _parse_options(args.tamp_option, "--tamp-option")),
+        opp_options=_typed_options(settings.opp, "trajectory",
+                                   _parse_options(args.opp_option, "--opp-option")),
+    )
+    progress = None if args.quiet or args.json else (lambda line: print(line, file=sys.stderr))
+    report = run_mission(scenario, settings, seed=args.seed, progress=progress)
+    out: Path = args.out
+    io.write_json(out / "report.json", report.to_dict())
+    if report.legs:
+        plotting.save_figure(plotting.plot_mission_map(report), out / "map.png")
+        plotting.save_figure(plotting.plot_mission_timing(report), out / "timing.png")
+        plotting.save_figure(plotting.plot_mission_costs(report), out / "costs.png")
+    if args.json:
+        print(io.dumps(report.to_dict()))
+    else:
+        print(report.summary())
+        print(f"wrote {out}/report.json" + (", map.png, timing.png, costs.png" if report.legs else ""))
+    return 0
+
+
+def _typed_options(backend: str, kind: str, given: dict[str, str]) -> dict[str, object]:
+    """Command-line option strings converted and checked against the backend's options."""
+    from riimpii.options import resolve_options
+
+    solver = get_backend(backend, kind)
+    resolved = resolve_options(solver.Options, given, solver.name, from_strings=True)
+    return {name: getattr(resolved, name) for name in given}
 
 
 def _demo(args: argparse.Namespace) -> int:

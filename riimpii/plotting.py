@@ -19,6 +19,7 @@ from matplotlib.patches import Circle
 
 from riimpii.errors import DataError
 from riimpii.io import write_text
+from riimpii.mission_report import MissionReport
 from riimpii.models.land import LandMask
 from riimpii.problem import Problem
 from riimpii.result import Result
@@ -149,3 +150,79 @@ def _draw_route(ax: Axes, problem: RouteProblem, solution: Any, land: LandMask |
     ax.plot(*nodes[problem.end, :2], "*", color="#d22", markersize=13, zorder=5, label="end")
     ax.legend(loc="upper right", fontsize=8)
     ax.autoscale_view()
+
+
+def plot_mission_map(report: MissionReport) -> Figure:
+    """Fig. 7: the coast, the current before and after each update, obstacles, flown legs."""
+    from riimpii.mission_scenario import MissionScenario
+
+    scenario = MissionScenario.from_dict(report.scenario)
+    maps = scenario.currents
+    figure = Figure(figsize=(6.5 * len(maps), 6.4), layout="constrained")
+    axes = figure.subplots(1, len(maps), squeeze=False)[0]
+    xmin, ymin, xmax, ymax = scenario.window.bounds
+    gx, gy = np.meshgrid(np.linspace(xmin, xmax, 26), np.linspace(ymin, ymax, 26))
+    for ax, (start, field) in zip(axes, maps, strict=True):
+        draw_land(ax, scenario.land)
+        flow = field.velocity(np.stack([gx, gy], axis=-1), start)
+        ax.quiver(gx, gy, flow[..., 0], flow[..., 1], color="#3b6e9e", alpha=0.6, width=0.0022)
+        for time, style in ((0.0, "-"), (report.elapsed, "--")):
+            centres, radii = scenario.obstacles.centers_at(time), scenario.obstacles.radii_at(time)
+            for centre, radius in zip(centres, radii, strict=True):
+                ax.add_patch(Circle(centre[:2], radius, fill=style == "-", alpha=0.35, color="#b33",
+                                    linestyle=style))
+        points = scenario.waypoints
+        if len(scenario.tasks):
+            pairs = scenario.tasks[:, :2].astype(int)
+            ax.add_collection(LineCollection(points[pairs][:, :, :2], colors="#e08a1e", alpha=0.6,
+                                             linewidths=1.0, linestyles=":"))
+        ax.scatter(points[:, 0], points[:, 1], s=12, color="#333", zorder=3)
+        for i, leg in enumerate(report.legs):
+            samples = np.asarray(leg.samples)
+            ax.plot(samples[:, 0], samples[:, 1], color=f"C{i % 10}", linewidth=2.0, zorder=4)
+        ax.plot(*points[scenario.start, :2], "o", color="#2a2", markersize=9, zorder=5)
+        ax.plot(*points[scenario.end, :2], "*", color="#d22", markersize=13, zorder=5)
+        ax.set_title(f"current map from t = {start:.0f} s", fontsize=10)
+        ax.set_xlim(xmin, xmax)
+        ax.set_ylim(ymin, ymax)
+        ax.set_aspect("equal")
+        ax.set_xlabel("x east (m)")
+    axes[0].set_ylabel("y north (m)")
+    return figure
+
+
+def plot_mission_timing(report: MissionReport) -> Figure:
+    """Fig. 10: per leg, expected vs planned vs flown time, and the planners' compute time."""
+    figure = Figure(figsize=(9.0, 6.0), layout="constrained")
+    top, bottom = figure.subplots(2, 1, sharex=True)
+    index = np.arange(len(report.legs))
+    for offset, key, label in ((-0.27, "expected_time", "expected (TAMP)"),
+                               (0.0, "planned_time", "planned (OPP, sensed ocean)"),
+                               (0.27, "flown_time", "flown (true ocean)")):
+        top.bar(index + offset, [getattr(leg, key) for leg in report.legs], width=0.27, label=label)
+    top.set_ylabel("leg time (s)")
+    top.legend(fontsize=8)
+    top.set_title(f"elapsed {report.elapsed:.0f} s of {report.budget:.0f} s, "
+                  f"residual {report.residual:.0f} s", fontsize=10)
+    bottom.bar(index - 0.2, [leg.tamp_compute for leg in report.legs], width=0.4, label="TAMP")
+    bottom.bar(index + 0.2, [leg.opp_compute for leg in report.legs], width=0.4, label="OPP")
+    bottom.set_ylabel("compute (s)")
+    bottom.set_xticks(index, [f"{leg.start}→{leg.goal}" for leg in report.legs], rotation=60, fontsize=7)
+    bottom.legend(fontsize=8)
+    return figure
+
+
+def plot_mission_costs(report: MissionReport) -> Figure:
+    """Fig. 11: per leg, the Eq. 10 path cost and its weighted violation."""
+    figure = Figure(figsize=(9.0, 4.2), layout="constrained")
+    ax = figure.add_subplot()
+    index = np.arange(len(report.legs))
+    costs = np.array([leg.cost for leg in report.legs])
+    times = np.array([leg.flown_time for leg in report.legs])
+    ax.bar(index, times, label="travel time (s)")
+    ax.bar(index, costs - times, bottom=times, label="weighted violation (s)", color="#c33")
+    ax.set_ylabel("path cost C (s), Eq. 10")
+    ax.set_xticks(index, [f"{leg.start}→{leg.goal}" for leg in report.legs], rotation=60, fontsize=7)
+    ax.legend(fontsize=8)
+    ax.set_title(f"mission cost (Eq. 11) {report.cost:.4f}", fontsize=10)
+    return figure

@@ -1,0 +1,131 @@
+"""The closed-loop mission: invariants re-checked independently from the report."""
+
+from __future__ import annotations
+
+import itertools
+import json
+
+import numpy as np
+import pytest
+
+from riimpii.io import dumps
+from riimpii.mission import MissionSettings, expected_times, run_mission
+from riimpii.mission_report import MissionReport
+from riimpii.mission_scenario import MissionScenario, generate_mission_scenario
+from riimpii.models.currents import LinearCurrent
+from riimpii.trajectory import TrajectoryProblem
+
+FAST = MissionSettings(tamp="greedy", opp="straight", count_compute=False)
+
+
+def without_timings(report: MissionReport) -> dict:
+    """The report less what the wall clock measures (compute times and what uses them)."""
+    data = json.loads(dumps(report.to_dict()))
+    for key in ("compute_time", "cost"):
+        data.pop(key)
+    for leg in data["legs"]:
+        for key in ("tamp_compute", "opp_compute", "kept_up"):
+            leg.pop(key)
+    for plan in data["plans"]:
+        plan.pop("compute")
+    return data
+
+
+@pytest.fixture(scope="module")
+def scenario() -> MissionScenario:
+    return generate_mission_scenario(seed=3, n_waypoints=16, n_tasks=10)
+
+
+@pytest.fixture(scope="module")
+def report(scenario) -> MissionReport:
+    return run_mission(scenario, FAST, seed=5)
+
+
+def test_report_invariants_hold_on_independent_reevaluation(scenario, report):
+    assert report.status == "completed"
+    assert report.elapsed <= report.budget
+    legs = report.legs
+    # the legs join start to end and the route is elementary
+    assert legs[0].start == scenario.start and legs[-1].goal == scenario.end
+    assert all(a.goal == b.start for a, b in itertools.pairwise(legs))
+    assert len(set(report.route)) == len(report.route)
+    # the clock: each leg starts when the previous one ended
+    for a, b in itertools.pairwise(legs):
+        assert b.start_time == pytest.approx(a.start_time + a.wait + a.flown_time)
+    # prize = sum over flown task edges
+    tasks = {(min(int(i), int(j)), max(int(i), int(j))): w for i, j, w in scenario.tasks}
+    flown = {(min(leg.start, leg.goal), max(leg.start, leg.goal)) for leg in legs}
+    assert report.prize == pytest.approx(sum(w for edge, w in tasks.items() if edge in flown))
+    # every recorded sample in water, outside every obstacle's disc at its time
+    land, obstacles = scenario.land, scenario.obstacles
+    for leg in legs:
+        samples = np.asarray(leg.samples)
+        assert np.allclose(samples[0, :3], scenario.waypoints[leg.start])
+        assert np.allclose(samples[-1, :3], scenario.waypoints[leg.goal])
+        assert samples[-1, 3] - samples[0, 3] == pytest.approx(leg.flown_time)
+        if leg.violations["collision"] == 0:
+            assert np.all(land.signed_distance(samples[:, :2]) >= 0)
+            assert np.all(obstacles.clearance(samples[:, :3], samples[:, 3]) >= 0)
+
+
+def test_flown_times_are_the_evaluator_in_the_true_ocean(scenario, report):
+    leg = report.legs[1]
+    start, goal = scenario.waypoints[leg.start], scenario.waypoints[leg.goal]
+    problem = TrajectoryProblem(start=start, goal=goal, current=scenario.true_current, land=scenario.land,
+                                obstacles=scenario.obstacles, start_time=leg.start_time)
+    waypoints = np.asarray(leg.samples)[1:-1, :3]
+    assert problem.evaluate({"waypoints": waypoints.tolist()})["time"] == pytest.approx(leg.flown_time,
+                                                                                       rel=1e-9)
+
+
+def test_same_seed_same_mission(scenario, report):
+    again = run_mission(scenario, FAST, seed=5)
+    assert without_timings(again) == without_timings(report)
+
+
+def test_report_round_trips_and_replays_from_its_scenario(report):
+    data = json.loads(dumps(report.to_dict()))
+    assert MissionReport.from_dict(data).to_dict() == data
+    for key in ("seed", "tamp", "opp", "budget", "elapsed", "residual", "prize", "tasks_completed",
+                "replans", "route", "legs", "scenario"):
+        assert key in data
+    leg = data["legs"][0]
+    for key in ("from", "to", "start_time", "expected_time", "flown_time", "tamp_compute", "opp_compute",
+                "feasible", "violations", "samples"):
+        assert key in leg
+    rebuilt = MissionScenario.from_dict(data["scenario"])
+    assert without_timings(run_mission(rebuilt, FAST, seed=5)) == without_timings(report)
+
+
+def test_budget_too_small_is_infeasible_without_flight(scenario):
+    import dataclasses
+
+    tiny = dataclasses.replace(scenario, budget=10.0)
+    report = run_mission(tiny, FAST, seed=1)
+    assert report.status == "infeasible" and report.legs == () and report.elapsed == 0
+
+
+def test_expected_times_follow_the_ground_speed_rule(scenario):
+    import dataclasses
+
+    uniform = dataclasses.replace(scenario, currents=((0.0, LinearCurrent(offset=(0.5, 0.0))),))
+    times = expected_times(uniform, uniform.currents[0][1], 0.0)
+    a, b = uniform.waypoints[0], uniform.waypoints[1]
+    tangent = (b - a) / np.linalg.norm(b - a)
+    along = 0.5 * tangent[0]
+    s = along + np.sqrt(4.0 - 0.25 + along**2)
+    assert times[0, 1] == pytest.approx(np.linalg.norm(b - a) / s)
+    assert times[0, 0] == 0
+
+
+def test_waypoint_on_land_is_refused(scenario):
+    import dataclasses
+
+    from riimpii import ProblemError
+
+    land_cell = np.argwhere(scenario.land.land)[len(np.argwhere(scenario.land.land)) // 2]
+    point = [(land_cell[1] + 0.5) * 10.0, (land_cell[0] + 0.5) * 10.0, 10.0]
+    waypoints = scenario.waypoints.copy()
+    waypoints[3] = point
+    with pytest.raises(ProblemError, match=r"^waypoints\[3\]: .* is on land"):
+        dataclasses.replace(scenario, waypoints=waypoints)
