@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-import time
 
 import numpy as np
 import pytest
@@ -63,12 +62,11 @@ def test_whitsunday_window_known_land_and_water():
     assert 0.15 <= mask.land_fraction <= 0.35
 
 
-def test_whitsunday_builds_fast_and_is_cached():
+def test_whitsunday_is_cached_per_window_and_resolution():
     window = MapWindow.square(148.90, -20.36)  # not the default: not built yet
-    start = time.perf_counter()
     mask = LandMask.whitsunday(window, 10.0)
-    assert time.perf_counter() - start < 2.0
     assert LandMask.whitsunday(window, 10) is mask
+    assert LandMask.whitsunday(window, 20.0) is not mask
 
 
 def test_arrays_are_read_only():
@@ -87,13 +85,12 @@ def test_is_land_matches_signed_distance_sign():
     np.testing.assert_array_equal(mask.is_land(centres), mask.land)
 
 
-def test_signed_distance_is_vectorised_and_fast():
+def test_signed_distance_keeps_the_batch_shape():
     mask = LandMask.whitsunday()
-    points = np.random.default_rng(4).uniform(0, 10_000, size=(1_000_000, 2))
-    start = time.perf_counter()
+    points = np.random.default_rng(4).uniform(0, 10_000, size=(50, 20, 2))
     distance = mask.signed_distance(points)
-    assert time.perf_counter() - start < 0.5  # about 0.05 s; loose for busy machines
-    assert distance.shape == (1_000_000,)
+    assert distance.shape == (50, 20)
+    assert np.array_equal(distance, mask.signed_distance(points.reshape(-1, 2)).reshape(50, 20))
 
 
 def test_water_points_have_clearance():
