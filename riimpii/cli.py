@@ -108,6 +108,25 @@ def build_parser() -> argparse.ArgumentParser:
     mission.add_argument("--quiet", action="store_true", help="no progress lines")
     mission.set_defaults(run=_mission)
 
+    sweep = commands.add_parser("montecarlo", help="Monte Carlo sweep of missions over TAMP x OPP pairings")
+    sweep.add_argument("--runs", type=_count(1), default=150, help="worlds per pairing (default 150)")
+    sweep.add_argument("--tamp", default="ga,pso,aco,bbo", help="comma-separated route backends")
+    sweep.add_argument("--opp", default="pso,bbo,de,fa", help="comma-separated trajectory backends")
+    sweep.add_argument("--seed", type=int, default=0, help="root seed of the sweep (default 0)")
+    sweep.add_argument("--waypoints", type=_count(2), default=40)
+    sweep.add_argument("--tasks", type=_count(0), default=30)
+    sweep.add_argument("--budget", type=float, default=10_800.0)
+    sweep.add_argument("--no-compute-time", action="store_true",
+                       help="do not add planning time to the mission clock (reproducible rows)")
+    where = sweep.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=_count(1), default=None, help="local worker processes")
+    where.add_argument("--scheduler", default=None, help="address of a Dask distributed scheduler")
+    where.add_argument("--dask", type=_count(1), default=None, metavar="N",
+                       help="start a local Dask cluster of N worker processes")
+    sweep.add_argument("--out", type=Path, required=True, help="folder of the store (resumable)")
+    sweep.add_argument("--quiet", action="store_true", help="no progress bar")
+    sweep.set_defaults(run=_montecarlo)
+
     demo = commands.add_parser("demo", help="solve the embedded default scenario and draw it")
     demo.add_argument("--out", type=Path, default=Path("riimpii-demo"), help="output folder")
     demo.add_argument("--seed", type=int, default=1)
@@ -278,6 +297,90 @@ def _mission(args: argparse.Namespace) -> int:
         print(report.summary())
         print(f"wrote {out}/report.json" + (", map.png, timing.png, costs.png" if report.legs else ""))
     return 0
+
+
+def _montecarlo(args: argparse.Namespace) -> int:
+    import contextlib
+
+    from riimpii import montecarlo, plotting
+
+    spec = montecarlo.SweepSpec(
+        runs=args.runs, tamp=tuple(_names(args.tamp, "--tamp")), opp=tuple(_names(args.opp, "--opp")),
+        seed=args.seed, n_waypoints=args.waypoints, n_tasks=args.tasks, budget=args.budget,
+        count_compute=not args.no_compute_time)
+    with contextlib.ExitStack() as stack:
+        executor = None
+        if args.scheduler is not None or args.dask is not None:
+            executor = stack.enter_context(_dask_executor(args.scheduler, args.dask))
+        bar = None if args.quiet else stack.enter_context(_progress_bar())
+        rows = montecarlo.run_sweep(spec, args.out, workers=args.workers or 1, executor=executor,
+                                    progress=bar)
+    table = montecarlo.summarise(rows, spec.pairings)
+    text = montecarlo.summary_text(table)
+    io.write_text(args.out / "summary.txt", text + "\n")
+    io.write_json(args.out / "summary.json", table)
+    plotting.save_figure(plotting.plot_sweep(rows, spec.pairings), args.out / "boxplots.png")
+    print(text)
+    print(f"wrote {args.out}/runs.jsonl, summary.txt, summary.json, boxplots.png")
+    return 0
+
+
+def _names(text: str, flag: str) -> list[str]:
+    names = [name.strip() for name in text.split(",") if name.strip()]
+    if not names:
+        raise DataError(f"{flag}: give at least one backend name")
+    return names
+
+
+def _dask_executor(address: str | None, workers: int | None):
+    """A context manager giving a Dask executor: a scheduler's, or a local cluster's."""
+    import contextlib
+
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise DataError("--scheduler/--dask: needs dask distributed; pip install 'riimpii[dask]'") from None
+
+    @contextlib.contextmanager
+    def executor():
+        with contextlib.ExitStack() as stack:
+            if address is not None:
+                try:
+                    client = stack.enter_context(Client(address, timeout="5s"))
+                except OSError as error:
+                    raise DataError(f"--scheduler: cannot reach {address}: {error}") from None
+            else:
+                cluster = stack.enter_context(LocalCluster(n_workers=workers, threads_per_worker=1,
+                                                           processes=True, dashboard_address=None))
+                client = stack.enter_context(Client(cluster))
+            yield client.get_executor()
+
+    return executor()
+
+
+def _progress_bar():
+    """A context manager giving a ``progress(done, total)`` callable drawing a tqdm bar."""
+    import contextlib
+
+    from tqdm import tqdm
+
+    @contextlib.contextmanager
+    def bar():
+        state: dict[str, Any] = {}
+
+        def update(done: int, total: int) -> None:
+            if "bar" not in state:
+                state["bar"] = tqdm(total=total, initial=done, unit="mission", file=sys.stderr)
+            else:
+                state["bar"].update(done - state["bar"].n)
+
+        try:
+            yield update
+        finally:
+            if "bar" in state:
+                state["bar"].close()
+
+    return bar()
 
 
 def _typed_options(backend: str, kind: str, given: dict[str, str]) -> dict[str, object]:

@@ -226,3 +226,19 @@ def plot_mission_costs(report: MissionReport) -> Figure:
     ax.legend(fontsize=8)
     ax.set_title(f"mission cost (Eq. 11) {report.cost:.4f}", fontsize=10)
     return figure
+
+
+def plot_sweep(rows: Sequence[Mapping[str, Any]], pairings: Sequence[tuple[str, str]]) -> Figure:
+    """Fig. 12–15: per TAMP–OPP pairing, box plots of compute time, prize, tasks, cost, residual."""
+    panels = (("compute_time", "compute time (s)"), ("prize", "prize"),
+              ("tasks_completed", "tasks completed"), ("cost", "mission cost (Eq. 11)"),
+              ("residual", "residual time (s)"))
+    figure = Figure(figsize=(max(8.0, 0.9 * len(pairings) + 3), 3.0 * len(panels)), layout="constrained")
+    labels = [f"{t}-{o}" for t, o in pairings]
+    for ax, (key, title) in zip(figure.subplots(len(panels), 1, sharex=True), panels, strict=True):
+        data = [[r[key] for r in rows if (r["tamp"], r["opp"]) == pairing and r.get("error") is None]
+                for pairing in pairings]
+        ax.boxplot([d if d else [np.nan] for d in data], tick_labels=labels)
+        ax.set_ylabel(title, fontsize=9)
+    ax.tick_params(axis="x", rotation=60, labelsize=8)
+    return figure
