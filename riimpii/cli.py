@@ -93,9 +93,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     mission = commands.add_parser(
         "mission", help="fly the closed-loop R^II MP^II mission (default: the embedded scenario)")
-    mission.add_argument("--scenario", type=Path, default=None,
-                         help="scenario file ('riimpii generate mission'); default: drawn from --seed")
-    mission.add_argument("--seed", type=int, default=1, help="scenario and planner seed (default 1)")
+    world = mission.add_mutually_exclusive_group()
+    world.add_argument("--scenario", type=Path, default=None,
+                       help="scenario file ('riimpii generate mission'); default: the embedded one")
+    world.add_argument("--world", type=int, default=None, metavar="SEED",
+                       help="draw a fresh paper-style world from this seed instead")
+    mission.add_argument("--seed", type=int, default=1, help="planners' seed (default 1)")
     mission.add_argument("--tamp", default=None, help="route backend (default: ga, else greedy)")
     mission.add_argument("--opp", default=None, help="trajectory backend (default: de, else straight)")
     mission.add_argument("--tamp-option", action="append", default=[], metavar="KEY=VALUE")
@@ -266,12 +269,18 @@ def _mission(args: argparse.Namespace) -> int:
 
     from riimpii import plotting
     from riimpii.mission import MissionSettings, run_mission
-    from riimpii.mission_scenario import MissionScenario, generate_mission_scenario
+    from riimpii.mission_scenario import (
+        MissionScenario,
+        default_mission_scenario,
+        generate_mission_scenario,
+    )
 
     if args.scenario is not None:
         scenario = MissionScenario.from_dict(io.read_json(args.scenario), base_dir=args.scenario.parent)
+    elif args.world is not None:
+        scenario = generate_mission_scenario(seed=args.world)
     else:
-        scenario = generate_mission_scenario(seed=args.seed)
+        scenario = default_mission_scenario()
     if args.budget is not None:
         scenario = dataclasses.replace(scenario, budget=args.budget)
     settings = MissionSettings(tamp=args.tamp, opp=args.opp,

@@ -175,6 +175,16 @@ class MissionScenario:
         )
 
 
+def default_mission_scenario() -> MissionScenario:
+    """The embedded default mission world (``generate_mission_scenario(seed=1)`` as shipped)."""
+    from importlib.resources import files
+
+    from riimpii.io import loads
+
+    text = (files("riimpii") / "data" / "default_mission.json").read_text(encoding="utf-8")
+    return MissionScenario.from_dict(loads(text, "default_mission.json"))
+
+
 def generate_mission_scenario(
     seed: int = 1,
     n_waypoints: int = 40,

@@ -129,3 +129,9 @@ def test_waypoint_on_land_is_refused(scenario):
     waypoints[3] = point
     with pytest.raises(ProblemError, match=r"^waypoints\[3\]: .* is on land"):
         dataclasses.replace(scenario, waypoints=waypoints)
+
+
+def test_embedded_default_is_the_seed_1_world():
+    from riimpii.mission_scenario import default_mission_scenario
+
+    assert default_mission_scenario().to_dict() == generate_mission_scenario(seed=1).to_dict()
