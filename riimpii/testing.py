@@ -233,6 +233,48 @@ def check_unknown_option_is_rejected(backend: Backend) -> None:
         raise AssertionError("an unknown option was accepted")
 
 
+def warm_start_problems(backend: Backend) -> list[Problem]:
+    """Instances where a random first population is unlikely to match a good solution."""
+    kinds = backend.capabilities.problem_kinds
+    found: list[Problem] = []
+    if "route" in kinds:
+        rng = np.random.default_rng(7)
+        k = 25
+        nodes = rng.uniform(0, 100, size=(k, 2))
+        pairs = [(i, j) for i in range(k) for j in range(i + 1, k)]
+        chosen = rng.choice(len(pairs), size=12, replace=False)
+        found.append(RouteProblem(
+            nodes=nodes, start=0, end=1, budget=300.0, node_prize=rng.integers(0, 5, size=k).astype(float),
+            edge_prize=[[*pairs[c], float(rng.uniform(1, 10))] for c in chosen], name="warm-route",
+        ))
+    if "trajectory" in kinds:
+        found.append(tiny_trajectory_problems()[2])
+    return found
+
+
+def check_warm_start_is_used(backend: Backend) -> None:
+    """A warm start seeds the search: the first snapshot is already at least as good.
+
+    The warm start is the backend's own solution (seed 0); a second solve from it
+    (seed 1), stopped by the callback at its first report, must return a solution
+    no worse than it (feasibility first, then cost).
+    """
+    def stop(snapshot: Any) -> None:
+        raise StopIteration
+
+    for problem in warm_start_problems(backend):
+        warm = solve(problem, backend, seed=0)
+        if warm.solution is None:
+            continue
+        seeded = solve(problem, backend, seed=1, warm_start=warm.solution, callback=stop)
+        assert seeded.solution is not None, f"{problem.name}: no solution from the warm start"
+        before, after = warm.evaluation, seeded.evaluation
+        allowed = (before["violation"], before["cost"] + OBJECTIVE_TOLERANCE)
+        assert (after["violation"], after["cost"]) <= allowed, (
+            f"{problem.name}: first report {after['cost']:g} is worse than the warm start {before['cost']:g}"
+        )
+
+
 CHECKS: dict[str, tuple[Callable[[Backend], None], Callable[[Backend], bool]]] = {
     "check_result_is_feasible_or_flagged": (check_result_is_feasible_or_flagged, lambda b: True),
     "check_route_optimum": (check_route_optimum,
@@ -245,6 +287,7 @@ CHECKS: dict[str, tuple[Callable[[Backend], None], Callable[[Backend], bool]]] =
     "check_time_limit_is_honoured": (check_time_limit_is_honoured,
                                      lambda b: b.capabilities.supports_time_limit),
     "check_unknown_option_is_rejected": (check_unknown_option_is_rejected, lambda b: True),
+    "check_warm_start_is_used": (check_warm_start_is_used, lambda b: b.capabilities.supports_warm_start),
 }
 
 

@@ -1,0 +1,252 @@
+"""Benchmark of the metaheuristic backends: the figures of issue 3's "Done when", in one run.
+
+Usage::
+
+    python benchmarks/metaheuristics.py --out metaheuristics.md [--routes 20] [--paths 20]
+
+Sections (each a markdown table in ``--out``, also printed):
+
+1. Route: ``--routes`` paper scenarios (40–50 nodes, 30 tasks, 2 m/s, T_τ = 34,200 s);
+   the proven optimum from the ``cpsat`` backend when registered, else from a CP-SAT
+   model written here; every route backend at its defaults and with
+   ``local_search=True``: median prize gap to the optimum and median wall time per solve
+   (the numba compile time is measured apart, on a first call in a fresh cache).
+2. Trajectory: ``--paths`` OPP scenarios (5–10 vortices, 5–10 obstacles, the
+   Whitsunday coast); every path backend at population 50 × 100 iterations: the share
+   of violation-free paths, the median travel-time gap to the best reference (the
+   ``lattice`` backend when registered, else the best path any backend found) and the
+   median wall time.
+3. Cost kernel: the full OPP cost per individual in batches of 50 (10 vortices,
+   10 obstacles, coast), median of repeats.
+4. Engine: the time per generation outside the cost function, riimpii's DE through
+   :func:`riimpii.solvers.metaheuristics.engine.run` against a plain vectorised numpy
+   DE loop, on the same cheap cost, as a ratio measured in this run.
+
+CP-SAT optima are cached in ``--cache`` (JSON by scenario seed) so a rerun skips them.
+TODO (later step): mealpy / pymoo / pygmo rows of section 4, each in its own venv.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+
+import riimpii
+from riimpii.backend import SolveContext
+from riimpii.registry import backends
+from riimpii.scenarios import paper_route_problem, paper_trajectory_problem
+from riimpii.solvers.metaheuristics.de import DEOptions, DifferentialEvolution
+from riimpii.solvers.metaheuristics.encodings import Evaluated
+from riimpii.solvers.metaheuristics.engine import run
+
+ROUTE_BACKENDS = ("ga", "pso", "aco", "bbo", "de", "fa")
+PATH_BACKENDS = ("pso", "bbo", "de", "fa")
+
+
+def table(header: list[str], rows: list[list[object]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(f"{v:.4g}" if isinstance(v, float) else str(v) for v in row) + " |"
+              for row in rows]
+    return "\n".join(lines)
+
+
+def cpsat_optimum(problem: riimpii.RouteProblem, time_limit: float) -> float:
+    """The proven prize optimum (the registered backend, else a circuit model here)."""
+    if "cpsat" in backends():
+        result = riimpii.solve(problem, "cpsat", seed=0, time_limit=time_limit)
+        if result.status != "optimal":
+            raise RuntimeError(f"{problem.name}: cpsat ended {result.status}")
+        return float(result.objective)
+    from ortools.sat.python import cp_model
+
+    k, s, e, scale = problem.n_nodes, problem.start, problem.end, 1000.0
+    ticks = np.ceil(problem.time_matrix * scale).astype(int)  # conservative: the route fits
+    model = cp_model.CpModel()
+    visit = [model.NewBoolVar(f"v{i}") for i in range(k)]
+    arcs = [(i, i, visit[i].Not()) for i in range(k) if i not in (s, e)]
+    model.Add(visit[s] == 1)
+    model.Add(visit[e] == 1)
+    x = {(i, j): model.NewBoolVar(f"x{i}_{j}") for i in range(k) for j in range(k)
+         if i != j and problem.adjacency[i, j] and j != s and i != e}
+    arcs += [(i, j, v) for (i, j), v in x.items()] + [(e, s, model.NewConstant(1))]
+    model.AddCircuit(arcs)
+    model.Add(sum(int(ticks[i, j]) * v for (i, j), v in x.items()) <= int(problem.budget * scale))
+    prize = np.round(problem.edge_prize_matrix * scale).astype(int)
+    model.Maximize(sum(int(prize[i, j]) * v for (i, j), v in x.items())
+                   + sum(round(problem.node_prizes[i] * scale) * visit[i] for i in range(k)))
+    solver = cp_model.CpSolver()
+    solver.parameters.max_time_in_seconds = time_limit
+    if solver.Solve(model) != cp_model.OPTIMAL:
+        raise RuntimeError(f"{problem.name}: CP-SAT did not prove optimality in {time_limit} s")
+    route = [s]
+    while route[-1] != e:
+        route.append(next(j for (i, j), v in x.items() if i == route[-1] and solver.Value(v)))
+    return float(problem.evaluate(route)["objective"])
+
+
+def route_section(n: int, cache_path: Path, time_limit: float) -> str:
+    cache = json.loads(cache_path.read_text()) if cache_path.exists() else {}
+    problems = [paper_route_problem(seed, n_nodes=40 + seed % 11, n_tasks=30) for seed in range(n)]
+    started = time.perf_counter()
+    riimpii.solve(problems[0], "ga", seed=0, max_iter=1)  # compiles (or loads) the numba kernels
+    compile_time = time.perf_counter() - started
+    optima = []
+    for seed, problem in enumerate(problems):
+        key = f"{seed}:{problem.n_nodes}"
+        if key not in cache:
+            cache[key] = cpsat_optimum(problem, time_limit)
+            cache_path.write_text(json.dumps(cache, indent=1))
+        optima.append(cache[key])
+    rows = []
+    for name in ROUTE_BACKENDS:
+        for memetic in (False, True):
+            gaps, walls, cpus = [], [], []
+            for seed, (problem, optimum) in enumerate(zip(problems, optima, strict=True)):
+                cpu = time.process_time()
+                result = riimpii.solve(problem, name, seed=seed, local_search=memetic)
+                cpus.append(time.process_time() - cpu)
+                gaps.append((optimum - result.objective) / optimum)
+                walls.append(result.wall_time)
+            rows.append([name, "yes" if memetic else "no", 100 * statistics.median(gaps),
+                         100 * max(gaps), statistics.median(walls), statistics.median(cpus)])
+            print(rows[-1], flush=True)
+    return (f"## Route: {n} paper scenarios, gap to the CP-SAT optimum\n\n"
+            f"numba first call (compile or cache load): {compile_time:.2f} s\n\n"
+            + table(["backend", "local_search", "median gap %", "max gap %", "median wall s",
+                     "median CPU s"], rows))
+
+
+def path_section(n: int) -> str:
+    problems = [paper_trajectory_problem(seed, n_obstacles=5 + seed % 6) for seed in range(n)]
+    results = {name: [riimpii.solve(p, name, seed=seed) for seed, p in enumerate(problems)]
+               for name in PATH_BACKENDS}
+    reference_name = "lattice" if "lattice" in backends() else None
+    references = []
+    for index, problem in enumerate(problems):
+        found = [r[index].objective for r in results.values() if r[index].evaluation["feasible"]]
+        if reference_name is not None:
+            lattice = riimpii.solve(problem, reference_name)
+            if lattice.evaluation["feasible"]:
+                found.append(lattice.objective)
+        references.append(min(found) if found else None)
+    rows = []
+    for name, runs in results.items():
+        feasible = [r.evaluation["feasible"] for r in runs]
+        gaps = [(r.objective - ref) / ref for r, ref in zip(runs, references, strict=True)
+                if ref is not None and r.evaluation["feasible"]]
+        rows.append([name, f"{sum(feasible)}/{n}", 100 * statistics.median(gaps) if gaps else "-",
+                     statistics.median(r.wall_time for r in runs)])
+        print(rows[-1], flush=True)
+    return (f"## Trajectory: {n} OPP scenarios, population 50 × 100 iterations\n\n"
+            f"reference: best of {reference_name or 'no reference backend'} and every backend\n\n"
+            + table(["backend", "violation-free", "median time gap %", "median wall s"], rows))
+
+
+def kernel_section(repeats: int = 20) -> str:
+    problem = paper_trajectory_problem(1, n_vortices=10, n_obstacles=10)
+    rng = np.random.default_rng(0)
+    spread = 0.1 * np.linalg.norm(problem.goal - problem.start)
+    noise = rng.normal(0, spread, (50, problem.n_control, 3))
+    points = np.clip(problem.straight_control_points()[None] + noise, problem.bounds_low, problem.bounds_high)
+    problem.evaluate_batch(points)
+    times = []
+    for _ in range(repeats):
+        started = time.perf_counter()
+        problem.evaluate_batch(points)
+        times.append(time.perf_counter() - started)
+    per = statistics.median(times) / 50
+    return ("## Cost kernel: full OPP cost, batches of 50 (10 vortices, 10 obstacles, coast)\n\n"
+            + table(["µs per individual", "5,050 evaluations, ms"], [[1e6 * per, 1e3 * 5050 * per]]))
+
+
+class _Sphere:
+    """A cheap vectorised cost on a box, so that loop overhead dominates."""
+
+    kind = "sphere"
+
+    def __init__(self, dimension: int) -> None:
+        self.dimension, self.low, self.high = dimension, -np.ones(dimension), np.ones(dimension)
+
+    def random(self, rng, n):
+        return rng.uniform(self.low, self.high, size=(n, self.dimension))
+
+    def evaluate(self, points):
+        cost = np.einsum("nd,nd->n", points, points)
+        return Evaluated(cost, np.zeros(len(points)))
+
+    def solution(self, population, evaluated, index):
+        return {"x": population[index].tolist()}
+
+
+def plain_de(rng, n, d, generations, scale=0.5, rate=0.9):
+    """The reference: a textbook vectorised numpy DE/rand/1/bin loop on the same cost."""
+    x = rng.uniform(-1, 1, size=(n, d))
+    f = np.einsum("nd,nd->n", x, x)
+    for _ in range(generations):
+        r = np.argsort(rng.random((n, n)), axis=1)[:, :3]
+        mutant = np.clip(x[r[:, 0]] + scale * (x[r[:, 1]] - x[r[:, 2]]), -1, 1)
+        take = rng.random((n, d)) <= rate
+        take[np.arange(n), rng.integers(d, size=n)] = True
+        trial = np.where(take, mutant, x)
+        g = np.einsum("nd,nd->n", trial, trial)
+        better = g <= f
+        x[better], f[better] = trial[better], g[better]
+    return f.min()
+
+
+def engine_section(n: int = 50, d: int = 24, generations: int = 100, repeats: int = 15) -> str:
+    search = _Sphere(d)
+    options = DEOptions(population=n, max_iter=generations)
+    ours, plain, cost_only = [], [], []
+    for seed in range(repeats):
+        context = SolveContext(rng=np.random.default_rng(seed))
+        started = time.perf_counter()
+        run(search, DifferentialEvolution(options, search, context.rng), options, context)
+        ours.append((time.perf_counter() - started) / generations)
+        started = time.perf_counter()
+        plain_de(np.random.default_rng(seed), n, d, generations)
+        plain.append((time.perf_counter() - started) / generations)
+        points = search.random(np.random.default_rng(seed), n)
+        started = time.perf_counter()
+        for _ in range(generations):
+            search.evaluate(points)
+        cost_only.append((time.perf_counter() - started) / generations)
+    cost = statistics.median(cost_only)
+    ours_overhead = statistics.median(ours) - cost
+    plain_overhead = statistics.median(plain) - cost
+    return ("## Engine: time per generation outside the cost (DE, 50 × 24, sphere cost)\n\n"
+            + table(["loop", "ms per generation", "ratio to plain numpy"],
+                    [["riimpii engine + DE", 1e3 * ours_overhead, ours_overhead / plain_overhead],
+                     ["plain numpy DE", 1e3 * plain_overhead, 1.0]]))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=Path("metaheuristics.md"))
+    parser.add_argument("--routes", type=int, default=20)
+    parser.add_argument("--paths", type=int, default=20)
+    parser.add_argument("--cache", type=Path, default=Path("metaheuristics-optima.json"))
+    parser.add_argument("--cpsat-time-limit", type=float, default=300.0)
+    parser.add_argument("--skip", nargs="*", default=[], choices=["route", "path", "kernel", "engine"])
+    args = parser.parse_args()
+    sections = []
+    if "engine" not in args.skip:
+        sections.append(engine_section())
+    if "kernel" not in args.skip:
+        sections.append(kernel_section())
+    if "route" not in args.skip and args.routes:
+        sections.append(route_section(args.routes, args.cache, args.cpsat_time_limit))
+    if "path" not in args.skip and args.paths:
+        sections.append(path_section(args.paths))
+    text = "# Metaheuristic backends benchmark\n\n" + "\n\n".join(sections) + "\n"
+    args.out.write_text(text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()

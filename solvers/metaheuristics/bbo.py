@@ -1,0 +1,112 @@
+"""Biogeography-based optimisation (paper §3.1.1 Eq. 14–16, Fig. 3 and Fig. 5).
+
+Habitats are ranked by suitability (HSI: feasibility first, then cost); the habitat
+of rank r (0 the best) holds S = n − 1 − r species of S_max = n − 1, so
+
+    λ_S = I (1 − S / S_max),   μ_S = E S / S_max                       (Eq. 14)
+
+and the best habitat emigrates most and never immigrates. Migration follows the
+pseudo-code of Fig. 3/5: a habitat h_i immigrates with probability λ_i; it then makes
+n draws of an emigrating habitat h_j with probability ∝ μ_j, and each draw, accepted
+with probability μ_j, copies one random SIV (coordinate) of h_j into h_i (values are
+read from the generation's start). The species-count probabilities P_S are the steady
+state of Eq. 14 (detailed balance, P_S ∝ Π_{s<S} λ_s / μ_{s+1}; binomial when I = E),
+and a habitat's SIVs are each replaced by a uniform value with the probability
+
+    m(S) = m_max (1 − P_S / P_max)                                      (Eq. 16)
+
+— Simon's (2008) definition; the paper's typeset [(1 − P_S)/P_max] exceeds m_max for
+every S when P_max < ½ and cannot be a probability. The ``elites`` best habitats of
+each generation replace the worst of the next (elitism, Fig. 3).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from riimpii.options import option
+from riimpii.registry import register_backend
+from riimpii.solvers.metaheuristics.encodings import Evaluated
+from riimpii.solvers.metaheuristics.engine import Algorithm, EngineOptions, MetaheuristicBackend
+
+
+@dataclasses.dataclass(frozen=True)
+class BBOOptions(EngineOptions):
+    immigration: float = option(1.0, "I of Eq. 14, the largest immigration rate", low=0.0, high=1.0)
+    emigration: float = option(1.0, "E of Eq. 14, the largest emigration rate", low=0.0, high=1.0)
+    mutation_max: float = option(0.05, "m_max of Eq. 16, the largest per-SIV mutation chance",
+                                 low=0.0, high=1.0)
+    elites: int = option(2, "best habitats kept from one generation to the next", low=0)
+
+
+def migration_rates(n: int, immigration: float, emigration: float) -> tuple[np.ndarray, np.ndarray]:
+    """(λ, μ) by rank, best first (Eq. 14 with S = n − 1 − rank, S_max = n − 1)."""
+    species = np.arange(n - 1, -1, -1, dtype=float)
+    s_max = max(n - 1, 1)
+    return immigration * (1 - species / s_max), emigration * species / s_max
+
+
+def species_probabilities(immigration_rates: np.ndarray, emigration_rates: np.ndarray) -> np.ndarray:
+    """Steady state P_S of Eq. 14 for S = 0 … S_max (rates indexed by S, ascending)."""
+    ratios = immigration_rates[:-1] / np.maximum(emigration_rates[1:], 1e-300)
+    log_p = np.concatenate([[0.0], np.cumsum(np.log(np.maximum(ratios, 1e-300)))])
+    p = np.exp(log_p - log_p.max())
+    return p / p.sum()
+
+
+def mutation_rates(probabilities: np.ndarray, mutation_max: float) -> np.ndarray:
+    """Eq. 16, m(S) = m_max (1 − P_S / P_max)."""
+    return mutation_max * (1 - probabilities / probabilities.max())
+
+
+class Biogeography(Algorithm):
+    """Eq. 14–16 with elitism over a box."""
+
+    def start(self, population: np.ndarray, evaluated: Evaluated) -> None:
+        n = len(population)
+        o = self.options
+        self.immigration, self.emigration = migration_rates(n, o.immigration, o.emigration)
+        by_species = species_probabilities(self.immigration[::-1], self.emigration[::-1])
+        self.mutation = mutation_rates(by_species, o.mutation_max)[::-1]  # by rank, best first
+        self._sort(population, evaluated.cost, evaluated.violation)
+
+    def _sort(self, population: np.ndarray, cost: np.ndarray, violation: np.ndarray) -> None:
+        order = np.lexsort((cost, violation))
+        self.population, self.cost, self.violation = population[order], cost[order], violation[order]
+
+    def propose(self) -> np.ndarray:
+        rng = self.rng
+        old = self.population
+        n, d = old.shape
+        new = old.copy()
+        immigrates = rng.random(n) < self.immigration
+        rows = np.flatnonzero(immigrates)
+        if len(rows) and self.emigration.sum() > 0:
+            source = rng.choice(n, size=(len(rows), n), p=self.emigration / self.emigration.sum())
+            accepted = rng.random(source.shape) < self.emigration[source]
+            siv = rng.integers(d, size=source.shape)
+            target = np.broadcast_to(rows[:, None], source.shape)
+            new[target[accepted], siv[accepted]] = old[source[accepted], siv[accepted]]
+        mutate = rng.random((n, d)) < self.mutation[:, None]  # Eq. 16
+        uniform = rng.uniform(self.search.low, self.search.high, size=(n, d))
+        return np.where(mutate, uniform, new)
+
+    def accept(self, candidates: np.ndarray, evaluated: Evaluated) -> None:
+        elites = min(self.options.elites, len(candidates) - 1)
+        population = np.concatenate([self.population[:elites], candidates])
+        cost = np.concatenate([self.cost[:elites], evaluated.cost])
+        violation = np.concatenate([self.violation[:elites], evaluated.violation])
+        order = np.lexsort((cost, violation))[: len(candidates)]
+        self.population, self.cost, self.violation = population[order], cost[order], violation[order]
+
+
+@register_backend
+class BBOBackend(MetaheuristicBackend):
+    """Biogeography-based optimisation (Eq. 14–16) with elitism."""
+
+    name = "bbo"
+    summary = "biogeography-based optimisation, Eq. 14–16 with elitism (routes and paths)"
+    Options = BBOOptions
+    algorithm = Biogeography

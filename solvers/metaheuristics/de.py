@@ -1,0 +1,96 @@
+"""Differential evolution with the random convex donor (paper §3.1.2, Eq. 19–22, Fig. 5).
+
+For each individual χ_i three others r1 ≠ r2 ≠ r3 ≠ i are drawn; the donor is their
+random convex combination (Eq. 20, λ_j uniform in [0, 1]) and the mutant adds the
+scaled difference of the first two (Eq. 19 with the donor in place of χ_r3, as the
+text says "one of this triplet is randomly selected as the donor"):
+
+    donor  = Σ_j (λ_j / Σ λ) χ_rj                      (Eq. 20)
+    mutant = donor + F (χ_r1 − χ_r2)                   (Eq. 19)
+
+Binomial crossover takes each coordinate from the mutant with probability r_C, and the
+coordinate k from the mutant always (Eq. 21; k is drawn once per generation for the
+whole population, as the paper writes). Selection keeps the trial when it is no worse
+than the parent (Eq. 22). With ``evaluate_mutant`` the mutant itself also competes,
+as in the two-candidate selection of Eq. 22 and Fig. 5 — at two evaluations per
+individual per generation instead of one.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from riimpii.options import option
+from riimpii.registry import register_backend
+from riimpii.solvers.metaheuristics.encodings import Evaluated
+from riimpii.solvers.metaheuristics.engine import Algorithm, EngineOptions, MetaheuristicBackend, no_worse
+
+
+@dataclasses.dataclass(frozen=True)
+class DEOptions(EngineOptions):
+    scale: float = option(0.5, "F of Eq. 19, the difference-vector scale", low=0.0, high=2.0)
+    crossover_rate: float = option(0.9, "r_C of Eq. 21, chance a coordinate comes from the mutant",
+                                   low=0.0, high=1.0)
+    evaluate_mutant: bool = option(False, "let the mutant compete too (Eq. 22 / Fig. 5: two "
+                                   "evaluations per individual per generation)")
+
+
+def distinct_triplets(rng: np.random.Generator, n: int) -> np.ndarray:
+    """(n, 3) indices r1, r2, r3, distinct from each other and from the row index (n ≥ 4)."""
+    if n < 4:
+        # too few individuals for four distinct ones: allow repeats but never the row itself
+        return (np.arange(n)[:, None] + rng.integers(1, n, size=(n, 3))) % n
+    picks = np.argsort(rng.random((n, n - 1)), axis=1)[:, :3]
+    return picks + (picks >= np.arange(n)[:, None])  # skip the row's own index
+
+
+def convex_donor(population: np.ndarray, triplets: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """Eq. 20: Σ_j (λ_j / Σ λ) χ_rj for each row, with λ (n, 3) in [0, 1]."""
+    share = weights / weights.sum(axis=1, keepdims=True)
+    return np.einsum("nj,njd->nd", share, population[triplets])
+
+
+class DifferentialEvolution(Algorithm):
+    """Eq. 19–22 over a box."""
+
+    def __init__(self, options, search, rng) -> None:
+        super().__init__(options, search, rng)
+        self.batch_size = options.population * (2 if options.evaluate_mutant else 1)
+
+    def start(self, population: np.ndarray, evaluated: Evaluated) -> None:
+        self.population = population.copy()
+        self.cost = evaluated.cost.copy()
+        self.violation = evaluated.violation.copy()
+
+    def propose(self) -> np.ndarray:
+        n, d = self.population.shape
+        triplets = distinct_triplets(self.rng, n)
+        weights = self.rng.random((n, 3)) + 1e-12
+        x1, x2 = self.population[triplets[:, 0]], self.population[triplets[:, 1]]
+        mutant = self.clip(convex_donor(self.population, triplets, weights)
+                           + self.options.scale * (x1 - x2))  # Eq. 19–20
+        take = self.rng.random((n, d)) <= self.options.crossover_rate
+        take[:, self.rng.integers(d)] = True  # Eq. 21
+        trial = np.where(take, mutant, self.population)
+        return np.concatenate([trial, mutant]) if self.options.evaluate_mutant else trial
+
+    def accept(self, candidates: np.ndarray, evaluated: Evaluated) -> None:
+        n = len(self.population)
+        for part in range(len(candidates) // n):  # the trials, then the mutants (Eq. 22)
+            rows = slice(part * n, (part + 1) * n)
+            better = no_worse(evaluated.violation[rows], evaluated.cost[rows], self.violation, self.cost)
+            self.population[better] = candidates[rows][better]
+            self.cost[better] = evaluated.cost[rows][better]
+            self.violation[better] = evaluated.violation[rows][better]
+
+
+@register_backend
+class DEBackend(MetaheuristicBackend):
+    """Differential evolution with the random convex donor (Eq. 19–22)."""
+
+    name = "de"
+    summary = "differential evolution with random convex donor, Eq. 19–22 (routes and paths)"
+    Options = DEOptions
+    algorithm = DifferentialEvolution

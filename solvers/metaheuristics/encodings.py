@@ -1,0 +1,425 @@
+"""What the metaheuristics search over: priority vectors for routes, control points for paths.
+
+Routes (TAMP, paper §2.2 and §3.1.1). Every individual of every route algorithm is
+decoded into a feasible route by the adjacency-aware priority-vector rule of the paper
+(MahmoudZadeh et al. 2016): one real priority per waypoint; from the start, the route
+moves to the eligible neighbour of highest priority (optionally biased by the prize
+per second of the move, see :class:`RouteSearch`) until it moves to the end. A node
+is *eligible* when the edge exists, the node is unvisited, and its fastest path to the
+end that avoids every visited node still fits the remaining budget T_τ. The end
+itself is eligible whenever its edge fits. By induction the next node on the current
+node's remaining fastest path is always eligible, so the decoded route is always an
+elementary start→end path over existing edges within the budget (criteria 1–4), or
+the fastest start→end path already exceeds the budget and the problem is proven
+infeasible. Ant colony construction (Eq. 12) walks the same eligible sets, choosing by
+roulette instead of by priority. A closed tour (start = end) closes only after two
+other nodes (criterion 4 forbids s→a→s); a tour that cannot close decodes to [s].
+
+Trajectories (OPP, paper §3.1.2, Fig. 4). An individual is the flattened interior
+B-spline control points ϑ_1..ϑ_n, each inside the search box between start and goal;
+the problem's own ``evaluate_batch`` prices a whole population in one call.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from typing import Any
+
+import numba
+import numpy as np
+from scipy.sparse.csgraph import csgraph_from_dense, dijkstra
+
+from riimpii.errors import SolutionError
+from riimpii.route import BUDGET_TOLERANCE, RouteProblem
+from riimpii.trajectory import TrajectoryProblem
+
+PRIORITY_LOW, PRIORITY_HIGH = 0.0, 1.0
+"""The box of a route priority (any real order works; the box keeps steps comparable)."""
+
+PRIZE_RATE_FLOOR = 1e-3
+"""Added to the scaled prize rate η so that moves without prize stay choosable."""
+
+WARM_NOISE = 0.02
+"""Standard deviation of the copies of a warm start, as a fraction of the box width."""
+
+
+def noisy_copies(vector: np.ndarray, rng: np.random.Generator, n: int, low: np.ndarray,
+                 high: np.ndarray) -> np.ndarray:
+    """``vector`` itself and ``n − 1`` Gaussian perturbations of it, clipped to the box."""
+    copies = vector + rng.normal(0.0, WARM_NOISE, size=(n, len(vector))) * (high - low)
+    copies[0] = vector
+    return np.clip(copies, low, high)
+
+
+@dataclasses.dataclass(frozen=True)
+class Evaluated:
+    """A population's costs (lower is better) and violations; routes when decoded."""
+
+    cost: np.ndarray
+    violation: np.ndarray
+    routes: np.ndarray | None = None
+
+    def order(self) -> np.ndarray:
+        """Indices from best to worst: feasibility first, then cost (stable)."""
+        return np.lexsort((self.cost, self.violation))
+
+    def best(self) -> int:
+        return int(self.order()[0])
+
+
+# -- route graph data ------------------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class RouteGraph:
+    """The arrays the compiled route kernels read, derived once from a route problem.
+
+    ``to_end[j]`` is the fastest time from j to the end (Dijkstra over the allowed
+    edges) and ``next_hop[j]`` the node after j on that path (−1 at the end or where
+    the end cannot be reached).
+    """
+
+    times: np.ndarray
+    adjacency: np.ndarray
+    to_end: np.ndarray
+    next_hop: np.ndarray
+    start: int
+    end: int
+    budget: float
+
+    @classmethod
+    def of(cls, problem: RouteProblem) -> RouteGraph:
+        times = np.ascontiguousarray(problem.time_matrix, dtype=np.float64)
+        adjacency = np.ascontiguousarray(problem.adjacency)
+        reverse = np.where(adjacency, times, np.inf).T  # j→end in G is end→j in Gᵀ
+        graph = csgraph_from_dense(reverse, null_value=np.inf)
+        to_end, predecessors = dijkstra(graph, indices=problem.end, return_predecessors=True)
+        next_hop = np.where(predecessors < 0, -1, predecessors).astype(np.int64)
+        return cls(times, adjacency, to_end.astype(np.float64), next_hop, problem.start, problem.end,
+                   float(problem.budget))
+
+    @property
+    def n_nodes(self) -> int:
+        return len(self.times)
+
+    @property
+    def is_tour(self) -> bool:
+        return self.start == self.end
+
+    def proven_infeasible(self) -> bool:
+        """True when even the fastest start→end path exceeds the budget (never for a tour)."""
+        return not self.is_tour and not self.to_end[self.start] <= self.budget * (1 + BUDGET_TOLERANCE)
+
+    def kernel_args(self) -> tuple:
+        return (self.times, self.adjacency, self.to_end, self.next_hop, self.start, self.end, self.budget)
+
+
+@numba.njit(cache=True)
+def _can_finish(j, arrival, visited, times, adjacency, to_end, next_hop, end, budget):
+    """Node j reached at ``arrival`` can still reach the end in time avoiding visited nodes.
+
+    The fastest path (``next_hop``) usually avoids them and settles it at once; else
+    a Dijkstra restricted to the unvisited nodes decides (sparse graphs).
+    """
+    if arrival + to_end[j] > budget:
+        return False
+    node = next_hop[j]
+    while node != end:
+        if node < 0 or visited[node]:
+            return _fastest_avoiding(j, visited, times, adjacency, end) <= budget - arrival
+        node = next_hop[node]
+    return True
+
+
+@numba.njit(cache=True)
+def _fastest_avoiding(source, visited, times, adjacency, end):
+    """Fastest time from ``source`` to ``end`` through unvisited nodes only (O(k²) Dijkstra)."""
+    k = times.shape[0]
+    distance = np.full(k, np.inf)
+    done = np.zeros(k, dtype=np.bool_)
+    distance[source] = 0.0
+    for _ in range(k):
+        node, best = -1, np.inf
+        for v in range(k):
+            if not done[v] and distance[v] < best:
+                node, best = v, distance[v]
+        if node < 0 or node == end:
+            break
+        done[node] = True
+        for v in range(k):
+            if adjacency[node, v] and (v == end or (not visited[v] and v != source)):
+                if best + times[node, v] < distance[v]:
+                    distance[v] = best + times[node, v]
+    return distance[end]
+
+
+@numba.njit(cache=True)
+def construct_routes(priorities, weights, uniforms, times, adjacency, to_end, next_hop, start, end,
+                     budget):
+    """Build one route per row, padded with −1 to (pop, k + 1).
+
+    With ``uniforms`` empty the next node from i is the eligible j of highest
+    ``priorities[row, j] * weights[i, j]`` (the priority-vector decoding); otherwise it
+    is drawn by roulette with probability ∝ ``weights[i, j]`` over the eligible set,
+    using ``uniforms[row, step]`` (Eq. 12).
+    """
+    roulette = uniforms.shape[0] > 0
+    pop = uniforms.shape[0] if roulette else priorities.shape[0]
+    k = times.shape[0]
+    tour = start == end
+    routes = np.full((pop, k + 1), -1, dtype=np.int64)
+    visited = np.zeros(k, dtype=np.bool_)
+    candidates = np.empty(k, dtype=np.int64)
+    for row in range(pop):
+        visited[:] = False
+        visited[start] = True
+        routes[row, 0] = start
+        length = 1
+        cur = start
+        time = 0.0
+        while True:
+            count = 0
+            for j in range(k):
+                if not adjacency[cur, j]:
+                    continue
+                arrival = time + times[cur, j]
+                if j == end:
+                    if arrival <= budget and (not tour or length >= 3):
+                        candidates[count] = j
+                        count += 1
+                elif not visited[j] and _can_finish(j, arrival, visited, times, adjacency, to_end,
+                                                    next_hop, end, budget):
+                    candidates[count] = j
+                    count += 1
+            if count == 0:  # only through rounding at the budget's edge, or in a tour
+                if tour:
+                    routes[row, 1:] = -1
+                    length = 1
+                else:
+                    node = next_hop[cur]
+                    while node >= 0:
+                        routes[row, length] = node
+                        length += 1
+                        if node == end:
+                            break
+                        node = next_hop[node]
+                break
+            chosen = candidates[0]
+            if roulette:
+                total = 0.0
+                for c in range(count):
+                    total += weights[cur, candidates[c]]
+                target = uniforms[row, length - 1] * total
+                acc = 0.0
+                for c in range(count):
+                    acc += weights[cur, candidates[c]]
+                    chosen = candidates[c]
+                    if acc > target:
+                        break
+            else:
+                score = priorities[row, chosen] * weights[cur, chosen]
+                for c in range(1, count):
+                    value = priorities[row, candidates[c]] * weights[cur, candidates[c]]
+                    if value > score:
+                        chosen, score = candidates[c], value
+            routes[row, length] = chosen
+            length += 1
+            if chosen == end:
+                break
+            time += times[cur, chosen]
+            visited[chosen] = True
+            cur = chosen
+    return routes
+
+
+def route_lengths(routes: np.ndarray) -> np.ndarray:
+    return (routes >= 0).sum(axis=1)
+
+
+def route_of(row: np.ndarray) -> list[int]:
+    return [int(v) for v in row[row >= 0]]
+
+
+# -- what the engine searches ------------------------------------------------------------
+
+
+def prize_rate(problem: RouteProblem) -> np.ndarray:
+    """η_ij = (w_ij + w_j) / t_ij, the prize a move gains per second, scaled to at most 1."""
+    gain = problem.edge_prize_matrix + problem.node_prizes[None, :]
+    eta = np.where(problem.adjacency, gain / np.maximum(problem.time_matrix, 1e-12), 0.0)
+    largest = eta.max()
+    return eta / largest if largest > 0 else np.where(problem.adjacency, 1.0, 0.0)
+
+
+class RouteSearch:
+    """Routes as priority vectors in [0, 1]^k, decoded by :func:`construct_routes`.
+
+    ``heuristic`` is the exponent h of the decoding bias: from node i the decoder takes
+    the eligible j of highest priority_j · (η_ij + η_floor)^h, with η the prize rate of
+    :func:`prize_rate`; h = 0 is the paper's pure priority decoding.
+    """
+
+    kind = "route"
+
+    def __init__(self, problem: RouteProblem, heuristic: float = 0.0) -> None:
+        self.problem = problem
+        self.graph = RouteGraph.of(problem)
+        self.dimension = problem.n_nodes
+        self.low = np.full(self.dimension, PRIORITY_LOW)
+        self.high = np.full(self.dimension, PRIORITY_HIGH)
+        self.polished: dict[tuple[int, ...], tuple[int, ...]] = {}
+        self.pinned: dict[bytes, np.ndarray] = {}
+        self.bias = np.ascontiguousarray((prize_rate(problem) + PRIZE_RATE_FLOOR) ** heuristic)
+        self._no_uniforms = np.zeros((0, 0))
+
+    def random(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        return rng.uniform(self.low, self.high, size=(n, self.dimension))
+
+    def decode(self, priorities: np.ndarray) -> np.ndarray:
+        return construct_routes(np.ascontiguousarray(priorities), self.bias, self._no_uniforms,
+                                *self.graph.kernel_args())
+
+    def evaluate(self, priorities: np.ndarray) -> Evaluated:
+        routes = self.decode(priorities)
+        if self.pinned:
+            for row, vector in enumerate(priorities):
+                route = self.pinned.get(vector.tobytes())
+                if route is not None:
+                    routes[row] = route
+        return self.evaluate_routes(routes)
+
+    def pin(self, vector: np.ndarray, route: list[int] | np.ndarray) -> None:
+        """Evaluate exactly ``vector`` as ``route`` from now on.
+
+        :meth:`encode` reproduces a route under the decoder in most cases but not all
+        (the decoding bias, or a node that is not eligible in the decoder's sense);
+        pinning keeps a warm start or a polished route exact when it is evaluated.
+        """
+        row = np.full(self.dimension + 1, -1, dtype=np.int64)
+        row[: len(route)] = route
+        self.pinned[vector.tobytes()] = row
+
+    def evaluate_routes(self, routes: np.ndarray) -> Evaluated:
+        batch = self.problem.evaluate_batch(routes)
+        return Evaluated(batch.cost, batch.violation, routes)
+
+    def solution(self, population: np.ndarray, evaluated: Evaluated, index: int) -> dict[str, Any]:
+        return {"route": route_of(evaluated.routes[index])}
+
+    def encode(self, route: list[int] | np.ndarray, rest: np.ndarray) -> np.ndarray:
+        """A priority vector that decodes to ``route`` when its nodes stay eligible.
+
+        Interior nodes get priorities falling from 1 to 0.55 along the route, the end
+        0.5, and every other node keeps its order from ``rest`` inside [0, 0.45].
+        """
+        route = np.asarray(route, dtype=np.int64)
+        span = np.ptp(rest)
+        vector = 0.45 * (rest - rest.min()) / (span if span > 0 else 1.0)
+        interior = route[1:-1] if len(route) > 1 else route[:0]
+        vector[interior] = np.linspace(1.0, 0.55, max(len(interior), 1))[: len(interior)]
+        vector[self.graph.end] = 0.5
+        return vector
+
+    def warm(self, solution: Mapping[str, Any], rng: np.random.Generator) -> np.ndarray:
+        route = self.problem.route_array(solution)
+        vector = self.encode(route, rng.uniform(size=self.dimension))
+        self.pin(vector, route)
+        return vector
+
+    def copies(self, warm: np.ndarray, rng: np.random.Generator, n: int) -> np.ndarray:
+        return noisy_copies(warm, rng, n, self.low, self.high)
+
+    def replace(self, population: np.ndarray, evaluated: Evaluated, index: int, route: list[int]) -> None:
+        """Put a better feasible ``route`` in place of individual ``index`` (Lamarckian)."""
+        population[index] = self.encode(route, population[index])
+        self.pin(population[index], route)
+        self._replace_route(evaluated, index, route)
+
+    def _replace_route(self, evaluated: Evaluated, index: int, route: list[int]) -> None:
+        row = np.full(evaluated.routes.shape[1], -1, dtype=np.int64)
+        row[: len(route)] = route
+        batch = self.problem.evaluate_batch(row[None])
+        evaluated.routes[index] = row
+        evaluated.cost[index] = batch.cost[0]
+        evaluated.violation[index] = batch.violation[0]
+
+
+class AntRouteSearch(RouteSearch):
+    """Routes as padded node sequences (ants build them; the first ones are decoded)."""
+
+    def random(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        return self.decode(super().random(rng, n))
+
+    def evaluate(self, routes: np.ndarray) -> Evaluated:
+        return self.evaluate_routes(routes)
+
+    def construct(self, weights: np.ndarray, uniforms: np.ndarray) -> np.ndarray:
+        """Routes drawn by roulette ∝ ``weights[i, j]`` over the eligible sets (Eq. 12)."""
+        return construct_routes(np.zeros((0, self.dimension)), np.ascontiguousarray(weights),
+                                np.ascontiguousarray(uniforms), *self.graph.kernel_args())
+
+    def warm(self, solution: Mapping[str, Any], rng: np.random.Generator) -> np.ndarray:
+        route = self.problem.route_array(solution)
+        row = np.full(self.dimension + 1, -1, dtype=np.int64)
+        row[: len(route)] = route
+        return row
+
+    def copies(self, warm: np.ndarray, rng: np.random.Generator, n: int) -> np.ndarray:
+        return np.repeat(warm[None], n, axis=0)
+
+    def replace(self, population: np.ndarray, evaluated: Evaluated, index: int, route: list[int]) -> None:
+        population[index] = -1
+        population[index, : len(route)] = route
+        self._replace_route(evaluated, index, route)
+
+
+class TrajectorySearch:
+    """Interior control points (n_control, 3), flattened, inside the search box."""
+
+    kind = "trajectory"
+
+    def __init__(self, problem: TrajectoryProblem, spread: float) -> None:
+        self.problem = problem
+        self.shape = (problem.n_control, 3)
+        self.dimension = 3 * problem.n_control
+        self.low = np.tile(problem.bounds_low, problem.n_control)
+        self.high = np.tile(problem.bounds_high, problem.n_control)
+        self.straight = problem.straight_control_points().ravel()
+        self.spread = spread
+
+    def random(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        """The straight line and ``n − 1`` points uniform in the region around it.
+
+        The region (Fig. 4, "the search region between start and target points") is
+        the box around start and goal widened by ``spread`` times their distance,
+        clipped to the problem's bounds.
+        """
+        start, goal = self.problem.start, self.problem.goal
+        pad = self.spread * float(np.linalg.norm(goal - start))
+        low = np.maximum(np.minimum(start, goal) - pad, self.problem.bounds_low)
+        high = np.minimum(np.maximum(start, goal) + pad, self.problem.bounds_high)
+        low[2], high[2] = self.problem.bounds_low[2], self.problem.bounds_high[2]
+        points = rng.uniform(np.tile(low, self.shape[0]), np.tile(high, self.shape[0]),
+                             size=(n, self.dimension))
+        points[0] = self.straight
+        return points
+
+    def evaluate(self, points: np.ndarray) -> Evaluated:
+        batch = self.problem.evaluate_batch(points.reshape(len(points), *self.shape))
+        return Evaluated(batch.cost, batch.violation)
+
+    def solution(self, population: np.ndarray, evaluated: Evaluated, index: int) -> dict[str, Any]:
+        return {"control_points": population[index].reshape(self.shape).tolist()}
+
+    def warm(self, solution: Mapping[str, Any], rng: np.random.Generator) -> np.ndarray:
+        form, points = self.problem.parse_solution(solution)
+        if form != "control_points" or points.shape != self.shape:
+            raise SolutionError(
+                f"warm_start: expected control_points of shape {self.shape}, got {form} of shape "
+                f"{points.shape}"
+            )
+        return points.ravel().copy()
+
+    def copies(self, warm: np.ndarray, rng: np.random.Generator, n: int) -> np.ndarray:
+        return noisy_copies(warm, rng, n, self.low, self.high)

@@ -1,0 +1,201 @@
+"""The one population loop every metaheuristic shares.
+
+An :class:`Algorithm` holds only its update rule: it is given the evaluated initial
+population (:meth:`Algorithm.start`), proposes the next candidates
+(:meth:`Algorithm.propose`) and takes them back evaluated (:meth:`Algorithm.accept`).
+:func:`run` does everything else once, for all of them: the initial population (with
+part of it seeded from ``warm_start``), termination (``max_iter``, ``max_evals``,
+``time_limit``, ``stall_generations``), evaluation of a whole population in one
+vectorised call, the optional memetic ``local_search`` on routes, best-so-far
+tracking (feasibility first, then cost), ``history`` and the callback through
+:meth:`SolveContext.record`, and a tqdm progress bar on request. Every random draw
+comes from the call's one ``numpy.random.Generator``, so iteration and evaluation
+budgets reproduce exactly; a wall-clock ``time_limit`` does not.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from abc import ABC, abstractmethod
+from typing import Any, ClassVar
+
+import numpy as np
+
+from riimpii.backend import Backend, Capabilities, Outcome, SolveContext
+from riimpii.errors import OptionError
+from riimpii.options import option
+from riimpii.problem import Problem
+from riimpii.solvers.metaheuristics import local_search
+from riimpii.solvers.metaheuristics.encodings import Evaluated, RouteSearch, TrajectorySearch
+
+
+@dataclasses.dataclass(frozen=True)
+class EngineOptions:
+    """Options every metaheuristic backend shares (each backend adds its own rates)."""
+
+    population: int = option(50, "individuals per generation (ants, particles, habitats, fireflies)",
+                             low=2)
+    max_iter: int = option(100, "generations after the initial population", low=1)
+    max_evals: int | None = option(None, "stop before the evaluations would exceed this (None: no cap)",
+                                   low=1)
+    stall_generations: int | None = option(
+        None, "stop after this many generations without a better best (None: never)", low=1)
+    warm_fraction: float = option(0.2, "share of the population seeded from warm_start "
+                                  "(the warm start itself and perturbed copies)", low=0.0, high=1.0)
+    local_search: bool = option(False, "routes: polish each generation's best by drop / insert / "
+                                "2-opt moves within the budget (memetic variant)")
+    heuristic: float = option(1.0, "routes: exponent h of the decoding bias priority · η^h by the "
+                              "prize per second of a move (0: the paper's pure priority decoding)",
+                              low=0.0)
+    init_spread: float = option(0.5, "trajectories: initial control points lie in the box around "
+                                "start and goal widened by this times their distance", low=0.0)
+    progress: bool = option(False, "show a tqdm progress bar over the generations")
+
+
+class Algorithm(ABC):
+    """One metaheuristic's update rule over a population of vectors in a box.
+
+    ``search`` is the encoding (``low``, ``high``, ``dimension``; for routes also the
+    decoder). ``batch_size`` is how many candidates one :meth:`propose` returns.
+    """
+
+    def __init__(self, options: Any, search: Any, rng: np.random.Generator) -> None:
+        self.options = options
+        self.search = search
+        self.rng = rng
+        self.batch_size = options.population
+
+    @abstractmethod
+    def start(self, population: np.ndarray, evaluated: Evaluated) -> None:
+        """Take the evaluated initial population."""
+
+    @abstractmethod
+    def propose(self) -> np.ndarray:
+        """The next candidates to evaluate."""
+
+    @abstractmethod
+    def accept(self, candidates: np.ndarray, evaluated: Evaluated) -> None:
+        """Take the proposed candidates back with their evaluation."""
+
+    def clip(self, points: np.ndarray) -> np.ndarray:
+        return np.clip(points, self.search.low, self.search.high)
+
+
+def no_worse(violation_a: np.ndarray, cost_a: np.ndarray, violation_b: np.ndarray,
+             cost_b: np.ndarray) -> np.ndarray:
+    """Elementwise: a is at least as good as b (feasibility first, then cost)."""
+    return (violation_a < violation_b) | ((violation_a == violation_b) & (cost_a <= cost_b))
+
+
+class _Incumbent:
+    """The best individual seen, its solution built only when it improves."""
+
+    def __init__(self) -> None:
+        self.violation = np.inf
+        self.cost = np.inf
+        self.solution: dict[str, Any] | None = None
+
+    def offer(self, search: Any, candidates: np.ndarray, evaluated: Evaluated) -> bool:
+        index = evaluated.best()
+        violation, cost = float(evaluated.violation[index]), float(evaluated.cost[index])
+        if (violation, cost) < (self.violation, self.cost):
+            self.violation, self.cost = violation, cost
+            self.solution = search.solution(candidates, evaluated, index)
+            return True
+        return False
+
+
+def make_search(problem: Problem, options: Any, route_search: type = RouteSearch) -> Any:
+    if problem.kind == "route":
+        return route_search(problem, options.heuristic)
+    if options.local_search:
+        raise OptionError("local_search: only for route problems (its moves are drop / insert / 2-opt)")
+    return TrajectorySearch(problem, options.init_spread)
+
+
+def initial_population(search: Any, options: Any, context: SolveContext) -> np.ndarray:
+    """Random individuals, the first ``warm_fraction`` of them the warm start and its copies."""
+    rng = context.rng
+    n = options.population
+    warm = None if context.warm_start is None else search.warm(context.warm_start, rng)
+    population = search.random(rng, n)
+    if warm is not None:
+        n_warm = max(1, round(options.warm_fraction * n))
+        population[:n_warm] = search.copies(warm, rng, n_warm)
+    return population
+
+
+def run(search: Any, algorithm: Algorithm, options: Any, context: SolveContext) -> Outcome:
+    """The population loop (see the module docstring); returns the best-so-far."""
+    incumbent = _Incumbent()
+    bar = None
+    if options.progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=options.max_iter, desc=type(algorithm).__name__, leave=False)
+
+    def evaluate(candidates: np.ndarray) -> Evaluated:
+        evaluated = search.evaluate(candidates)
+        context.n_evals += len(candidates)
+        if options.local_search:
+            context.n_evals += local_search.polish(search, candidates, evaluated, evaluated.best())
+        return evaluated
+
+    def note(candidates: np.ndarray, evaluated: Evaluated, iteration: int) -> bool:
+        improved = incumbent.offer(search, candidates, evaluated)
+        context.record(incumbent.solution, incumbent.cost, incumbent.violation, iteration)
+        return improved
+
+    try:
+        population = initial_population(search, options, context)
+        evaluated = evaluate(population)
+        algorithm.start(population, evaluated)
+        note(population, evaluated, 0)
+        stop_reason, stalled = "max_iter", 0
+        for iteration in range(1, options.max_iter + 1):
+            if context.time_up():
+                stop_reason = "time_limit"
+                break
+            if options.max_evals is not None and context.n_evals + algorithm.batch_size > options.max_evals:
+                stop_reason = "max_evals"
+                break
+            candidates = algorithm.propose()
+            evaluated = evaluate(candidates)
+            algorithm.accept(candidates, evaluated)
+            stalled = 0 if note(candidates, evaluated, iteration) else stalled + 1
+            if bar is not None:
+                bar.update()
+            if options.stall_generations is not None and stalled >= options.stall_generations:
+                stop_reason = "stall"
+                break
+    finally:
+        if bar is not None:
+            bar.close()
+    return Outcome(status="feasible", stop_reason=stop_reason, solution=incumbent.solution,
+                   raw={"generations": len(context.history) - 1})
+
+
+class MetaheuristicBackend(Backend):
+    """A backend made of one :class:`Algorithm` run by :func:`run`.
+
+    Subclasses set ``name``, ``summary``, ``Options``, ``algorithm`` and
+    ``problem_kinds``; ``route_search`` is the route encoding their algorithm works on.
+    """
+
+    algorithm: ClassVar[type[Algorithm]]
+    problem_kinds: ClassVar[frozenset[str]] = frozenset({"route", "trajectory"})
+    route_search: ClassVar[type] = RouteSearch
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        cls.capabilities = Capabilities(
+            problem_kinds=cls.problem_kinds, is_stochastic=True, supports_time_limit=True,
+            supports_warm_start=True, can_prove_infeasible="route" in cls.problem_kinds,
+        )
+
+    def solve(self, problem: Problem, options: Any, context: SolveContext) -> Outcome:
+        search = make_search(problem, options, self.route_search)
+        if problem.kind == "route" and search.graph.proven_infeasible():
+            return Outcome(status="infeasible", stop_reason="converged", solution=None,
+                           raw={"reason": "the fastest path from start to end exceeds the budget"})
+        return run(search, self.algorithm(options, search, context.rng), options, context)

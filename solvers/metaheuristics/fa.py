@@ -1,0 +1,98 @@
+"""The firefly algorithm (paper §3.1.2, Eq. 23, Fig. 5).
+
+A firefly χ_i moves toward every brighter firefly χ_j (lower cost, feasibility first):
+
+    χ_i ← χ_i + β0 exp(−ε L_ij²) (χ_j − χ_i)                            (Eq. 23)
+
+in turn, brightest first, with L_ij the root-mean-square coordinate difference in
+box-normalised coordinates (each coordinate divided by the box width, so L ∈ [0, 1]
+and ε depend neither on the units nor on the number of coordinates), and then
+takes the random step α_t ς_i^t with ς uniform in [−½, ½] times the box width and the
+damped randomness α_t = α0 κ^t. The brightest firefly only takes the random step.
+
+Evaluations per generation are a choice (the pseudo-code re-evaluates after every
+pairwise move, up to n(n−1)/2 per generation): here brightness is compared at the
+start of the generation and every firefly is evaluated once after all its moves, so a
+generation costs ``population`` evaluations like every other backend.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numba
+import numpy as np
+
+from riimpii.options import option
+from riimpii.registry import register_backend
+from riimpii.solvers.metaheuristics.encodings import Evaluated
+from riimpii.solvers.metaheuristics.engine import Algorithm, EngineOptions, MetaheuristicBackend
+
+
+@dataclasses.dataclass(frozen=True)
+class FAOptions(EngineOptions):
+    attraction: float = option(1.0, "β0 of Eq. 23, the attraction at distance 0", low=0.0)
+    absorption: float = option(1.0, "ε of Eq. 23, light absorption (per squared normalised distance)",
+                               low=0.0)
+    randomness: float = option(0.05, "α0 of Eq. 23, the initial random step (times the box width)",
+                               low=0.0)
+    damping: float = option(0.97, "κ of Eq. 23, α_t = α0 κ^t", low=0.0, high=1.0, low_open=True)
+
+
+def randomness_at(options: FAOptions, iteration: int) -> float:
+    """α_t = α0 κ^t (Eq. 23)."""
+    return options.randomness * options.damping**iteration
+
+
+@numba.njit(cache=True)
+def attract(unit, order, attraction, absorption):
+    """Move every firefly toward each brighter one in turn (Eq. 23), in unit coordinates.
+
+    ``order`` lists the fireflies brightest first; ``unit`` (n, d) is moved in place.
+    """
+    n, d = unit.shape
+    for a in range(1, n):
+        i = order[a]
+        for b in range(a):
+            j = order[b]
+            squared = 0.0
+            for c in range(d):
+                squared += (unit[j, c] - unit[i, c]) ** 2
+            squared /= d
+            beta = attraction * np.exp(-absorption * squared)
+            for c in range(d):
+                unit[i, c] += beta * (unit[j, c] - unit[i, c])
+
+
+class Fireflies(Algorithm):
+    """Eq. 23 over a box, evaluated once per firefly per generation."""
+
+    def start(self, population: np.ndarray, evaluated: Evaluated) -> None:
+        self.population = population.copy()
+        self.cost = evaluated.cost.copy()
+        self.violation = evaluated.violation.copy()
+        self.iteration = 0
+
+    def propose(self) -> np.ndarray:
+        o = self.options
+        low, width = self.search.low, self.search.high - self.search.low
+        unit = (self.population - low) / width
+        attract(unit, np.lexsort((self.cost, self.violation)), o.attraction, o.absorption)
+        self.iteration += 1
+        step = randomness_at(o, self.iteration) * (self.rng.random(unit.shape) - 0.5)
+        return self.clip(low + (unit + step) * width)
+
+    def accept(self, candidates: np.ndarray, evaluated: Evaluated) -> None:
+        self.population = candidates.copy()
+        self.cost = evaluated.cost.copy()
+        self.violation = evaluated.violation.copy()
+
+
+@register_backend
+class FABackend(MetaheuristicBackend):
+    """Firefly algorithm (Eq. 23) with damped randomness."""
+
+    name = "fa"
+    summary = "firefly algorithm, Eq. 23 with damped randomness (routes and paths)"
+    Options = FAOptions
+    algorithm = Fireflies
