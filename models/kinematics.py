@@ -7,9 +7,9 @@ the columns of the Eq. 1 rotation: surge along the heading, sway towards
 
 Reading of Eq. 2 used throughout riimpii (the physically consistent one): the vehicle
 moves through the water at the constant speed V, the water moves at the current c,
-so the velocity over ground is g = w + c with |w| = V. When the vehicle keeps its
+so the velocity over ground is g = w + c with ``|w| = V``. When the vehicle keeps its
 body axis on the path tangent t̂ (ψ, θ of Eq. 9), g = s t̂ and the ground speed s
-solves |s t̂ − c| = V. Surge and sway are the body-frame components of w = s t̂ − c:
+solves ``|s t̂ − c| = V``. Surge and sway are the body-frame components of w = s t̂ − c:
 surge = s − c·t̂ and sway = −c·n̂, the cross-current the vehicle must cancel.
 """
 
@@ -21,7 +21,7 @@ import numpy as np
 def ground_speed(tangent: np.ndarray, current: np.ndarray, speed: float) -> np.ndarray:
     """Ground speed s along unit ``tangent`` (..., 3) through ``current`` (..., 3), m/s.
 
-    s = c·t̂ + sqrt(V² − |c|² + (c·t̂)²), the larger root of |s t̂ − c| = V. Where the
+    ``s = c·t̂ + sqrt(V² − |c|² + (c·t̂)²)``, the larger root of ``|s t̂ − c| = V``. Where the
     cross-current exceeds V (negative discriminant) or s ≤ 0 the vehicle cannot hold
     the path: those entries are NaN, and callers flag them as infeasible.
     """

@@ -23,12 +23,12 @@ class Vehicle:
     Parameters
     ----------
     speed
-        Water-referenced speed |υ|, m/s (Eq. 2, 5), constant along a path.
+        Water-referenced speed ``|υ|``, m/s (Eq. 2, 5), constant along a path.
     max_surge, max_sway
-        Limits on the body-frame surge u and |sway| v of the velocity through the
+        Limits on the body-frame surge u and ``|sway|`` v of the velocity through the
         water, m/s (Eq. 10).
     max_yaw_rate
-        Limit on |dψ/dt|, rad/s (Eq. 10).
+        Limit on ``|dψ/dt|``, rad/s (Eq. 10).
     min_depth, max_depth
         Vertical operating band, m below the surface (Eq. 10).
     """

@@ -59,7 +59,7 @@ class RouteProblem(Problem):
     budget
         Travel-time budget T_τ, seconds.
     speed
-        Water-referenced speed |υ|, m/s: edge time = Eq. 5 distance / speed unless
+        Water-referenced speed ``|υ|``, m/s: edge time = Eq. 5 distance / speed unless
         ``travel_time`` is given.
     travel_time
         Optional (k, k) matrix of edge times, seconds (may be asymmetric, e.g. times
