@@ -1,0 +1,135 @@
+"""Benchmark of the exact route backends: the figures of issue 4's "Done when" for cpsat and milp.
+
+Usage::
+
+    python benchmarks/exact_routes.py --out exact_routes.md [--seeds 10] [--milp-limit 600]
+
+Sections (each a markdown table in ``--out``, also printed):
+
+1. The 49 Tsiligirides instances of ``best_known.csv``: ``cpsat`` at its defaults (every
+   core, deterministic); proven or not, the optimum against the listed value, the time,
+   and the route's true length against Tmax (the integer model rounds times up).
+2. The same instances (all have ≤ 33 nodes) with ``milp`` (cvxpy + HiGHS), each under
+   ``--milp-limit`` seconds: agreement with ``cpsat``'s optimum, and the time ratio
+   milp / cpsat measured in this process.
+3. ``--seeds`` generated paper scenarios, ``paper_route_problem(seed, n_nodes=50,
+   n_tasks=30)`` (tasks on edges, every other edge worth 1): ``cpsat`` proof times and
+   their median, each also as a ratio to a reference solve (Tsiligirides set 3, Tmax 50)
+   timed in this process, so runs on machines of different speed or load compare.
+
+Wall-clock times on a shared machine vary with its load; the ratios vary less.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import statistics
+import time
+from pathlib import Path
+
+import riimpii
+from riimpii.op_format import read_op_instance
+from riimpii.scenarios import paper_route_problem
+
+REPO = Path(__file__).resolve().parents[1]
+DEFAULT_DATA = REPO.parent / "shared" / "benchmarks" / "op"
+REFERENCE = "tsiligirides_problem_3_budget_050"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--data", type=Path, default=DEFAULT_DATA, help="the shared OP benchmark folder")
+    parser.add_argument("--out", type=Path, default=Path("exact_routes.md"), help="markdown report")
+    parser.add_argument("--seeds", type=int, default=10, help="paper scenarios (seeds 1..N)")
+    parser.add_argument("--cpsat-limit", type=float, default=600.0, help="seconds per cpsat solve")
+    parser.add_argument("--milp-limit", type=float, default=600.0, help="seconds per milp solve")
+    parser.add_argument("--skip-milp", action="store_true", help="leave section 2 out")
+    args = parser.parse_args()
+
+    rows = [row for row in csv.DictReader(open(args.data / "best_known.csv", encoding="utf-8"))
+            if row["set"].startswith("Tsiligirides")]
+    problems = {row["instance"]: read_op_instance(_instance_path(args.data, row)) for row in rows}
+    reference = _timed(problems[REFERENCE], "cpsat", args.cpsat_limit)[1]
+    sections = [_tsiligirides(rows, problems, args.cpsat_limit)]
+    if not args.skip_milp:
+        sections.append(_milp_agreement(sections[0][2], problems, args.milp_limit))
+    sections.append(_paper(args.seeds, args.cpsat_limit, reference))
+    text = "\n\n".join(f"## {title}\n\n{table}" for title, table, _ in sections) + "\n"
+    print(text)
+    args.out.write_text(f"# Exact route backends (benchmarks/exact_routes.py)\n\n{text}", encoding="utf-8")
+
+
+def _instance_path(data: Path, row: dict[str, str]) -> Path:
+    number = row["set"].rsplit("-", 1)[1]
+    return data / "tsiligirides" / f"set{number}" / f"{row['instance']}.txt"
+
+
+def _timed(problem, backend: str, limit: float, **options):
+    started = time.perf_counter()
+    result = riimpii.solve(problem, backend, seed=0, time_limit=limit, **options)
+    return result, time.perf_counter() - started
+
+
+def _tsiligirides(rows, problems, limit):
+    lines = ["| instance | nodes | Tmax | best known | cpsat | status | agrees | route length | time (s) |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    found, proven, agreeing, total = {}, 0, 0, 0.0
+    for row in rows:
+        problem = problems[row["instance"]]
+        result, seconds = _timed(problem, "cpsat", limit)
+        listed = float(row["best_known"])
+        agrees = result.status == "optimal" and result.objective == listed
+        proven += result.status == "optimal"
+        agreeing += agrees
+        total += seconds
+        found[row["instance"]] = (result, seconds)
+        lines.append(f"| {row['instance']} | {problem.n_nodes} | {problem.budget:g} | {listed:g} | "
+                     f"{result.objective:g} | {result.status} | {'yes' if agrees else 'NO'} | "
+                     f"{result.evaluation['time']:.4f} | {seconds:.2f} |")
+        print(lines[-1], flush=True)
+    lines.append(f"\n{proven}/{len(rows)} proven optimal, {agreeing}/{len(rows)} equal to best_known.csv; "
+                 f"total {total:.1f} s.")
+    return "1. cpsat on the 49 Tsiligirides instances", "\n".join(lines), found
+
+
+def _milp_agreement(cpsat, problems, limit):
+    lines = ["| instance | nodes | cpsat | milp | milp status | agrees | milp time (s) | milp / cpsat |",
+             "|---|---|---|---|---|---|---|---|"]
+    agreeing, ratios = 0, []
+    for name, (reference, reference_seconds) in cpsat.items():
+        problem = problems[name]
+        if problem.n_nodes > 33:
+            continue
+        result, seconds = _timed(problem, "milp", limit)
+        agrees = (result.status == "optimal" and reference.status == "optimal"
+                  and abs(result.objective - reference.objective) <= 1e-6)
+        agreeing += agrees
+        ratios.append(seconds / reference_seconds)
+        lines.append(f"| {name} | {problem.n_nodes} | {reference.objective:g} | {result.objective:g} | "
+                     f"{result.status} | {'yes' if agrees else 'NO'} | {seconds:.2f} | {ratios[-1]:.1f} |")
+        print(lines[-1], flush=True)
+    lines.append(f"\n{agreeing}/{len(ratios)} agree; median time ratio milp / cpsat "
+                 f"{statistics.median(ratios):.1f}.")
+    return "2. milp against cpsat (instances with ≤ 33 nodes)", "\n".join(lines), None
+
+
+def _paper(seeds, limit, reference):
+    lines = ["| seed | nodes | tasks | optimum (prize) | status | time (s) | time / reference |",
+             "|---|---|---|---|---|---|---|"]
+    times, proven = [], 0
+    for seed in range(1, seeds + 1):
+        problem = paper_route_problem(seed, n_nodes=50, n_tasks=30)
+        result, seconds = _timed(problem, "cpsat", limit)
+        proven += result.status == "optimal"
+        times.append(seconds)
+        lines.append(f"| {seed} | 50 | 30 | {result.objective:.4f} | {result.status} | {seconds:.2f} | "
+                     f"{seconds / reference:.1f} |")
+        print(lines[-1], flush=True)
+    lines.append(f"\n{proven}/{seeds} proven optimal; median time {statistics.median(times):.2f} s "
+                 f"(reference solve {REFERENCE}: {reference:.2f} s in this process).")
+    return "3. cpsat on 50-node paper scenarios", "\n".join(lines), None
+
+
+if __name__ == "__main__":
+    main()
