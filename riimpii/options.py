@@ -73,6 +73,8 @@ def _convert(value: Any, kind: Any, name: str, from_strings: bool) -> Any:
         return _convert(value, members[0], name, from_strings)
     if origin is Literal:
         choices = typing.get_args(kind)
+        if from_strings and isinstance(value, str):
+            value = next((c for c in choices if str(c) == value), value)
         if value not in choices:
             raise OptionError(f"{name}: must be one of {', '.join(map(str, choices))}, got {value!r}")
         return value

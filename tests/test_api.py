@@ -33,6 +33,7 @@ class _Options:
     rounds: int = option(3, "how many rounds", low=1)
     rate: float = option(0.5, "a rate", low=0.0, high=1.0)
     mode: Literal["fast", "slow"] = option("fast", "the mode")
+    stencil: Literal[8, 16] = option(8, "a numeric choice")
     verbose: bool = option(False, "talk")
 
 
@@ -74,14 +75,14 @@ def test_status_comes_from_the_evaluation_not_the_claim():
 def test_instances_and_options():
     result = riimpii.solve(ROUTE, _Liar(), rounds=7)
     assert result.n_evals == 7
-    assert result.options == {"rounds": 7, "rate": 0.5, "mode": "fast", "verbose": False}
+    assert result.options == {"rounds": 7, "rate": 0.5, "mode": "fast", "stencil": 8, "verbose": False}
 
 
 @pytest.mark.parametrize(
     ("given", "message"),
     [
         ({"round": 2},
-         "round: unknown option for backend 'test-liar' (options: rounds, rate, mode, verbose)"),
+         "round: unknown option for backend 'test-liar' (options: rounds, rate, mode, stencil, verbose)"),
         ({"rounds": 0}, "rounds: must be >= 1, got 0"),
         ({"rate": 1.5}, "rate: must be <= 1, got 1.5"),
         ({"rate": "x"}, "rate: expected a number"),
@@ -98,10 +99,12 @@ def test_bad_options_raise(given, message):
 
 
 def test_options_from_command_line_strings():
-    resolved = resolve_options(_Options, {"rounds": "4", "rate": "0.25", "mode": "slow", "verbose": "yes"},
-                               "x", from_strings=True)
-    assert resolved == _Options(rounds=4, rate=0.25, mode="slow", verbose=True)
-    assert [name for name, *_ in option_docs(_Options)] == ["rounds", "rate", "mode", "verbose"]
+    given = {"rounds": "4", "rate": "0.25", "mode": "slow", "verbose": "yes", "stencil": "16"}
+    resolved = resolve_options(_Options, given, "x", from_strings=True)
+    assert resolved == _Options(rounds=4, rate=0.25, mode="slow", verbose=True, stencil=16)
+    assert [name for name, *_ in option_docs(_Options)] == ["rounds", "rate", "mode", "stencil", "verbose"]
+    with pytest.raises(OptionError, match="stencil: must be one of 8, 16, got '12'"):
+        resolve_options(_Options, {"stencil": "12"}, "x", from_strings=True)
 
 
 def test_unknown_backend_and_kind_mismatch_name_alternatives():
