@@ -286,6 +286,20 @@ class LambVortexField(CurrentField):
             v += dx
         return np.stack((u, v), axis=-1).reshape(xy.shape)
 
+    def coefficients(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The read-only arrays :meth:`velocity` evaluates Eq. 8 with, one entry per vortex.
+
+        Returns
+        -------
+        center : ndarray (k, 2)
+            Vortex centres (x0, y0), metres.
+        neg_inv_l2 : ndarray (k,)
+            −1/l², 1/m².
+        neg_coef : ndarray (k,)
+            −Γ/(2π), m²/s.
+        """
+        return self._center, self._neg_inv_l2, self._neg_coef
+
     @property
     def is_steady(self) -> bool:
         return True

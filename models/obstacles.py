@@ -132,11 +132,11 @@ class ObstacleSet:
         return np.asarray(t, dtype=float)[..., None] - self._time
 
     def centers_at(self, t: float | np.ndarray) -> np.ndarray:
-        """Centres at times ``t`` (seconds), shape (*t.shape, k, 3), metres."""
+        """Centres at times ``t`` (seconds), shape ``(*t.shape, k, 3)``, metres."""
         return self._center + self._velocity * self._elapsed(t)[..., None]
 
     def radii_at(self, t: float | np.ndarray) -> np.ndarray:
-        """Uncertainty radii at times ``t`` (seconds), shape (*t.shape, k), metres."""
+        """Uncertainty radii at times ``t`` (seconds), shape ``(*t.shape, k)``, metres."""
         return self._radius + self._growth * np.maximum(self._elapsed(t), 0.0)
 
     def clearance(self, points: np.ndarray, t: float | np.ndarray = 0.0) -> np.ndarray:
@@ -177,6 +177,16 @@ class ObstacleSet:
             distance -= obstacle.radius + obstacle.growth * np.maximum(elapsed, 0.0)
             np.minimum(best, distance, out=best)
         return best
+
+    def columns(self) -> np.ndarray:
+        """Every obstacle as one row, shape (k, 10), for compiled evaluators.
+
+        Columns: centre x, y, z (m), velocity vx, vy, vz (m/s), radius (m), growth
+        (m/s), reference time (s), and 1.0 for a sphere, 0.0 for a disc.
+        """
+        sphere = [float(o.shape == "sphere") for o in self.obstacles]
+        return np.column_stack([self._center, self._velocity, self._radius, self._growth,
+                                self._time, sphere]).reshape(-1, 10)
 
     def to_list(self) -> list[dict]:
         """The ``FORMATS.md`` ``obstacles`` list."""

@@ -238,11 +238,11 @@ class TrajectoryProblem(Problem):
         """Travel time, length, Eq. 10 cost, every violation and the flown samples."""
         form, points = self.parse_solution(solution)
         if form == "control_points":
-            _, samples = next(self._spline_groups(points[None]))
+            flight, samples = self._fly_splines(points[None], keep_samples=True)
             samples = samples[0]
         else:
             samples = self._polyline_samples(points)
-        flight = self._fly(samples[None])
+            flight = self._fly(samples[None])
         violations = {name: float(flight[name][0]) for name in VIOLATIONS}
         times = flight["times"][0]
         return {
@@ -265,13 +265,7 @@ class TrajectoryProblem(Problem):
         if points.ndim != 3 or points.shape[2] != 3:
             raise SolutionError(f"population: expected shape (pop, m, 3), got {points.shape}")
         self._check_inside(points, "population")
-        pop = len(points)
-        result = {key: np.empty(pop) for key in ("cost", "violation", "time")}
-        result["feasible"] = np.empty(pop, dtype=bool)
-        for indices, samples in self._spline_groups(points):
-            flight = self._fly(samples)
-            for key in result:
-                result[key][indices] = flight[key]
+        result, _ = self._fly_splines(points)
         return BatchEvaluation(result["cost"], result["violation"], result["feasible"],
                                result["time"].copy(), result["time"])
 
@@ -284,6 +278,56 @@ class TrajectoryProblem(Problem):
         return np.concatenate(
             [np.broadcast_to(self.start, (pop, 1, 3)), interior,
              np.broadcast_to(self.goal, (pop, 1, 3))], axis=1)
+
+    def _fly_splines(self, interior: np.ndarray, keep_samples: bool = False,
+                     ) -> tuple[dict[str, np.ndarray], list[np.ndarray] | None]:
+        """Fly the B-splines of interior control points (pop, m, 3) on the sampling ladder.
+
+        Returns the per-individual ``cost``, ``violation``, ``time``, ``length``,
+        ``feasible``, every violation and per-sample ``times`` (the latter, and the
+        samples, only with ``keep_samples``: one array per individual).
+        """
+        pop = len(interior)
+        keys = ("cost", "violation", "time", "length", *VIOLATIONS)
+        result = {key: np.empty(pop) for key in keys}
+        result["feasible"] = np.empty(pop, dtype=bool)
+        samples: list[np.ndarray] = [np.empty((0, 3))] * pop
+        times: list[np.ndarray] = [np.empty(0)] * pop
+        world = self._flight_world()
+        if world is None:
+            groups = ((indices, shaped, self._fly_numpy(shaped))
+                      for indices, shaped in self._spline_groups(interior))
+        else:
+            groups = self._kernel_groups(world, interior, keep_samples)
+        for indices, shaped, flight in groups:
+            for key in result:
+                result[key][indices] = flight[key]
+            if keep_samples:
+                for row, i in enumerate(indices):
+                    samples[i], times[i] = shaped[row], flight["times"][row]
+        result["times"] = times
+        return result, (samples if keep_samples else None)
+
+    def _kernel_groups(self, world, interior: np.ndarray, keep_samples: bool):
+        """Like :meth:`_spline_groups`, flown by the kernel: (indices, samples, flight)."""
+        from riimpii import flight_kernel
+
+        polygons = self._polygons(interior)
+        pending = np.arange(len(polygons))
+        n = self._base_samples()
+        for level in range(MAX_REFINEMENTS + 1):
+            rows, done, samples, times = flight_kernel.fly_splines(
+                world, polygons[pending], n, self.sample_spacing, level == MAX_REFINEMENTS,
+                keep_samples)
+            if done.any():
+                flight = dict(zip(flight_kernel.OUTPUT_COLUMNS, rows[done].T, strict=True))
+                flight["feasible"] = flight["violation"] == 0
+                flight["times"] = times[done]
+                yield pending[done], samples[done], flight
+            pending = pending[~done]
+            if len(pending) == 0:
+                return
+            n = 2 * n - 1
 
     def _spline_groups(self, interior: np.ndarray):
         """Yield (indices, samples) so that every individual's chords are ≤ sample_spacing.
@@ -322,7 +366,37 @@ class TrajectoryProblem(Problem):
         return np.concatenate([horizontal, np.zeros((*horizontal.shape[:-1], 1))], axis=-1)
 
     def _fly(self, samples: np.ndarray) -> dict[str, np.ndarray]:
-        """Fly sampled paths (pop, n, 3): times, violations and cost per path."""
+        """Fly sampled paths (pop, n, 3): times, violations and cost per path.
+
+        The compiled kernel of ``riimpii.flight_kernel`` where it covers the current
+        field, else the numpy reference :meth:`_fly_numpy`; both follow the rule in
+        this module's docstring and agree to rounding.
+        """
+        world = self._flight_world()
+        if world is None:
+            return self._fly_numpy(samples)
+        from riimpii import flight_kernel
+
+        rows, times = flight_kernel.fly_samples(world, samples)
+        out = dict(zip(flight_kernel.OUTPUT_COLUMNS, rows.T, strict=True))
+        out["feasible"] = out["violation"] == 0
+        out["times"] = times
+        return out
+
+    def _flight_world(self) -> Any:
+        """The ``flight_kernel.FlightWorld`` of this problem (built on first use; ``None``: not covered)."""
+        if "_world" not in self.__dict__:
+            from riimpii import flight_kernel
+
+            passes = 1 if self.current.is_steady else UNSTEADY_ITERATIONS
+            world = flight_kernel.flight_world(
+                self.current, self.land, self.obstacles, self.vehicle,
+                [self.penalty[name] for name in VIOLATIONS], self.start_time, passes)
+            object.__setattr__(self, "_world", world)
+        return self.__dict__["_world"]
+
+    def _fly_numpy(self, samples: np.ndarray) -> dict[str, np.ndarray]:
+        """The numpy reference of :meth:`_fly`, for every current field."""
         vehicle = self.vehicle
         speed = vehicle.speed
         delta = np.diff(samples, axis=1)
