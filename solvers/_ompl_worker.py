@@ -6,7 +6,7 @@ file is run as a script (``python _ompl_worker.py``), not imported through the
 ``riimpii`` package: it needs only OMPL and the standard library, which keeps the
 start-up of each process to about 0.1–0.3 s (importing riimpii would add 0.6 s).
 
-Protocol (pickles of builtins over the standard streams): the parent writes one
+Protocol (JSON over the standard streams, nothing unpickled): the parent writes one
 request (:func:`riimpii.solvers.ompl_planners` builds it: the planning model sampled
 from the problem, the planner's set-up, the seed, the budget); this process answers
 with ``("solution", record)`` after every planning round that improved the path and
@@ -34,9 +34,9 @@ approximation of the trajectory problem; the parent's evaluator judges the resul
 
 from __future__ import annotations
 
+import json
 import math
 import os
-import pickle
 import sys
 import time
 from typing import Any
@@ -229,11 +229,11 @@ def _record(path: Any, cost: float, iterations: int, counter: dict[str, int]) ->
 
 
 def main() -> None:
-    request = pickle.load(sys.stdin.buffer)
-    stream = sys.stdout.buffer
+    request = json.load(sys.stdin)
+    stream = sys.stdout
 
     def send(kind: str, record: dict[str, Any]) -> None:
-        pickle.dump((kind, record), stream)
+        stream.write(json.dumps([kind, record]) + "\n")
         stream.flush()
 
     plan(request, send)

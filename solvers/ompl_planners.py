@@ -36,8 +36,8 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import json
 import math
-import pickle
 import queue
 import subprocess
 import sys
@@ -54,6 +54,7 @@ import numpy as np
 from riimpii.backend import Backend, Capabilities, Outcome, SolveContext
 from riimpii.options import option
 from riimpii.registry import register_backend
+from riimpii.result import json_safe
 from riimpii.trajectory import STALLED_SPEED_FRACTION, TrajectoryProblem
 
 WORKER = Path(__file__).with_name("_ompl_worker.py")
@@ -286,7 +287,7 @@ class _PlannerProcess:
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()
         try:
-            pickle.dump(self._request, self._process.stdin, protocol=pickle.HIGHEST_PROTOCOL)
+            self._process.stdin.write(json.dumps(json_safe(self._request)).encode("utf-8"))
             self._process.stdin.close()
         except BrokenPipeError:  # it died on start; failure() says why
             pass
@@ -294,10 +295,12 @@ class _PlannerProcess:
 
     def _read(self) -> None:
         try:
-            while True:
-                self._messages.put(pickle.load(self._process.stdout))
-        except (EOFError, pickle.UnpicklingError, OSError):
-            self._messages.put(None)
+            for line in self._process.stdout:
+                kind, record = json.loads(line)
+                self._messages.put((kind, record))
+        except (ValueError, OSError):
+            pass
+        self._messages.put(None)
 
     def messages(self, kill_at: float | None) -> Iterator[tuple[str, dict[str, Any]]]:
         """Yield (kind, record) until the worker ends; kill it at ``kill_at`` (monotonic)."""
