@@ -297,8 +297,9 @@ FORBIDDEN = {
     "pickle.load(": re.compile(r"\bpickle\.load\("),
     "pickle.loads of anything but pickle.dumps": re.compile(r"\bpickle\.loads\((?!pickle\.dumps\()"),
     "Unpickler": re.compile(r"\bUnpickler\b"),
-    "eval(": re.compile(r"(?<![\w.])eval\("),
-    "exec(": re.compile(r"(?<![\w.])exec\("),
+    # the builtins, not a method of that name (CasADi callbacks define ``eval``)
+    "eval(": re.compile(r"(?<![\w.])(?<!def )eval\("),
+    "exec(": re.compile(r"(?<![\w.])(?<!def )exec\("),
     "yaml.load(": re.compile(r"\byaml\.load\("),
     "allow_pickle=True": re.compile(r"allow_pickle\s*=\s*True"),
     "marshal.load": re.compile(r"\bmarshal\.loads?\("),
