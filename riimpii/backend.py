@@ -126,6 +126,8 @@ class Backend(ABC):
     Options: ClassVar[type] = NoOptions
     expected_failures: ClassVar[Mapping[str, str]] = {}
     """Conformance checks this backend is known to fail, each with the reason."""
+    conformance_options: ClassVar[Mapping[str, Any]] = {}
+    """Options the conformance suite passes (small budgets for its tiny problems)."""
 
     @abstractmethod
     def solve(self, problem: Any, options: Any, context: SolveContext) -> Outcome:

@@ -29,6 +29,7 @@ import numpy as np
 from riimpii.errors import DataError, OptionError
 from riimpii.io import read_json, write_json
 from riimpii.registry import get_backend
+from riimpii.validation import positive
 
 STORE = "runs.jsonl"
 MANIFEST = "manifest.json"
@@ -52,6 +53,7 @@ class SweepSpec:
     def __post_init__(self) -> None:
         if self.runs < 1:
             raise OptionError(f"runs: must be >= 1, got {self.runs}")
+        positive(self.budget, "budget", OptionError)  # else every run would fail on it
         for name in self.tamp:
             get_backend(name, "route")
         for name in self.opp:

@@ -60,6 +60,10 @@ UNSTEADY_ITERATIONS = 3
 """Fixed-point passes of (times → currents → times) in a time-varying current."""
 
 MAX_REFINEMENTS = 8
+MAX_CONTROL_POINTS = 1000
+"""Most interior control points (more is a memory error, not a path)."""
+MAX_SAMPLES = 100_000
+"""Most samples of a leg's first sampling level (its length over ``sample_spacing``)."""
 STALLED_SPEED_FRACTION = 0.05
 """Where the current cannot be beaten, the chord's time is charged at this fraction
 of the vehicle's speed (the path is infeasible anyway; the time stays finite)."""
@@ -131,8 +135,14 @@ class TrajectoryProblem(Problem):
         set_(self, "n_control", integer(self.n_control, "n_control"))
         if self.n_control < 1:
             raise ProblemError(f"n_control: must be >= 1, got {self.n_control}")
+        if self.n_control > MAX_CONTROL_POINTS:
+            raise ProblemError(f"n_control: must be <= {MAX_CONTROL_POINTS}, got {self.n_control}")
         set_(self, "start_time", finite_number(self.start_time, "start_time"))
         set_(self, "sample_spacing", positive(self.sample_spacing, "sample_spacing"))
+        if self._base_samples() > MAX_SAMPLES:
+            raise ProblemError(
+                f"sample_spacing: {self.sample_spacing:g} m gives {self._base_samples()} samples from "
+                f"start to goal, more than {MAX_SAMPLES}")
         set_(self, "penalty", _penalty(self.penalty))
         if self.name is not None and not isinstance(self.name, str):
             raise ProblemError("name: expected a string")

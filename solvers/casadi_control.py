@@ -39,7 +39,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from typing import Any, Literal
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 
@@ -245,6 +245,8 @@ class CasadiControl(Backend):
     capabilities = Capabilities(problem_kinds=frozenset({"trajectory"}), supports_time_limit=True,
                                 supports_warm_start=True, requires=("casadi",), extra="casadi")
     Options = CasadiOptions
+    conformance_options: ClassVar[dict[str, Any]] = {"intervals": 16}
+    """The conformance suite's short legs need no hundreds of collocation intervals."""
 
     def solve(self, problem: TrajectoryProblem, options: CasadiOptions, context: SolveContext,
               ) -> Outcome:

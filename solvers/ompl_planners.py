@@ -184,6 +184,8 @@ class RRTStar(OmplPlanner):
     summary = "OMPL RRT*, travel time through the current (sampling-based, anytime)"
     planner = "RRTstar"
     Options = RRTStarOptions
+    conformance_options: ClassVar[dict[str, Any]] = {"iterations": 500}
+    """A smaller reproducible budget for the conformance suite's short legs."""
 
     def settings(self, options: RRTStarOptions) -> dict[str, Any]:
         settings = {"setKNearest": options.k_nearest, "setRewireFactor": options.rewire_factor}
@@ -198,6 +200,8 @@ class BITStar(OmplPlanner):
     summary = "OMPL BIT*, travel time through the current (sampling-based, anytime)"
     planner = "BITstar"
     Options = BITStarOptions
+    conformance_options: ClassVar[dict[str, Any]] = {"iterations": 2000}
+    """A smaller reproducible budget for the conformance suite's short legs."""
 
     def settings(self, options: BITStarOptions) -> dict[str, Any]:
         return {"setSamplesPerBatch": options.samples_per_batch}

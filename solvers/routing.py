@@ -22,7 +22,7 @@ runs reproduce only as far as a wall-clock limit does.
 from __future__ import annotations
 
 import dataclasses
-from typing import Any, Literal
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 
@@ -67,6 +67,8 @@ class Routing(Backend):
         extra="ortools",
     )
     Options = RoutingOptions
+    conformance_options: ClassVar[dict[str, Any]] = {"search_time": 0.2}
+    """The conformance suite's tiny graphs need no 2 s of guided local search."""
 
     def solve(self, problem: RouteProblem, options: RoutingOptions, context: SolveContext) -> Outcome:
         from ortools.constraint_solver import pywrapcp, routing_enums_pb2
