@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy.spatial.distance import cdist
 
 from riimpii.errors import ProblemError, SolutionError
 from riimpii.problem import BatchEvaluation, Problem
@@ -36,8 +37,8 @@ from riimpii.validation import (
 )
 
 OBJECTIVES = ("prize", "paper")
-MAX_NODES = 20_000
-"""Largest graph: the dense k × k time matrix then takes 3.2 GB."""
+MAX_NODES = 10_000
+"""Largest graph: its dense k × k matrices (times, adjacency, prizes) then take ~2 GB."""
 BUDGET_TOLERANCE = 1e-9
 """Relative slack on the budget that absorbs summation-order rounding only."""
 
@@ -119,7 +120,7 @@ class RouteProblem(Problem):
             raise ProblemError("name: expected a string")
 
         if self.travel_time is None:
-            distance = np.linalg.norm(nodes[:, None, :] - nodes[None, :, :], axis=-1)  # Eq. 5
+            distance = cdist(nodes, nodes)  # Eq. 5
             times = distance / self.speed
         else:
             times = finite_array(self.travel_time, "travel_time", shape=(k, k))

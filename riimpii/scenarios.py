@@ -12,18 +12,21 @@ from importlib.resources import files
 
 import numpy as np
 
+from riimpii.errors import ProblemError
 from riimpii.io import loads, problem_from_dict
 from riimpii.models import generators
 from riimpii.models.coastline import WHITSUNDAY_WINDOW
 from riimpii.models.land import LandMask
 from riimpii.models.vehicle import Vehicle
-from riimpii.route import RouteProblem
+from riimpii.route import MAX_NODES, RouteProblem
 from riimpii.trajectory import TrajectoryProblem
 
 PAPER_ROUTE_BUDGET = 34_200.0
 """T_τ of the paper's TAMP study (§4.1), seconds."""
 
 DEFAULT_SEED = 1
+MAX_GENERATED = 1000
+"""Most vortices or obstacles a generated leg may have."""
 
 
 def paper_route_problem(
@@ -40,6 +43,8 @@ def paper_route_problem(
     the graph is complete, task weights are N(20, 10) (Eq. 3) and any other edge
     weighs 1 (Eq. 6); start and end are the first two waypoints.
     """
+    if not 2 <= n_nodes <= MAX_NODES:
+        raise ProblemError(f"n_nodes: must lie in 2..{MAX_NODES}, got {n_nodes}")
     rng = np.random.default_rng(seed)
     land = LandMask.whitsunday()
     nodes = generators.waypoints(rng, land, n_nodes)
@@ -63,6 +68,9 @@ def paper_trajectory_problem(
     real coast as land; start and goal are at least 200 m from land and
     ``distance`` metres apart.
     """
+    for name, count in (("n_vortices", n_vortices), ("n_obstacles", n_obstacles)):
+        if count is not None and not 0 <= count <= MAX_GENERATED:
+            raise ProblemError(f"{name}: must lie in 0..{MAX_GENERATED}, got {count}")
     rng = np.random.default_rng(seed)
     land = LandMask.whitsunday()
     while True:
