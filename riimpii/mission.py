@@ -233,7 +233,7 @@ class _Mission:
         tamp_compute = self.route("start")
         if self.plan_arrivals[-1] > scenario.budget:
             return self.report("infeasible", note="the expected time to the end exceeds the budget")
-        reroutes_here = 0
+        reroutes_here, discarded = 0, 0.0
         while len(self.plan) > 1:
             goal = self.plan[1]
             problem, solution, opp_compute, opp_status = self.plan_leg(goal)
@@ -242,10 +242,11 @@ class _Mission:
             overrun = self.clock + planned["time"] + self.expected_rest(1) - scenario.budget
             if len(self.plan) > 2 and overrun > 0 and reroutes_here < MAX_REROUTES_PER_NODE:
                 reroutes_here += 1
+                discarded += opp_compute  # the plan is dropped, its compute time is not
                 tamp_compute += self.route(f"next leg overruns by {overrun:.0f} s")
                 continue
-            self.fly(problem, solution, planned["time"], tamp_compute, opp_compute, opp_status)
-            tamp_compute, reroutes_here = 0.0, 0
+            self.fly(problem, solution, planned["time"], tamp_compute, discarded + opp_compute, opp_status)
+            tamp_compute, reroutes_here, discarded = 0.0, 0, 0.0
             if len(self.plan) > 1:
                 tamp_compute = self.after_leg()
         status = "completed" if self.clock <= scenario.budget + 1e-9 else "over_budget"
@@ -253,13 +254,15 @@ class _Mission:
 
     def fly(self, problem: TrajectoryProblem, solution: Any, planned_time: float, tamp_compute: float,
             opp_compute: float, opp_status: str) -> None:
-        """Fly the planned leg through the true ocean and advance the clock."""
+        """Wait for the planners (Eq. 11), then fly the leg through the true ocean."""
         goal = self.plan[1]
-        flown = dataclasses.replace(problem, current=self.scenario.true_current).evaluate(solution)
         wait = tamp_compute + opp_compute if self.settings.count_compute else 0.0
+        depart = self.clock + wait
+        flown = dataclasses.replace(problem, current=self.scenario.true_current,
+                                    start_time=depart).evaluate(solution)
         edge = (min(self.node, goal), max(self.node, goal))
         self.legs.append(LegRecord(
-            start=self.node, goal=goal, start_time=self.clock,
+            start=self.node, goal=goal, start_time=depart,
             expected_time=float(self.plan_arrivals[1] - self.plan_arrivals[0]),
             planned_time=planned_time, flown_time=flown["time"], wait=wait,
             tamp_compute=tamp_compute, opp_compute=opp_compute, opp_status=opp_status,
@@ -268,8 +271,9 @@ class _Mission:
             kept_up=not self.legs or opp_compute <= self.legs[-1].flown_time,
             samples=flown["samples"],
         ))
-        self.previous_leg = (problem, np.asarray(solution["control_points"]))
-        self.clock += wait + flown["time"]
+        if "control_points" in solution:
+            self.previous_leg = (problem, np.asarray(solution["control_points"]))
+        self.clock = depart + flown["time"]
         self.estimates[self.node, goal] = flown["time"]
         self.node = goal
         self.visited.append(goal)

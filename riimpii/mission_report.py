@@ -15,7 +15,12 @@ MISSION_STATUSES = ("completed", "over_budget", "infeasible")
 
 @dataclasses.dataclass(frozen=True)
 class LegRecord:
-    """One flown leg. Times in seconds; ``samples`` are ``[x, y, z, t]`` in the true ocean."""
+    """One flown leg. Times in seconds; ``samples`` are ``[x, y, z, t]`` in the true ocean.
+
+    The vehicle waits ``wait`` seconds at the leg's first waypoint for its planners
+    (``tamp_compute`` + ``opp_compute`` when compute time is counted) and departs at
+    ``start_time``; ``opp_compute`` includes plans of this leg dropped by a re-route.
+    """
 
     start: int
     goal: int

@@ -199,7 +199,9 @@ def generate_mission_scenario(
     40 waypoints in water (Eq. 4), 30 tasks of weight N(20, 10) (Eq. 3), a field of 5–10
     Lamb vortices (Eq. 8) replaced by a fresh draw at ``update_time`` (default: a third
     of the budget — the current-map update), and 4–8 obstacles in water, half of them
-    moving, whose uncertainty grows. The start and end are the two waypoints farthest
+    drifting at up to 0.15 m/s, whose uncertainty grows by up to 0.01 m/s, none of which
+    comes within 50 m of a waypoint during the mission (a waypoint inside a disc could
+    not be reached without a collision). The start and end are the two waypoints farthest
     apart among a random few, so the mission crosses the map.
     """
     rng = np.random.default_rng(seed)
@@ -215,7 +217,7 @@ def generate_mission_scenario(
     update = budget / 3 if update_time is None else update_time
     obstacles = generators.obstacles(
         rng, land, int(rng.integers(4, 9)) if n_obstacles is None else n_obstacles,
-        keep_clear=waypoints)
+        keep_clear=waypoints, max_speed=0.15, growth=(0.0, 0.01), horizon=budget, margin=50.0)
     return MissionScenario(
         window=window, waypoints=waypoints, start=int(start), end=int(end), tasks=tasks,
         budget=budget, currents=((0.0, fields[0]), (float(update), fields[1])),

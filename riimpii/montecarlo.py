@@ -146,15 +146,25 @@ class Store:
             os.close(handle)
 
 
+def _without_runs(spec: Mapping[str, Any]) -> dict[str, Any]:
+    return {key: value for key, value in spec.items() if key != "runs"}
+
+
 def _check_manifest(folder: Path, spec: SweepSpec) -> None:
+    """Refuse a folder holding another sweep; more or fewer runs of the same one are fine.
+
+    The seeds are spawned over the grid, so run r's tasks do not depend on ``runs``:
+    growing a sweep adds tasks and never reseeds the finished ones.
+    """
     path = folder / MANIFEST
+    wanted = spec.to_dict()
     if path.exists():
         recorded = read_json(path)
-        if recorded != spec.to_dict():
+        if _without_runs(recorded) != _without_runs(wanted):
             raise DataError(f"{path}: this folder holds a sweep with other arguments ({recorded}); "
                             "use another --out or the same arguments")
-    else:
-        write_json(path, spec.to_dict())
+        wanted["runs"] = max(int(recorded.get("runs", 0)), spec.runs)
+    write_json(path, wanted)
 
 
 def run_sweep(
@@ -167,9 +177,10 @@ def run_sweep(
     """Run every task of ``spec`` not yet in ``folder``'s store; return all rows.
 
     ``executor`` may be any ``concurrent.futures.Executor`` (a Dask
-    ``Client.get_executor()`` included); by default a process pool of ``workers``.
-    A worker that dies takes only its task: the pool is rebuilt and the task retried once,
-    then recorded as crashed.
+    ``Client.get_executor()`` included); by default a process pool of ``workers``,
+    fed at most ``workers`` tasks at a time so that when a worker dies the tasks it may
+    have held are known: they are retried once in a fresh pool, and a task whose worker
+    dies twice is recorded as crashed.
     """
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
@@ -177,46 +188,55 @@ def run_sweep(
     store = Store(folder)
     store.repair()
     done = {row["key"] for row in store.rows()}
-    pending = [task for task in spec.tasks() if task["key"] not in done]
-    total = len(done) + len(pending)
+    queue = [task for task in spec.tasks() if task["key"] not in done]
+    total = len(done) + len(queue)
     if progress:
         progress(len(done), total)
     spec_data = spec.to_dict()
-    attempts: dict[str, int] = {}
-    own_pool = executor is None
-    while pending:
+    deaths: dict[str, int] = {}
+    window = len(queue) if executor is not None else workers
+
+    def finish(row: Mapping[str, Any]) -> None:
+        store.append(row)
+        done.add(row["key"])
+        if progress:
+            progress(len(done), total)
+
+    while queue:
         pool = executor or _process_pool(workers)
+        running: dict[concurrent.futures.Future, dict[str, Any]] = {}
         try:
-            futures = {pool.submit(run_task, task, spec_data): task for task in pending}
-            for future in concurrent.futures.as_completed(futures):
-                task = futures[future]
-                try:
-                    row = future.result()
-                except concurrent.futures.process.BrokenProcessPool:
-                    raise
-                except Exception as error:  # the task itself could not run (e.g. pickling)
-                    row = {key: task[key] for key in ("key", "run", "tamp", "opp", "seed")}
-                    row["error"] = f"{type(error).__name__}: {error}"
-                store.append(row)
-                done.add(task["key"])
-                if progress:
-                    progress(len(done), total)
-            pending = []
+            while queue or running:
+                while queue and len(running) < window:
+                    task = queue.pop(0)
+                    running[pool.submit(run_task, task, spec_data)] = task
+                finished, _ = concurrent.futures.wait(running, return_when=concurrent.futures.FIRST_COMPLETED)
+                for future in finished:
+                    task = running.pop(future)
+                    try:
+                        finish(future.result())
+                    except concurrent.futures.process.BrokenProcessPool:
+                        running[future] = task
+                        raise
+                    except Exception as error:  # the task itself could not run (e.g. pickling)
+                        finish(_error_row(task, f"{type(error).__name__}: {error}"))
         except concurrent.futures.process.BrokenProcessPool:
-            pending = [task for task in pending if task["key"] not in done]
-            for task in pending:
-                attempts[task["key"]] = attempts.get(task["key"], 0) + 1
-            crashed = [task for task in pending if attempts[task["key"]] > 2]
-            for task in crashed:
-                row = {key: task[key] for key in ("key", "run", "tamp", "opp", "seed")}
-                row["error"] = "crashed: the worker process died twice on this task"
-                store.append(row)
-                done.add(task["key"])
-            pending = [task for task in pending if task["key"] not in done]
+            for task in running.values():
+                deaths[task["key"]] = deaths.get(task["key"], 0) + 1
+                if deaths[task["key"]] >= 2:
+                    finish(_error_row(task, "crashed: the worker process died twice on this task"))
+                else:
+                    queue.insert(0, task)
         finally:
-            if own_pool:
+            if executor is None:
                 pool.shutdown(wait=False, cancel_futures=True)
     return store.rows()
+
+
+def _error_row(task: Mapping[str, Any], error: str) -> dict[str, Any]:
+    row = {key: task[key] for key in ("key", "run", "tamp", "opp", "seed")}
+    row["error"] = error
+    return row
 
 
 def _process_pool(workers: int) -> concurrent.futures.ProcessPoolExecutor:

@@ -51,7 +51,7 @@ def test_report_invariants_hold_on_independent_reevaluation(scenario, report):
     assert len(set(report.route)) == len(report.route)
     # the clock: each leg starts when the previous one ended
     for a, b in itertools.pairwise(legs):
-        assert b.start_time == pytest.approx(a.start_time + a.wait + a.flown_time)
+        assert b.start_time == pytest.approx(a.start_time + a.flown_time + b.wait)
     # prize = sum over flown task edges
     tasks = {(min(int(i), int(j)), max(int(i), int(j))): w for i, j, w in scenario.tasks}
     flown = {(min(leg.start, leg.goal), max(leg.start, leg.goal)) for leg in legs}

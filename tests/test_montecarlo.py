@@ -142,3 +142,11 @@ def test_unreachable_scheduler_is_a_quick_clear_error(tmp_path):
     assert result.returncode == 2
     assert result.stderr.startswith("riimpii: error: --scheduler: cannot reach tcp://127.0.0.1:9")
     assert time.monotonic() - started < 30
+
+
+def test_a_sweep_grows_in_place_without_reseeding(tmp_path):
+    small = SweepSpec(runs=2, tamp=("greedy",), opp=("straight",), seed=4, **SMALL)
+    first = run_sweep(small, tmp_path, workers=1)
+    grown = run_sweep(SweepSpec(runs=3, tamp=("greedy",), opp=("straight",), seed=4, **SMALL), tmp_path)
+    assert grown[:2] == first and len(grown) == 3
+    assert grown[2]["key"] == "run=2/tamp=greedy/opp=straight"
