@@ -214,6 +214,8 @@ MODEL_FORMULAS = (REPOSITORY / "docs" / "model.md").read_text(encoding="utf-8").
 @pytest.mark.parametrize(("page", "needs"), [
     ("index.html", {}),
     ("tutorials/quickstart.html", {"images": 2}),
+    ("tutorials/mission.html", {"images": 3}),
+    ("tutorials/montecarlo.html", {"images": 1}),
     ("model.html", {"math": MODEL_FORMULAS}),
 ])
 def test_page_loads_with_its_figures_and_no_console_error(
