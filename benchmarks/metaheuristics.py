@@ -2,7 +2,8 @@
 
 Usage::
 
-    python benchmarks/metaheuristics.py --out metaheuristics.md [--routes 20] [--paths 20]
+    python benchmarks/metaheuristics.py --out metaheuristics.md [--routes 20] [--paths 20] \
+        [--path-references lattice casadi] [--skip route path kernel engine]
 
 Sections (each a markdown table in ``--out``, also printed):
 
@@ -23,13 +24,17 @@ Sections (each a markdown table in ``--out``, also printed):
    DE loop, on the same cheap cost, as a ratio measured in this run.
 
 CP-SAT optima are cached in ``--cache`` (JSON by scenario seed) so a rerun skips them.
-TODO (later step): mealpy / pymoo / pygmo rows of section 4, each in its own venv.
+Wall and CPU time are both reported (on a shared machine CPU time is the fairer one),
+with the load average. The comparison with mealpy, pymoo and pygmo is
+``benchmarks/peers.py`` (their own venv).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import platform
 import statistics
 import time
 from pathlib import Path
@@ -121,30 +126,45 @@ def route_section(n: int, cache_path: Path, time_limit: float) -> str:
                      "median CPU s"], rows))
 
 
-def path_section(n: int) -> str:
+def path_section(n: int, reference_names: list[str]) -> str:
     problems = [paper_trajectory_problem(seed, n_obstacles=5 + seed % 6) for seed in range(n)]
-    results = {name: [riimpii.solve(p, name, seed=seed) for seed, p in enumerate(problems)]
-               for name in PATH_BACKENDS}
-    reference_name = "lattice" if "lattice" in backends() else None
-    references = []
+    results, cpus = {}, {}
+    for name in PATH_BACKENDS:
+        results[name], cpus[name] = [], []
+        for seed, problem in enumerate(problems):
+            cpu = time.process_time()
+            results[name].append(riimpii.solve(problem, name, seed=seed))
+            cpus[name].append(time.process_time() - cpu)
+    reference_names = [name for name in reference_names if name in backends()]
+    references, reference_rows = [], {name: [0, []] for name in reference_names}
     for index, problem in enumerate(problems):
         found = [r[index].objective for r in results.values() if r[index].evaluation["feasible"]]
-        if reference_name is not None:
-            lattice = riimpii.solve(problem, reference_name)
-            if lattice.evaluation["feasible"]:
-                found.append(lattice.objective)
+        for name in reference_names:
+            reference = riimpii.solve(problem, name, seed=0)
+            if reference.evaluation["feasible"]:
+                found.append(reference.objective)
+                reference_rows[name][0] += 1
+            reference_rows[name][1].append(reference.wall_time)
         references.append(min(found) if found else None)
+    infeasible_everywhere = [seed for seed, ref in enumerate(references) if ref is None]
     rows = []
     for name, runs in results.items():
         feasible = [r.evaluation["feasible"] for r in runs]
         gaps = [(r.objective - ref) / ref for r, ref in zip(runs, references, strict=True)
                 if ref is not None and r.evaluation["feasible"]]
+        infeasible = [seed for seed, ok in enumerate(feasible) if not ok]
         rows.append([name, f"{sum(feasible)}/{n}", 100 * statistics.median(gaps) if gaps else "-",
-                     statistics.median(r.wall_time for r in runs)])
+                     100 * max(gaps) if gaps else "-", statistics.median(r.wall_time for r in runs),
+                     statistics.median(cpus[name]), " ".join(map(str, infeasible)) or "-"])
         print(rows[-1], flush=True)
+    for name, (feasible, walls) in reference_rows.items():
+        rows.append([f"{name} (reference)", f"{feasible}/{n}", "-", "-", statistics.median(walls), "-", "-"])
     return (f"## Trajectory: {n} OPP scenarios, population 50 × 100 iterations\n\n"
-            f"reference: best of {reference_name or 'no reference backend'} and every backend\n\n"
-            + table(["backend", "violation-free", "median time gap %", "median wall s"], rows))
+            f"gap to the best feasible path of {', '.join(reference_names) or 'no reference backend'} "
+            f"and every backend; scenarios where nothing is feasible: "
+            f"{' '.join(map(str, infeasible_everywhere)) or 'none'}\n\n"
+            + table(["backend", "violation-free", "median time gap %", "max time gap %", "median wall s",
+                     "median CPU s", "infeasible seeds"], rows))
 
 
 def kernel_section(repeats: int = 20) -> str:
@@ -154,14 +174,16 @@ def kernel_section(repeats: int = 20) -> str:
     noise = rng.normal(0, spread, (50, problem.n_control, 3))
     points = np.clip(problem.straight_control_points()[None] + noise, problem.bounds_low, problem.bounds_high)
     problem.evaluate_batch(points)
-    times = []
+    walls, cpus = [], []
     for _ in range(repeats):
-        started = time.perf_counter()
+        started, cpu = time.perf_counter(), time.process_time()
         problem.evaluate_batch(points)
-        times.append(time.perf_counter() - started)
-    per = statistics.median(times) / 50
+        walls.append(time.perf_counter() - started)
+        cpus.append(time.process_time() - cpu)
+    rows = [[clock, 1e6 * statistics.median(times) / 50, 1e3 * 5050 * statistics.median(times) / 50]
+            for clock, times in (("wall", walls), ("CPU", cpus))]
     return ("## Cost kernel: full OPP cost, batches of 50 (10 vortices, 10 obstacles, coast)\n\n"
-            + table(["µs per individual", "5,050 evaluations, ms"], [[1e6 * per, 1e3 * 5050 * per]]))
+            + table(["clock", "µs per individual", "5,050 evaluations, ms"], rows))
 
 
 class _Sphere:
@@ -232,6 +254,8 @@ def main() -> None:
     parser.add_argument("--paths", type=int, default=20)
     parser.add_argument("--cache", type=Path, default=Path("metaheuristics-optima.json"))
     parser.add_argument("--cpsat-time-limit", type=float, default=300.0)
+    parser.add_argument("--path-references", nargs="*", default=["lattice"],
+                        help="reference backends of the trajectory section (e.g. lattice casadi)")
     parser.add_argument("--skip", nargs="*", default=[], choices=["route", "path", "kernel", "engine"])
     args = parser.parse_args()
     sections = []
@@ -242,8 +266,11 @@ def main() -> None:
     if "route" not in args.skip and args.routes:
         sections.append(route_section(args.routes, args.cache, args.cpsat_time_limit))
     if "path" not in args.skip and args.paths:
-        sections.append(path_section(args.paths))
-    text = "# Metaheuristic backends benchmark\n\n" + "\n\n".join(sections) + "\n"
+        sections.append(path_section(args.paths, args.path_references))
+    load = " / ".join(f"{v:.1f}" for v in os.getloadavg())
+    text = (f"# Metaheuristic backends benchmark\n\n{time.strftime('%Y-%m-%d %H:%M')}, "
+            f"{platform.node()}, {os.cpu_count()} CPUs, load average at the end {load} (1 / 5 / 15 min)\n\n"
+            + "\n\n".join(sections) + "\n")
     args.out.write_text(text)
     print(text)
 

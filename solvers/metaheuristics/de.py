@@ -31,10 +31,16 @@ from riimpii.solvers.metaheuristics.engine import Algorithm, EngineOptions, Meta
 @dataclasses.dataclass(frozen=True)
 class DEOptions(EngineOptions):
     scale: float = option(0.5, "F of Eq. 19, the difference-vector scale", low=0.0, high=2.0)
-    crossover_rate: float = option(0.9, "r_C of Eq. 21, chance a coordinate comes from the mutant",
-                                   low=0.0, high=1.0)
+    crossover_rate: float | None = option(
+        None, "r_C of Eq. 21, chance a coordinate comes from the mutant; None: 0.9 on routes, 0.5 "
+        "on paths", low=0.0, high=1.0)
     evaluate_mutant: bool = option(False, "let the mutant compete too (Eq. 22 / Fig. 5: two "
                                    "evaluations per individual per generation)")
+
+
+ROUTE_CROSSOVER_RATE, PATH_CROSSOVER_RATE = 0.9, 0.5
+"""r_C when left at None: on routes, and on paths (any other search), chosen by measurement
+per encoding (docs/backends/metaheuristics.md)."""
 
 
 def distinct_triplets(rng: np.random.Generator, n: int) -> np.ndarray:
@@ -58,6 +64,9 @@ class DifferentialEvolution(Algorithm):
     def __init__(self, options, search, rng) -> None:
         super().__init__(options, search, rng)
         self.batch_size = options.population * (2 if options.evaluate_mutant else 1)
+        rate = options.crossover_rate
+        default = ROUTE_CROSSOVER_RATE if search.kind == "route" else PATH_CROSSOVER_RATE
+        self.crossover_rate = default if rate is None else rate
 
     def start(self, population: np.ndarray, evaluated: Evaluated) -> None:
         self.population = population.copy()
@@ -71,7 +80,7 @@ class DifferentialEvolution(Algorithm):
         x1, x2 = self.population[triplets[:, 0]], self.population[triplets[:, 1]]
         mutant = self.clip(convex_donor(self.population, triplets, weights)
                            + self.options.scale * (x1 - x2))  # Eq. 19–20
-        take = self.rng.random((n, d)) <= self.options.crossover_rate
+        take = self.rng.random((n, d)) <= self.crossover_rate
         take[:, self.rng.integers(d)] = True  # Eq. 21
         trial = np.where(take, mutant, self.population)
         return np.concatenate([trial, mutant]) if self.options.evaluate_mutant else trial

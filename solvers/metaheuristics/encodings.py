@@ -16,8 +16,10 @@ roulette instead of by priority. A closed tour (start = end) closes only after t
 other nodes (criterion 4 forbids s→a→s); a tour that cannot close decodes to [s].
 
 Trajectories (OPP, paper §3.1.2, Fig. 4). An individual is the flattened interior
-B-spline control points ϑ_1..ϑ_n, each inside the search box between start and goal;
-the problem's own ``evaluate_batch`` prices a whole population in one call.
+B-spline control points ϑ_1..ϑ_n, coded either as offsets from the straight line
+inside a corridor along the leg or as x, y, z in the problem's box
+(:class:`TrajectorySearch`); the problem's own ``evaluate_batch`` prices a whole
+population in one call.
 """
 
 from __future__ import annotations
@@ -375,51 +377,124 @@ class AntRouteSearch(RouteSearch):
 
 
 class TrajectorySearch:
-    """Interior control points (n_control, 3), flattened, inside the search box."""
+    """Interior control points (n_control, 3), flattened, in one of two frames.
+
+    ``frame="box"`` (the paper's literal reading): each coordinate is a control point's
+    x, y or z inside the problem's box. ``frame="corridor"``: control point i is coded
+    as its (along-track, cross-track) offset in metres from the i-th point of the
+    straight line, both within ± ``spread`` times the horizontal start–goal distance (at
+    least one ``sample_spacing``), and its depth — the per-point bounds [L^i_ϑ, U^i_ϑ]
+    of §2.3 ("the respective search region between start and target points") laid
+    along the leg; decoded points are clipped to the problem's box. Coordinate-wise
+    operators (crossover, migration, mutation) then change a path's shape at one point
+    instead of moving it kilometres across the map. ``detour_share`` is the share of
+    the initial population drawn as lateral detours (:meth:`detours`) instead of
+    uniformly.
+    """
 
     kind = "trajectory"
 
-    def __init__(self, problem: TrajectoryProblem, spread: float) -> None:
+    def __init__(self, problem: TrajectoryProblem, spread: float, detour_share: float = 0.0,
+                 frame: str = "box") -> None:
         self.problem = problem
         self.shape = (problem.n_control, 3)
         self.dimension = 3 * problem.n_control
-        self.low = np.tile(problem.bounds_low, problem.n_control)
-        self.high = np.tile(problem.bounds_high, problem.n_control)
-        self.straight = problem.straight_control_points().ravel()
         self.spread = spread
+        self.detour_share = detour_share
+        self.frame = frame
+        self.base = problem.straight_control_points()
+        horizontal = (problem.goal - problem.start)[:2]
+        self.distance = float(np.linalg.norm(horizontal))
+        along = horizontal / self.distance if self.distance > 0 else np.array([1.0, 0.0])
+        self.axes = np.array([[along[0], along[1], 0.0], [-along[1], along[0], 0.0]])
+        depth_low, depth_high = problem.bounds_low[2], problem.bounds_high[2]
+        if frame == "corridor":
+            reach = max(spread * self.distance, problem.sample_spacing)
+            self.low = np.tile([-reach, -reach, depth_low], problem.n_control)
+            self.high = np.tile([reach, reach, depth_high], problem.n_control)
+        else:
+            self.low = np.tile(problem.bounds_low, problem.n_control)
+            self.high = np.tile(problem.bounds_high, problem.n_control)
+        self.straight = self.encode(self.base[None])[0]
+
+    def decode(self, vectors: np.ndarray) -> np.ndarray:
+        """Control points (pop, n_control, 3) of coded individuals (pop, dimension)."""
+        coded = vectors.reshape(len(vectors), *self.shape)
+        if self.frame == "box":
+            return coded
+        points = self.base + coded[..., :1] * self.axes[0] + coded[..., 1:2] * self.axes[1]
+        points[..., 2] = coded[..., 2]
+        return np.clip(points, self.problem.bounds_low, self.problem.bounds_high)
+
+    def encode(self, points: np.ndarray) -> np.ndarray:
+        """Coded individuals (pop, dimension) of control points (pop, n_control, 3)."""
+        if self.frame == "box":
+            return points.reshape(len(points), self.dimension).copy()
+        offset = points - self.base
+        coded = np.stack([offset @ self.axes[0], offset @ self.axes[1], points[..., 2]], axis=-1)
+        return coded.reshape(len(points), self.dimension)
 
     def random(self, rng: np.random.Generator, n: int) -> np.ndarray:
-        """The straight line and ``n − 1`` points uniform in the region around it.
+        """The straight line, then ``detour_share`` detours, the rest uniform in the region.
 
-        The region (Fig. 4, "the search region between start and target points") is
-        the box around start and goal widened by ``spread`` times their distance,
-        clipped to the problem's bounds.
+        In the corridor frame the region is the per-point boxes; in the box frame it is
+        (Fig. 4, "the search region between start and target points") the box around
+        start and goal widened by ``spread`` times their distance, clipped to the
+        problem's bounds.
         """
-        start, goal = self.problem.start, self.problem.goal
-        pad = self.spread * float(np.linalg.norm(goal - start))
-        low = np.maximum(np.minimum(start, goal) - pad, self.problem.bounds_low)
-        high = np.minimum(np.maximum(start, goal) + pad, self.problem.bounds_high)
-        low[2], high[2] = self.problem.bounds_low[2], self.problem.bounds_high[2]
-        points = rng.uniform(np.tile(low, self.shape[0]), np.tile(high, self.shape[0]),
-                             size=(n, self.dimension))
+        if self.frame == "box":
+            start, goal = self.problem.start, self.problem.goal
+            pad = self.spread * float(np.linalg.norm(goal - start))
+            low = np.maximum(np.minimum(start, goal) - pad, self.problem.bounds_low)
+            high = np.minimum(np.maximum(start, goal) + pad, self.problem.bounds_high)
+            low[2], high[2] = self.problem.bounds_low[2], self.problem.bounds_high[2]
+            low, high = np.tile(low, self.shape[0]), np.tile(high, self.shape[0])
+        else:
+            low, high = self.low, self.high
+        points = rng.uniform(low, high, size=(n, self.dimension))
+        n_detours = min(round(self.detour_share * n), n - 1)
+        points[1:1 + n_detours] = self.detours(rng, n_detours)
         points[0] = self.straight
         return points
 
-    def evaluate(self, points: np.ndarray) -> Evaluated:
-        batch = self.problem.evaluate_batch(points.reshape(len(points), *self.shape))
+    def detours(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        """``n`` coded smooth lateral detours from the straight line, spanning both sides.
+
+        Control point i at the fraction s_i along the line is moved sideways by
+        a · sin(π s_i^γ), a bulge of amplitude a uniform in ± ``spread`` times the
+        start–goal distance that peaks at the fraction p = 0.5^(1/γ) uniform in
+        [0.2, 0.8]; depths are uniform in the box. A population drawn around the
+        straight line alone rarely reaches the detours that land, vortices whose
+        cross-current exceeds the sway limit, or obstacles force.
+        """
+        fractions = np.linspace(0.0, 1.0, self.shape[0] + 2)[1:-1]
+        amplitude = rng.uniform(-self.spread, self.spread, size=(n, 1)) * self.distance
+        exponent = np.log(0.5) / np.log(rng.uniform(0.2, 0.8, size=(n, 1)))
+        offset = amplitude * np.sin(np.pi * fractions[None, :] ** exponent)
+        points = self.base + offset[..., None] * self.axes[1]
+        points[..., 2] = rng.uniform(self.problem.bounds_low[2], self.problem.bounds_high[2],
+                                     size=(n, self.shape[0]))
+        points = np.clip(points, self.problem.bounds_low, self.problem.bounds_high)
+        return np.clip(self.encode(points), self.low, self.high)
+
+    def evaluate(self, vectors: np.ndarray) -> Evaluated:
+        batch = self.problem.evaluate_batch(self.decode(vectors))
         return Evaluated(batch.cost, batch.violation)
 
     def solution(self, population: np.ndarray, evaluated: Evaluated, index: int) -> dict[str, Any]:
-        return {"control_points": population[index].reshape(self.shape).tolist()}
+        return {"control_points": self.decode(population[index][None])[0].tolist()}
 
     def warm(self, solution: Mapping[str, Any], rng: np.random.Generator) -> np.ndarray:
+        """The coded warm start; the search box grows to hold it, so it is flown exactly."""
         form, points = self.problem.parse_solution(solution)
         if form != "control_points" or points.shape != self.shape:
             raise SolutionError(
                 f"warm_start: expected control_points of shape {self.shape}, got {form} of shape "
                 f"{points.shape}"
             )
-        return points.ravel().copy()
+        vector = self.encode(points[None])[0]
+        self.low, self.high = np.minimum(self.low, vector), np.maximum(self.high, vector)
+        return vector
 
     def copies(self, warm: np.ndarray, rng: np.random.Generator, n: int) -> np.ndarray:
         return noisy_copies(warm, rng, n, self.low, self.high)

@@ -6,8 +6,9 @@ population (:meth:`Algorithm.start`), proposes the next candidates
 :func:`run` does everything else once, for all of them: the initial population (with
 part of it seeded from ``warm_start``), termination (``max_iter``, ``max_evals``,
 ``time_limit``, ``stall_generations``), evaluation of a whole population in one
-vectorised call, the optional memetic ``local_search`` on routes, best-so-far
-tracking (feasibility first, then cost), ``history`` and the callback through
+vectorised call, the optional memetic ``local_search`` on routes, what the
+algorithm compares (``constraints``: feasibility first, or the Eq. 10 penalised cost
+alone), best-so-far tracking (always feasibility first, then cost), ``history`` and the callback through
 :meth:`SolveContext.record`, and a tqdm progress bar on request. Every random draw
 comes from the call's one ``numpy.random.Generator``, so iteration and evaluation
 budgets reproduce exactly; a wall-clock ``time_limit`` does not.
@@ -17,7 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 from abc import ABC, abstractmethod
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 
@@ -40,6 +41,10 @@ class EngineOptions:
                                    low=1)
     stall_generations: int | None = option(
         None, "stop after this many generations without a better best (None: never)", low=1)
+    constraints: Literal["feasibility", "penalty"] = option(
+        "feasibility", "how the algorithm compares individuals: feasibility first (Deb's rules) "
+        "or by the penalised cost of Eq. 10 alone (the paper); the returned best is always "
+        "feasibility first")
     warm_fraction: float = option(0.2, "share of the population seeded from warm_start "
                                   "(the warm start itself and perturbed copies)", low=0.0, high=1.0)
     local_search: bool = option(False, "routes: polish each generation's best by drop / insert / "
@@ -47,9 +52,25 @@ class EngineOptions:
     heuristic: float = option(1.0, "routes: exponent h of the decoding bias priority · η^h by the "
                               "prize per second of a move (0: the paper's pure priority decoding)",
                               low=0.0)
-    init_spread: float = option(0.5, "trajectories: initial control points lie in the box around "
-                                "start and goal widened by this times their distance", low=0.0)
+    init_spread: float = option(0.75, "trajectories: the corridor's half-width, and the largest "
+                                "initial detour, times the start–goal distance (box frame: the initial "
+                                "points lie in the box around start and goal widened by this times "
+                                "their distance)", low=0.0)
+    frame: Literal["corridor", "box"] = option(
+        "corridor", "trajectories: control points coded as offsets from the straight line within "
+        "± init_spread times the leg's length (corridor), or as x, y, z in the problem's box "
+        "(the paper)")
+    detour_share: float = option(0.5, "trajectories: share of the initial population drawn as smooth "
+                                 "lateral detours of up to init_spread times the start–goal distance "
+                                 "(0: the paper's uniform initialisation)", low=0.0, high=1.0)
     progress: bool = option(False, "show a tqdm progress bar over the generations")
+
+
+PAPER = {"frame": "box", "init_spread": 0.5, "detour_share": 0.0, "constraints": "penalty"}
+"""Trajectory options of the paper's literal variant: control points as x, y, z in the
+problem's box, the initial population uniform around start and goal, individuals
+compared by the Eq. 10 cost; ``riimpii.solve(problem, "de", **PAPER)``. (Routes: add
+``heuristic=0`` for the paper's pure priority decoding.)"""
 
 
 class Algorithm(ABC):
@@ -105,12 +126,19 @@ class _Incumbent:
         return False
 
 
+def comparable(evaluated: Evaluated, constraints: str) -> Evaluated:
+    """``evaluated`` as the algorithm compares it: under ``"penalty"`` by the cost alone."""
+    if constraints == "feasibility":
+        return evaluated
+    return dataclasses.replace(evaluated, violation=np.zeros_like(evaluated.violation))
+
+
 def make_search(problem: Problem, options: Any, route_search: type = RouteSearch) -> Any:
     if problem.kind == "route":
         return route_search(problem, options.heuristic)
     if options.local_search:
         raise OptionError("local_search: only for route problems (its moves are drop / insert / 2-opt)")
-    return TrajectorySearch(problem, options.init_spread)
+    return TrajectorySearch(problem, options.init_spread, options.detour_share, options.frame)
 
 
 def initial_population(search: Any, options: Any, context: SolveContext) -> np.ndarray:
@@ -149,7 +177,7 @@ def run(search: Any, algorithm: Algorithm, options: Any, context: SolveContext) 
     try:
         population = initial_population(search, options, context)
         evaluated = evaluate(population)
-        algorithm.start(population, evaluated)
+        algorithm.start(population, comparable(evaluated, options.constraints))
         note(population, evaluated, 0)
         stop_reason, stalled = "max_iter", 0
         for iteration in range(1, options.max_iter + 1):
@@ -161,7 +189,7 @@ def run(search: Any, algorithm: Algorithm, options: Any, context: SolveContext) 
                 break
             candidates = algorithm.propose()
             evaluated = evaluate(candidates)
-            algorithm.accept(candidates, evaluated)
+            algorithm.accept(candidates, comparable(evaluated, options.constraints))
             stalled = 0 if note(candidates, evaluated, iteration) else stalled + 1
             if bar is not None:
                 bar.update()

@@ -32,16 +32,25 @@ from riimpii.solvers.metaheuristics.engine import Algorithm, EngineOptions, Meta
 @dataclasses.dataclass(frozen=True)
 class FAOptions(EngineOptions):
     attraction: float = option(1.0, "β0 of Eq. 23, the attraction at distance 0", low=0.0)
-    absorption: float = option(1.0, "ε of Eq. 23, light absorption (per squared normalised distance)",
-                               low=0.0)
-    randomness: float = option(0.05, "α0 of Eq. 23, the initial random step (times the box width)",
-                               low=0.0)
+    absorption: float | None = option(
+        None, "ε of Eq. 23, light absorption (per squared normalised distance); None: 10 on "
+        "routes, 1 on paths", low=0.0)
+    randomness: float | None = option(
+        None, "α0 of Eq. 23, the initial random step (times the box width); None: 0.2 on "
+        "routes, 0.05 on paths", low=0.0)
     damping: float = option(0.97, "κ of Eq. 23, α_t = α0 κ^t", low=0.0, high=1.0, low_open=True)
 
 
-def randomness_at(options: FAOptions, iteration: int) -> float:
+ROUTE_DEFAULTS, PATH_DEFAULTS = (10.0, 0.2), (1.0, 0.05)
+"""(ε, α0) when left at None, on routes and on paths (any other search), chosen by
+measurement per encoding (docs/backends/metaheuristics.md):
+priority vectors need a swarm that stays split into groups and keeps exploring; control
+points in a 10 km box need small steps."""
+
+
+def randomness_at(initial: float, damping: float, iteration: int) -> float:
     """α_t = α0 κ^t (Eq. 23)."""
-    return options.randomness * options.damping**iteration
+    return initial * damping**iteration
 
 
 @numba.njit(cache=True)
@@ -67,6 +76,12 @@ def attract(unit, order, attraction, absorption):
 class Fireflies(Algorithm):
     """Eq. 23 over a box, evaluated once per firefly per generation."""
 
+    def __init__(self, options, search, rng) -> None:
+        super().__init__(options, search, rng)
+        absorption, randomness = ROUTE_DEFAULTS if search.kind == "route" else PATH_DEFAULTS
+        self.absorption = absorption if options.absorption is None else options.absorption
+        self.randomness = randomness if options.randomness is None else options.randomness
+
     def start(self, population: np.ndarray, evaluated: Evaluated) -> None:
         self.population = population.copy()
         self.cost = evaluated.cost.copy()
@@ -75,11 +90,13 @@ class Fireflies(Algorithm):
 
     def propose(self) -> np.ndarray:
         o = self.options
-        low, width = self.search.low, self.search.high - self.search.low
+        low = self.search.low
+        width = np.where(self.search.high > low, self.search.high - low, 1.0)  # a fixed coordinate stays
         unit = (self.population - low) / width
-        attract(unit, np.lexsort((self.cost, self.violation)), o.attraction, o.absorption)
+        attract(unit, np.lexsort((self.cost, self.violation)), o.attraction, self.absorption)
         self.iteration += 1
-        step = randomness_at(o, self.iteration) * (self.rng.random(unit.shape) - 0.5)
+        alpha = randomness_at(self.randomness, o.damping, self.iteration)
+        step = alpha * (self.rng.random(unit.shape) - 0.5)
         return self.clip(low + (unit + step) * width)
 
     def accept(self, candidates: np.ndarray, evaluated: Evaluated) -> None:

@@ -11,13 +11,20 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import riimpii
-from riimpii import RouteProblem
+from riimpii import RouteProblem, TrajectoryProblem
 from riimpii.errors import BackendError, OptionError, SolutionError
 from riimpii.registry import backends
 from riimpii.scenarios import paper_route_problem
 from riimpii.solvers.metaheuristics import aco, bbo, de, fa, ga, local_search
-from riimpii.solvers.metaheuristics.encodings import AntRouteSearch, RouteGraph, RouteSearch, route_of
-from riimpii.solvers.metaheuristics.engine import EngineOptions
+from riimpii.solvers.metaheuristics.encodings import (
+    AntRouteSearch,
+    Evaluated,
+    RouteGraph,
+    RouteSearch,
+    TrajectorySearch,
+    route_of,
+)
+from riimpii.solvers.metaheuristics.engine import PAPER, EngineOptions, comparable
 from riimpii.solvers.metaheuristics.pso import ParticleSwarm, PSOOptions
 from riimpii.testing import (
     brute_force_route,
@@ -119,8 +126,27 @@ def test_donor_is_the_random_convex_combination_of_eq20():
 # -- FA (Eq. 23) ------------------------------------------------------------------------
 
 def test_randomness_is_damped_geometrically():
-    options = fa.FAOptions(randomness=0.4, damping=0.9)
-    assert [fa.randomness_at(options, t) for t in range(3)] == pytest.approx([0.4, 0.36, 0.324])
+    assert [fa.randomness_at(0.4, 0.9, t) for t in range(3)] == pytest.approx([0.4, 0.36, 0.324])
+
+
+def test_firefly_defaults_depend_on_the_encoding_and_explicit_values_win():
+    rng = np.random.default_rng(0)
+    on_routes = fa.Fireflies(fa.FAOptions(), RouteSearch(tiny_route_problems()[0]), rng)
+    on_paths = fa.Fireflies(fa.FAOptions(), TrajectorySearch(tiny_trajectory_problems()[0], 0.5), rng)
+    assert (on_routes.absorption, on_routes.randomness) == fa.ROUTE_DEFAULTS
+    assert (on_paths.absorption, on_paths.randomness) == fa.PATH_DEFAULTS
+    chosen = fa.Fireflies(fa.FAOptions(absorption=3.0, randomness=0.1),
+                          RouteSearch(tiny_route_problems()[0]), rng)
+    assert (chosen.absorption, chosen.randomness) == (3.0, 0.1)
+
+
+def test_de_crossover_default_depends_on_the_encoding_and_an_explicit_value_wins():
+    rng = np.random.default_rng(0)
+    route = RouteSearch(tiny_route_problems()[0])
+    path = TrajectorySearch(tiny_trajectory_problems()[0], 0.5)
+    assert de.DifferentialEvolution(de.DEOptions(), route, rng).crossover_rate == de.ROUTE_CROSSOVER_RATE
+    assert de.DifferentialEvolution(de.DEOptions(), path, rng).crossover_rate == de.PATH_CROSSOVER_RATE
+    assert de.DifferentialEvolution(de.DEOptions(crossover_rate=0.3), path, rng).crossover_rate == 0.3
 
 
 def test_attraction_moves_the_dimmer_firefly_by_eq23():
@@ -293,6 +319,74 @@ def test_a_memetic_backend_returns_a_local_optimum_of_its_moves(name):
     assert result.evaluation["feasible"]
     again = problem.evaluate(local_search.improve(problem, result.solution["route"]))
     assert again["cost"] == pytest.approx(result.evaluation["cost"], abs=1e-9)
+
+
+# -- trajectory encodings ---------------------------------------------------------------
+
+def _leg(**fields):
+    bounds = {"low": [-2000, -3000, 0], "high": [5000, 4000, 100]}
+    return TrajectoryProblem(start=[0, 0, 10], goal=[3000, 1000, 30], bounds=bounds, n_control=5, **fields)
+
+
+def test_corridor_coordinates_are_along_and_cross_track_offsets_from_the_straight_line():
+    problem = _leg()
+    search = TrajectorySearch(problem, 0.5, frame="corridor")
+    coded_line = search.straight.reshape(5, 3)
+    assert np.allclose(coded_line[:, :2], 0.0)  # the straight line: no offsets
+    assert np.allclose(coded_line[:, 2], problem.straight_control_points()[:, 2])  # depths as they are
+    assert np.allclose(search.decode(search.straight[None])[0], problem.straight_control_points())
+    unit = np.array([3000, 1000]) / math.hypot(3000, 1000)
+    coded = search.straight.copy()
+    coded[0:2] = [100.0, 200.0]  # the first control point: 100 m along, 200 m to the left
+    moved = search.decode(coded[None])[0, 0]
+    expected = problem.straight_control_points()[0, :2] + 100 * unit + 200 * np.array([-unit[1], unit[0]])
+    assert np.allclose(moved[:2], expected)
+    reach = 0.5 * math.hypot(3000, 1000)
+    assert np.allclose(search.high.reshape(5, 3)[:, :2], reach)
+    points = search.decode(search.random(np.random.default_rng(1), 30))
+    assert np.allclose(search.encode(search.decode(search.encode(points))), search.encode(points))
+
+
+@pytest.mark.parametrize("frame", ["corridor", "box"])
+def test_detours_bulge_sideways_within_the_spread_on_both_sides(frame):
+    problem = _leg()
+    search = TrajectorySearch(problem, 0.4, detour_share=1.0, frame=frame)
+    points = search.decode(search.detours(np.random.default_rng(2), 200))
+    unit = np.array([3000, 1000]) / math.hypot(3000, 1000)
+    offset = points[..., :2] - problem.straight_control_points()[None, :, :2]
+    along, across = offset @ unit, offset @ np.array([-unit[1], unit[0]])
+    assert np.allclose(along, 0.0, atol=1e-6)  # a detour moves points sideways only
+    assert np.abs(across).max() <= 0.4 * math.hypot(3000, 1000) + 1e-6
+    assert (across.max(axis=1) > 100).any() and (across.min(axis=1) < -100).any()
+    assert np.all(np.sign(across[:, :1]) * across >= -1e-6)  # one side per detour
+    population = search.random(np.random.default_rng(2), 10)
+    assert np.allclose(population[0], search.straight) and len(population) == 10
+
+
+def test_a_corridor_warm_start_outside_the_corridor_is_flown_exactly():
+    problem = _leg()
+    far = problem.straight_control_points()
+    far[2, :2] = [4500, -2500]  # about 2.9 km from the line; the corridor reaches 1.6 km
+    search = TrajectorySearch(problem, 0.5, frame="corridor")
+    rng = np.random.default_rng(0)
+    vector = search.warm({"control_points": far.tolist()}, rng)
+    first = search.copies(vector, rng, 5)[0]  # the engine's individual 0 (clipped to the box)
+    assert np.allclose(search.decode(first[None])[0], far, atol=1e-9)
+    assert search.solution(first[None], None, 0) == {"control_points": search.decode(first[None])[0].tolist()}
+
+
+def test_penalty_comparison_is_the_eq10_cost_alone_and_feasibility_first_is_deb():
+    evaluated = Evaluated(np.array([5.0, 3.0]), np.array([0.0, 1.0]))
+    assert comparable(evaluated, "feasibility").best() == 0  # feasible first
+    assert comparable(evaluated, "penalty").best() == 1  # the lower penalised cost
+    assert np.array_equal(comparable(evaluated, "penalty").cost, evaluated.cost)
+
+
+def test_the_paper_preset_is_accepted_by_every_backend_and_reproduces_the_literal_encoding():
+    problem = tiny_trajectory_problems()[2]
+    for name in TRAJECTORY_BACKENDS:
+        result = riimpii.solve(problem, name, seed=0, population=10, max_iter=3, **PAPER)
+        assert {key: result.options[key] for key in PAPER} == PAPER
 
 
 # -- the engine ------------------------------------------------------------------------
