@@ -2,8 +2,9 @@
 
 Runs ``lattice`` (16 and 32 directions) and ``casadi`` on
 
-- Zermelo legs with a known minimum time (a uniform current; a linear shear u = k·y,
-  whose optimum is found by shooting in :mod:`riimpii.zermelo`), reporting the error;
+- Zermelo legs with a known minimum time (uniform currents; linear shears u = k·y,
+  whose optimum is found by shooting in :mod:`riimpii.zermelo`) — the ``zermelo`` suite
+  of ``riimpii bench path`` (:mod:`riimpii.bench.suites`) — reporting the error;
 - generated paper scenarios ``riimpii.scenarios.paper_trajectory_problem(seed)``
   (Lamb vortices, the Whitsunday coast, moving obstacles), reporting the travel time
   against the ``straight`` baseline of the same run,
@@ -24,30 +25,15 @@ import time
 
 import riimpii
 from riimpii import TrajectoryProblem
-from riimpii.models.currents import LinearCurrent
-from riimpii.models.vehicle import Vehicle
+from riimpii.bench.suites import zermelo
 from riimpii.scenarios import paper_trajectory_problem
-from riimpii.zermelo import shear_minimum_time, uniform_minimum_time
 
 CONFIGS = (("lattice", {"neighbours": 16}), ("lattice", {"neighbours": 32}), ("casadi", {}))
-BOX = {"low": [-1000, -2500, 0], "high": [6000, 3500, 100]}
-GOAL = (5000.0, 1180.0)
 
 
 def zermelo_cases() -> list[tuple[str, TrajectoryProblem, float]]:
-    """(name, problem, closed-form minimum time) for the two currents with a closed form."""
-    vehicle = Vehicle(max_sway=1.5)
-    uniform = (0.3, -0.2)
-    shear = 5e-4
-    return [
-        ("zermelo-uniform", TrajectoryProblem(start=[0, 0, 10], goal=[*GOAL, 10], bounds=BOX,
-                                              vehicle=vehicle, current=LinearCurrent(uniform)),
-         uniform_minimum_time((0, 0), GOAL, uniform, vehicle.speed)),
-        ("zermelo-shear", TrajectoryProblem(start=[0, 0, 10], goal=[*GOAL, 10], bounds=BOX,
-                                            vehicle=vehicle,
-                                            current=LinearCurrent((0, 0), ((0, shear), (0, 0)))),
-         shear_minimum_time((0, 0), GOAL, vehicle.speed, shear).time),
-    ]
+    """(name, problem, closed-form minimum time): the ``zermelo`` suite of ``riimpii bench path``."""
+    return [(case.name, case.problem, case.best_known) for case in zermelo()]
 
 
 def run(backend: str, options: dict, problem: TrajectoryProblem, time_limit: float,

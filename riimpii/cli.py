@@ -130,11 +130,55 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--quiet", action="store_true", help="no progress bar")
     sweep.set_defaults(run=_montecarlo)
 
+    _add_bench(commands)
+
     demo = commands.add_parser("demo", help="solve the embedded default scenario and draw it")
     demo.add_argument("--out", type=Path, default=Path("riimpii-demo"), help="output folder")
     demo.add_argument("--seed", type=int, default=1)
     demo.set_defaults(run=_demo)
     return parser
+
+
+BENCH_DEFAULTS = {
+    "route": ("tsiligirides", "ga,pso,aco,bbo,cpsat,routing"),
+    "path": ("zermelo", "pso,bbo,de,fa,casadi,ompl-rrtstar,lattice"),
+}
+
+
+def _add_bench(commands: Any) -> None:
+    """The ``bench`` command: ``route``, ``path``, ``engine`` and ``report``."""
+    bench = commands.add_parser("bench", help="benchmark backends side by side on standard suites")
+    kinds = bench.add_subparsers(dest="bench", required=True, parser_class=_Parser)
+    for command, (suite, chosen) in BENCH_DEFAULTS.items():
+        what = "route (orienteering)" if command == "route" else "path (trajectory)"
+        sub = kinds.add_parser(command, help=f"{what} backends on a suite or on problem files")
+        sub.add_argument("--suite", nargs="+", default=[suite], metavar="NAME|FILE",
+                         help=f"a suite name or problem files (default {suite})")
+        sub.add_argument("--backends", default=chosen, help=f"comma-separated backends (default {chosen})")
+        sub.add_argument("--runs", type=_count(1), default=5,
+                         help="runs of each stochastic backend (default 5; deterministic ones run once)")
+        sub.add_argument("--time-limit", type=float, default=60.0,
+                         help="seconds per run, for backends that take a time limit (default 60)")
+        sub.add_argument("--seed", type=_count(0), default=0, help="root seed of the run seeds (default 0)")
+        sub.add_argument("--instances", default=None, metavar="GLOB[,GLOB]",
+                         help="only the instances whose name matches one of these patterns")
+        sub.add_argument("--out", type=Path, required=True, help="output folder (reused when run again)")
+        sub.add_argument("--quiet", action="store_true", help="no progress bar")
+        sub.set_defaults(run=_bench_suite, bench_command=command)
+
+    engine = kinds.add_parser("engine", help="the metaheuristic engine against a plain numpy loop")
+    engine.add_argument("--repeats", type=_count(1), default=15, help="timed repeats (default 15)")
+    engine.add_argument("--population", type=_count(4), default=50)
+    engine.add_argument("--dimension", type=_count(1), default=24)
+    engine.add_argument("--generations", type=_count(1), default=100)
+    engine.add_argument("--out", type=Path, default=None,
+                        help="also write the figures to this JSON file (for 'riimpii bench report')")
+    engine.set_defaults(run=_bench_engine)
+
+    report = kinds.add_parser("report", help="a Markdown page from stored bench folders")
+    report.add_argument("folders", type=Path, nargs="+", help="folders written by 'riimpii bench route|path'")
+    report.add_argument("-o", "--output", type=Path, required=True, help="Markdown file to write")
+    report.set_defaults(run=_bench_report)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -367,7 +411,7 @@ def _dask_executor(address: str | None, workers: int | None):
     return executor()
 
 
-def _progress_bar():
+def _progress_bar(unit: str = "mission"):
     """A context manager giving a ``progress(done, total)`` callable drawing a tqdm bar."""
     import contextlib
 
@@ -379,7 +423,7 @@ def _progress_bar():
 
         def update(done: int, total: int) -> None:
             if "bar" not in state:
-                state["bar"] = tqdm(total=total, initial=done, unit="mission", file=sys.stderr)
+                state["bar"] = tqdm(total=total, initial=done, unit=unit, file=sys.stderr)
             else:
                 state["bar"].update(done - state["bar"].n)
 
@@ -399,6 +443,60 @@ def _typed_options(backend: str, kind: str, given: dict[str, str]) -> dict[str, 
     solver = get_backend(backend, kind)
     resolved = resolve_options(solver.Options, given, solver.name, from_strings=True)
     return {name: getattr(resolved, name) for name in given}
+
+
+def _bench_suite(args: argparse.Namespace) -> int:
+    import contextlib
+    import shlex
+
+    from riimpii import bench
+    from riimpii.bench.runner import BenchSpec
+
+    if not args.time_limit > 0:
+        raise DataError(f"--time-limit: must be > 0 seconds, got {args.time_limit:g}")
+    spec_backends = tuple(_names(args.backends, "--backends"))
+    suite, instances = bench.load_suite(args.bench_command, args.suite)
+    spec = BenchSpec(command=args.bench_command, suite=suite, backends=spec_backends, runs=args.runs,
+                     time_limit=args.time_limit, seed=args.seed)
+    instances = bench.select(instances, args.instances, suite)
+    with contextlib.ExitStack() as stack:
+        bar = None if args.quiet else stack.enter_context(_progress_bar("run"))
+        document = bench.run_suite(spec, instances, args.out, progress=bar,
+                                   command_line=shlex.join(["riimpii", *sys.argv[1:]]))
+    print(bench.suite_text(document))
+    print(f"wrote {args.out}/runs.jsonl, results.csv, results.json, " + ", ".join(bench.FIGURES))
+    return 0
+
+
+def _bench_engine(args: argparse.Namespace) -> int:
+    import datetime
+    import shlex
+
+    from riimpii.bench import engine
+    from riimpii.bench.runner import machine_info
+
+    rows = engine.engine_benchmark(population=args.population, dimension=args.dimension,
+                                   generations=args.generations, repeats=args.repeats)
+    print(engine.engine_text(rows, args.population, args.dimension, args.generations))
+    if args.out is not None:
+        meta = {"command": "engine", "command_line": shlex.join(["riimpii", *sys.argv[1:]]),
+                "finished": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+                "machine": machine_info()}
+        io.write_json(args.out, {"meta": meta, "population": args.population, "dimension": args.dimension,
+                                 "generations": args.generations, "repeats": args.repeats, "rows": rows})
+        print(f"wrote {args.out}")
+    return 0
+
+
+def _bench_report(args: argparse.Namespace) -> int:
+    import shlex
+
+    from riimpii.bench import report
+
+    text = report.report(args.folders, command_line=shlex.join(["riimpii", *sys.argv[1:]]))
+    io.write_text(args.output, text)
+    print(f"wrote {args.output}")
+    return 0
 
 
 def _demo(args: argparse.Namespace) -> int:

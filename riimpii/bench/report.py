@@ -1,0 +1,105 @@
+"""``riimpii bench report``: a Markdown page from stored benchmark results.
+
+Every number on the page is read from the ``results.json`` a bench wrote (or the JSON
+of ``riimpii bench engine --out``); nothing is typed by hand. Each section says on
+what machine and when its runs were made, the load average the runs started under
+(the machine may be shared) and the command that made them, and gives CPU time next
+to wall time.
+"""
+
+from __future__ import annotations
+
+import datetime
+import statistics
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from riimpii.bench import engine, summary
+from riimpii.errors import DataError
+from riimpii.io import read_json
+
+RESULTS = "results.json"
+
+
+def _load(path: Path) -> dict[str, Any]:
+    """A bench folder's ``results.json``, or an engine JSON file."""
+    file = path / RESULTS if path.is_dir() else path
+    if not file.is_file():
+        raise DataError(f"{path}: no {RESULTS} here (run 'riimpii bench route|path --out {path}' first)")
+    data = read_json(file)
+    if not isinstance(data, dict) or "meta" not in data:
+        raise DataError(f"{file}: not the results of 'riimpii bench'")
+    return data
+
+
+def _machine(meta: Mapping[str, Any]) -> str:
+    m = meta["machine"]
+    return (f"{m['processor']}, {m['cpus']} CPUs, {m['platform']}, Python {m['python']}, "
+            f"numpy {m['numpy']}")
+
+
+def _load_line(runs: Sequence[Mapping[str, Any]]) -> str:
+    loads = [r["load"] for r in runs if r.get("load") is not None]
+    if not loads:
+        return "load average not recorded"
+    return (f"1-minute load average when the runs started: min {min(loads):.2f}, "
+            f"median {statistics.median(loads):.2f}, max {max(loads):.2f}")
+
+
+def _bench_section(data: Mapping[str, Any]) -> str:
+    meta, command = data["meta"], data["meta"]["command"]
+    runs = data["runs"]
+    finished = sorted(r["finished"] for r in runs if r.get("finished"))
+    when = f"{finished[0]} to {finished[-1]} (UTC)" if finished else "no runs"
+    limit = "none" if meta["time_limit"] is None else f"{meta['time_limit']:g} s"
+    references = sorted({i["reference"] or "none" for i in data["instances"]})
+    lines = [
+        f"## {command}: suite `{meta['suite']}`, backends {', '.join(meta['backends'])}", "",
+        f"- command: `{meta['command_line']}`" if meta.get("command_line") else "- command: (not recorded)",
+        f"- machine: {_machine(meta)}",
+        f"- runs made: {when}; {_load_line(runs)}",
+        f"- {len(data['instances'])} instances, {len(runs)} runs; time limit {limit} per run "
+        f"(backends that take one); root seed {meta['seed']}; stochastic backends {meta['runs']} runs "
+        "each, deterministic ones once",
+        f"- reference values: {'; '.join(references)}",
+        *(f"- note: {note}" for note in data["notes"]),
+        "", "### Per backend", "",
+        summary.markdown_table(*summary.backend_rows(command, data["by_backend"])),
+        "", "### Per instance", "",
+        summary.markdown_table(*summary.instance_rows(command, data["by_instance"])),
+    ]
+    return "\n".join(lines)
+
+
+def _engine_section(data: Mapping[str, Any]) -> str:
+    meta = data["meta"]
+    return "\n".join([
+        "## engine: per-generation overhead against a plain numpy loop", "",
+        f"- command: `{meta.get('command_line')}`",
+        f"- machine: {_machine(meta)}",
+        f"- measured: {meta['finished']} (UTC); 1-minute load average then "
+        f"{meta['machine']['load_average'][0]:.2f}",
+        f"- DE, population {data['population']}, dimension {data['dimension']}, "
+        f"{data['generations']} generations, median of {data['repeats']} repeats",
+        "", summary.markdown_table(*engine.engine_rows(data["rows"])),
+    ])
+
+
+def report(paths: Sequence[str | Path], command_line: str | None = None) -> str:
+    """The Markdown page for the bench folders (and engine JSON files) ``paths``."""
+    loaded = [_load(Path(p)) for p in paths]
+    today = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
+    head = [
+        "---", "orphan: true", "---", "",
+        "# Benchmarks", "",
+        "Every figure on this page was measured by `riimpii bench` and written here by "
+        f"`{command_line or 'riimpii bench report'}` on {today}; none is typed by hand. Gaps are to "
+        "the best-known or proven value, or to the closed form, and positive when worse; wall-time "
+        "ratios compare backends timed one after the other in the same process. The machine "
+        "was shared with other work: the load average each section ran under is given, with "
+        "CPU time next to wall time.",
+    ]
+    sections = [_engine_section(d) if d["meta"].get("command") == "engine" else _bench_section(d)
+                for d in loaded]
+    return "\n\n".join(["\n".join(head), *sections]) + "\n"

@@ -1,0 +1,250 @@
+"""The benchmark suites of ``riimpii bench``: named instance sets and problem files.
+
+A suite is a list of :class:`Instance` — a problem with, where one is known, the value
+every backend is measured against and where that value comes from:
+
+Route suites (``riimpii bench route``)
+    ``tsiligirides``
+        Tsiligirides (1984) sets 1–3, 49 s–t orienteering instances (21–33 points).
+    ``chao``
+        Chao, Golden & Wasil (1996) sets 64 and 66, 40 instances (64 and 66 points).
+    ``paper``
+        Five generated paper scenarios (§2.2, Eq. 3–6): ``paper_route_problem(seed)`` for
+        seeds 1–5 with 30, 35, 40, 45 and 50 nodes, 30 tasks, T_τ = 34,200 s. No value is
+        listed: the reference is the optimum an exact backend proves in the run, else
+        the best prize any backend finds in it.
+
+    The Tsiligirides and Chao files ship in ``riimpii/data/benchmarks/op`` with their
+    best-known table (source, licence and corrections in the README there).
+
+Path suites (``riimpii bench path``)
+    ``zermelo``
+        Four legs with a closed-form minimum time (:mod:`riimpii.zermelo`): two uniform
+        currents (the straight line is optimal) and two linear shears u = k·y (the
+        optimum by shooting on the heading law).
+    ``vortex``
+        Five open-water legs of 8–10 km through 5–10 Lamb vortices (Eq. 8), seeded: the
+        current dominates, nothing else constrains.
+    ``whitsunday``
+        Five paper OPP scenarios (§2.3): ``paper_trajectory_problem(seed)`` for seeds 1–5
+        (vortices, moving obstacles, the real coast).
+
+    Generated legs have no closed form: the reference is the shortest violation-free
+    travel time any backend finds in the run.
+
+Files
+    Problem files (``.json``, see FORMATS.md) and OP benchmark files (``.txt``
+    Tsiligirides/Chao, ``.oplib``); an instance whose file name is in the shipped
+    best-known table gets that value.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+from collections.abc import Callable, Sequence
+from importlib.resources import files
+from pathlib import Path
+
+import numpy as np
+
+from riimpii.errors import DataError, ProblemError
+from riimpii.io import load_problem, read_text
+from riimpii.models import generators
+from riimpii.models.currents import LinearCurrent
+from riimpii.models.vehicle import Vehicle
+from riimpii.op_format import read_benchmark
+from riimpii.problem import Problem
+from riimpii.scenarios import paper_route_problem, paper_trajectory_problem
+from riimpii.trajectory import TrajectoryProblem
+from riimpii.zermelo import shear_minimum_time, uniform_minimum_time
+
+KINDS = {"route": "route", "path": "trajectory"}
+"""Bench command → the problem kind its suites hold."""
+
+BEST_KNOWN_FILE = "best_known.csv"
+
+
+@dataclasses.dataclass(frozen=True)
+class Instance:
+    """One benchmark problem and the value it is measured against.
+
+    ``best_known`` is in the problem's objective (prize for OP instances, travel time
+    in seconds for paths); ``reference`` says where it comes from. Both are ``None``
+    when nothing is known before the run (the runner then takes the run's best).
+    """
+
+    name: str
+    problem: Problem
+    best_known: float | None = None
+    reference: str | None = None
+
+
+def data_folder() -> Path:
+    """The shipped OP benchmark folder (``riimpii/data/benchmarks/op``)."""
+    return Path(str(files("riimpii") / "data" / "benchmarks" / "op"))
+
+
+def best_known_table(path: str | Path | None = None) -> dict[str, tuple[float, str]]:
+    """Instance name → (best-known value, reference) from a ``best_known.csv``.
+
+    The reference reads ``best_known.csv (proven optimum)`` or ``best_known.csv (lower
+    bound)`` after the table's ``proven_optimal`` column. Default: the shipped table.
+    """
+    path = data_folder() / BEST_KNOWN_FILE if path is None else Path(path)
+    table = {}
+    for row in csv.DictReader(read_text(path).splitlines()):
+        proven = row["proven_optimal"].strip() == "yes"
+        table[row["instance"]] = (float(row["best_known"]),
+                                  f"{BEST_KNOWN_FILE} ({'proven optimum' if proven else 'lower bound'})")
+    return table
+
+
+def _op_folders(*folders: str) -> list[Instance]:
+    table = best_known_table()
+    paths = [path for folder in folders for path in sorted((data_folder() / folder).glob("*.txt"))]
+    return [_with_best_known(Instance(path.stem, read_benchmark(path)), table) for path in paths]
+
+
+def _with_best_known(instance: Instance, table: dict[str, tuple[float, str]]) -> Instance:
+    if instance.name not in table:
+        return instance
+    value, reference = table[instance.name]
+    return dataclasses.replace(instance, best_known=value, reference=reference)
+
+
+def tsiligirides() -> list[Instance]:
+    """Tsiligirides sets 1–3 (49 instances) with their best-known prizes."""
+    return _op_folders("tsiligirides/set1", "tsiligirides/set2", "tsiligirides/set3")
+
+
+def chao() -> list[Instance]:
+    """Chao sets 64 and 66 (40 instances) with their best-known prizes."""
+    return _op_folders("chao/set64", "chao/set66")
+
+
+PAPER_ROUTE_SIZES = (30, 35, 40, 45, 50)
+
+
+def paper_routes() -> list[Instance]:
+    """Paper TAMP scenarios, seeds 1–5 with 30–50 nodes and 30 tasks (no listed value)."""
+    return [Instance(f"paper-route-seed{seed}-n{n}", paper_route_problem(seed, n_nodes=n, n_tasks=30))
+            for seed, n in enumerate(PAPER_ROUTE_SIZES, start=1)]
+
+
+ZERMELO_BOX = {"low": [-1000.0, -3000.0, 0.0], "high": [7000.0, 3500.0, 100.0]}
+ZERMELO_DEPTH = 10.0
+ZERMELO_SPEED = 2.0
+ZERMELO_MAX_SWAY = 1.5
+"""The closed forms let the heading turn freely against the track; a sway limit of
+1.5 m/s (above every cross-track water speed of these cases) keeps that optimum
+inside the vehicle's limits, so the closed form is the constrained optimum too."""
+
+ZERMELO_UNIFORM = (("zermelo-uniform-cross", (5000.0, 1180.0), (0.3, -0.2)),
+                   ("zermelo-uniform-head", (4000.0, 3000.0), (-0.4, -0.3)))
+"""(name, goal (m), current (u, v) m/s), the start at the origin."""
+ZERMELO_SHEAR = (("zermelo-shear-north", (5000.0, 1180.0), 5e-4),
+                 ("zermelo-shear-south", (4000.0, -2000.0), -3e-4))
+"""(name, goal (m), shear rate k (1/s) of u = k·y), the start at the origin."""
+
+
+def zermelo() -> list[Instance]:
+    """Legs from the origin whose minimum travel time is known in closed form."""
+    vehicle = Vehicle(speed=ZERMELO_SPEED, max_sway=ZERMELO_MAX_SWAY)
+
+    def leg(name: str, goal: tuple[float, float], current: LinearCurrent) -> TrajectoryProblem:
+        return TrajectoryProblem(start=[0.0, 0.0, ZERMELO_DEPTH], goal=[*goal, ZERMELO_DEPTH],
+                                 bounds=ZERMELO_BOX, vehicle=vehicle, current=current, name=name)
+
+    cases = [Instance(name, leg(name, goal, LinearCurrent(flow)),
+                      uniform_minimum_time((0.0, 0.0), goal, flow, vehicle.speed),
+                      "closed form (uniform current: the straight line)")
+             for name, goal, flow in ZERMELO_UNIFORM]
+    cases += [Instance(name, leg(name, goal, LinearCurrent((0.0, 0.0), ((0.0, k), (0.0, 0.0)))),
+                       shear_minimum_time((0.0, 0.0), goal, vehicle.speed, k).time,
+                       "closed form (linear shear: Zermelo's heading law, shooting)")
+              for name, goal, k in ZERMELO_SHEAR]
+    return cases
+
+
+VORTEX_BOX = (0.0, 0.0, 10_000.0, 10_000.0)
+"""Open-water window of the vortex legs (x_min, y_min, x_max, y_max), m."""
+VORTEX_SEEDS = (1, 2, 3, 4, 5)
+
+
+def vortex_problem(seed: int) -> TrajectoryProblem:
+    """An open-water leg of 8–10 km, west to east, through 5–10 Lamb vortices (Eq. 8)."""
+    rng = np.random.default_rng(seed)
+    xmin, ymin, xmax, ymax = VORTEX_BOX
+    vehicle = Vehicle()
+    start = [xmin + 1000.0, rng.uniform(ymin + 2000.0, ymax - 2000.0), rng.uniform(5.0, 60.0)]
+    goal = [xmax - 1000.0, rng.uniform(ymin + 2000.0, ymax - 2000.0), rng.uniform(5.0, 60.0)]
+    current = generators.lamb_vortices(rng, VORTEX_BOX, int(rng.integers(5, 11)))
+    return TrajectoryProblem(
+        start=start, goal=goal, vehicle=vehicle, current=current,
+        bounds={"low": [xmin, ymin, vehicle.min_depth], "high": [xmax, ymax, vehicle.max_depth]},
+        n_control=8, name=f"vortex-seed{seed}")
+
+
+def vortex() -> list[Instance]:
+    """Open-water vortex legs for seeds 1–5 (no listed value)."""
+    return [Instance(f"vortex-seed{seed}", vortex_problem(seed)) for seed in VORTEX_SEEDS]
+
+
+def whitsunday() -> list[Instance]:
+    """Paper OPP scenarios on the Whitsunday window for seeds 1–5 (no listed value)."""
+    return [Instance(f"whitsunday-seed{seed}", paper_trajectory_problem(seed)) for seed in VORTEX_SEEDS]
+
+
+SUITES: dict[str, dict[str, Callable[[], list[Instance]]]] = {
+    "route": {"tsiligirides": tsiligirides, "chao": chao, "paper": paper_routes},
+    "path": {"zermelo": zermelo, "vortex": vortex, "whitsunday": whitsunday},
+}
+"""Bench command → suite name → the function building its instances."""
+
+FILES_SUITE = "files"
+"""The suite name recorded for instances read from files."""
+
+
+def load_suite(command: str, names: Sequence[str]) -> tuple[str, list[Instance]]:
+    """The suite name and instances for ``riimpii bench COMMAND --suite NAMES...``.
+
+    ``names`` is one suite name of ``command`` (``route`` or ``path``) or problem files.
+    Raises :class:`~riimpii.errors.DataError` with one line for an unknown suite, a
+    missing file, a file that is not a problem, or a problem of the other kind.
+    """
+    suites = SUITES[command]
+    if len(names) == 1 and names[0] in suites:
+        return names[0], suites[names[0]]()
+    other = next(c for c in SUITES if c != command)
+    instances: list[Instance] = []
+    table = best_known_table()
+    for name in names:
+        path = Path(name)
+        if name in SUITES[other]:
+            raise DataError(f"suite: '{name}' is a {other} suite; run 'riimpii bench {other} --suite {name}'")
+        if name in suites:
+            raise DataError(f"suite: give one suite name or problem files, not both ('{name}')")
+        if not path.is_file():
+            raise DataError(f"suite: unknown suite and no such file '{name}' "
+                            f"(suites: {', '.join(suites)}; or give problem files)")
+        instance = _with_best_known(Instance(path.stem, _read_problem(path)), table)
+        if instance.problem.kind != KINDS[command]:
+            raise DataError(f"{path}: a {instance.problem.kind} problem; "
+                            f"'riimpii bench {command}' takes {KINDS[command]} problems")
+        if any(known.name == instance.name for known in instances):
+            raise DataError(f"{path}: a second file named '{instance.name}' (instance names must differ)")
+        instances.append(instance)
+    return FILES_SUITE, instances
+
+
+def _read_problem(path: Path) -> Problem:
+    """A problem file (``.json``) or an OP benchmark file (``.txt``, ``.oplib``)."""
+    if path.suffix.lower() in (".txt", ".oplib"):
+        return read_benchmark(path)
+    if path.suffix.lower() == ".json":
+        try:
+            return load_problem(path)
+        except ProblemError as error:
+            raise DataError(f"{path}: not a problem file: {error}") from None
+    raise DataError(f"{path}: not a problem file (expected .json, or .txt / .oplib OP benchmarks)")
