@@ -91,7 +91,6 @@ def report(paths: Sequence[str | Path], command_line: str | None = None) -> str:
     loaded = [_load(Path(p)) for p in paths]
     today = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
     head = [
-        "---", "orphan: true", "---", "",
         "# Benchmarks", "",
         "Every figure on this page was measured by `riimpii bench` and written here by "
         f"`{command_line or 'riimpii bench report'}` on {today}; none is typed by hand. Gaps are to "
