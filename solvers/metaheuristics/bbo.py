@@ -95,11 +95,7 @@ class Biogeography(Algorithm):
 
     def accept(self, candidates: np.ndarray, evaluated: Evaluated) -> None:
         elites = min(self.options.elites, len(candidates) - 1)
-        population = np.concatenate([self.population[:elites], candidates])
-        cost = np.concatenate([self.cost[:elites], evaluated.cost])
-        violation = np.concatenate([self.violation[:elites], evaluated.violation])
-        order = np.lexsort((cost, violation))[: len(candidates)]
-        self.population, self.cost, self.violation = population[order], cost[order], violation[order]
+        self.keep_best(elites, candidates, evaluated, len(candidates))
 
 
 @register_backend

@@ -101,6 +101,18 @@ class Algorithm(ABC):
     def clip(self, points: np.ndarray) -> np.ndarray:
         return np.clip(points, self.search.low, self.search.high)
 
+    def keep_best(self, kept: int, candidates: np.ndarray, evaluated: Evaluated, size: int) -> None:
+        """Survivors: the best ``size`` of the first ``kept`` members and the candidates.
+
+        With ``kept`` smaller than the population, the members kept are its first ones,
+        best first as this leaves them (feasibility first, then cost).
+        """
+        merged = Evaluated(np.concatenate([self.cost[:kept], evaluated.cost]),
+                           np.concatenate([self.violation[:kept], evaluated.violation]))
+        order = merged.order()[:size]
+        self.population = np.concatenate([self.population[:kept], candidates])[order]
+        self.cost, self.violation = merged.cost[order], merged.violation[order]
+
 
 def no_worse(violation_a: np.ndarray, cost_a: np.ndarray, violation_b: np.ndarray,
              cost_b: np.ndarray) -> np.ndarray:

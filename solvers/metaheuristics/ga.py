@@ -102,11 +102,7 @@ class GeneticAlgorithm(Algorithm):
         return children
 
     def accept(self, candidates: np.ndarray, evaluated: Evaluated) -> None:
-        population = np.concatenate([self.population, candidates])
-        cost = np.concatenate([self.cost, evaluated.cost])
-        violation = np.concatenate([self.violation, evaluated.violation])
-        order = np.lexsort((cost, violation))[: len(self.population)]
-        self.population, self.cost, self.violation = population[order], cost[order], violation[order]
+        self.keep_best(len(self.population), candidates, evaluated, len(self.population))
 
 
 @register_backend
