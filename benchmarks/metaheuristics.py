@@ -21,12 +21,13 @@ Sections (each a markdown table in ``--out``, also printed):
    10 obstacles, coast), median of repeats.
 4. Engine: the time per generation outside the cost function, riimpii's DE through
    :func:`riimpii.solvers.metaheuristics.engine.run` against a plain vectorised numpy
-   DE loop, on the same cheap cost, as a ratio measured in this run.
+   DE loop, on the same cheap cost, as a ratio measured in this run
+   (:func:`riimpii.bench.engine.engine_benchmark`, as ``riimpii bench engine`` runs it).
 
 CP-SAT optima are cached in ``--cache`` (JSON by scenario seed) so a rerun skips them.
 Wall and CPU time are both reported (on a shared machine CPU time is the fairer one),
 with the load average. The comparison with mealpy, pymoo and pygmo is
-``benchmarks/peers.py`` (their own venv).
+``riimpii bench engine --peers-python PATH`` (mealpy needs a venv of its own).
 """
 
 from __future__ import annotations
@@ -42,12 +43,10 @@ from pathlib import Path
 import numpy as np
 
 import riimpii
-from riimpii.backend import SolveContext
+from riimpii.bench import engine
+from riimpii.bench.summary import markdown_table
 from riimpii.registry import backends
 from riimpii.scenarios import paper_route_problem, paper_trajectory_problem
-from riimpii.solvers.metaheuristics.de import DEOptions, DifferentialEvolution
-from riimpii.solvers.metaheuristics.encodings import Evaluated
-from riimpii.solvers.metaheuristics.engine import run
 
 ROUTE_BACKENDS = ("ga", "pso", "aco", "bbo", "de", "fa")
 PATH_BACKENDS = ("pso", "bbo", "de", "fa")
@@ -186,65 +185,11 @@ def kernel_section(repeats: int = 20) -> str:
             + table(["clock", "µs per individual", "5,050 evaluations, ms"], rows))
 
 
-class _Sphere:
-    """A cheap vectorised cost on a box, so that loop overhead dominates."""
-
-    kind = "sphere"
-
-    def __init__(self, dimension: int) -> None:
-        self.dimension, self.low, self.high = dimension, -np.ones(dimension), np.ones(dimension)
-
-    def random(self, rng, n):
-        return rng.uniform(self.low, self.high, size=(n, self.dimension))
-
-    def evaluate(self, points):
-        cost = np.einsum("nd,nd->n", points, points)
-        return Evaluated(cost, np.zeros(len(points)))
-
-    def solution(self, population, evaluated, index):
-        return {"x": population[index].tolist()}
-
-
-def plain_de(rng, n, d, generations, scale=0.5, rate=0.9):
-    """The reference: a textbook vectorised numpy DE/rand/1/bin loop on the same cost."""
-    x = rng.uniform(-1, 1, size=(n, d))
-    f = np.einsum("nd,nd->n", x, x)
-    for _ in range(generations):
-        r = np.argsort(rng.random((n, n)), axis=1)[:, :3]
-        mutant = np.clip(x[r[:, 0]] + scale * (x[r[:, 1]] - x[r[:, 2]]), -1, 1)
-        take = rng.random((n, d)) <= rate
-        take[np.arange(n), rng.integers(d, size=n)] = True
-        trial = np.where(take, mutant, x)
-        g = np.einsum("nd,nd->n", trial, trial)
-        better = g <= f
-        x[better], f[better] = trial[better], g[better]
-    return f.min()
-
-
-def engine_section(n: int = 50, d: int = 24, generations: int = 100, repeats: int = 15) -> str:
-    search = _Sphere(d)
-    options = DEOptions(population=n, max_iter=generations)
-    ours, plain, cost_only = [], [], []
-    for seed in range(repeats):
-        context = SolveContext(rng=np.random.default_rng(seed))
-        started = time.perf_counter()
-        run(search, DifferentialEvolution(options, search, context.rng), options, context)
-        ours.append((time.perf_counter() - started) / generations)
-        started = time.perf_counter()
-        plain_de(np.random.default_rng(seed), n, d, generations)
-        plain.append((time.perf_counter() - started) / generations)
-        points = search.random(np.random.default_rng(seed), n)
-        started = time.perf_counter()
-        for _ in range(generations):
-            search.evaluate(points)
-        cost_only.append((time.perf_counter() - started) / generations)
-    cost = statistics.median(cost_only)
-    ours_overhead = statistics.median(ours) - cost
-    plain_overhead = statistics.median(plain) - cost
+def engine_section() -> str:
+    """``riimpii bench engine``'s comparison with a plain numpy loop (:mod:`riimpii.bench.engine`)."""
+    rows = engine.engine_benchmark()
     return ("## Engine: time per generation outside the cost (DE, 50 × 24, sphere cost)\n\n"
-            + table(["loop", "ms per generation", "ratio to plain numpy"],
-                    [["riimpii engine + DE", 1e3 * ours_overhead, ours_overhead / plain_overhead],
-                     ["plain numpy DE", 1e3 * plain_overhead, 1.0]]))
+            + markdown_table(*engine.engine_rows(rows)))
 
 
 def main() -> None:

@@ -166,11 +166,17 @@ def _add_bench(commands: Any) -> None:
         sub.add_argument("--quiet", action="store_true", help="no progress bar")
         sub.set_defaults(run=_bench_suite, bench_command=command)
 
-    engine = kinds.add_parser("engine", help="the metaheuristic engine against a plain numpy loop")
-    engine.add_argument("--repeats", type=_count(1), default=15, help="timed repeats (default 15)")
+    engine = kinds.add_parser(
+        "engine", help="the metaheuristic engine against a plain numpy loop, and mealpy, pymoo, pygmo")
+    engine.add_argument("--repeats", type=_count(1), default=15,
+                        help="timed repeats against the plain loop (default 15)")
     engine.add_argument("--population", type=_count(4), default=50)
-    engine.add_argument("--dimension", type=_count(1), default=24)
+    engine.add_argument("--dimension", type=_count(1), default=24, help="of the plain loop's sphere cost")
     engine.add_argument("--generations", type=_count(1), default=100)
+    engine.add_argument("--seeds", type=_count(1), default=5,
+                        help="seeds of every algorithm against the peers (default 5)")
+    engine.add_argument("--peers-python", type=Path, default=None, metavar="PATH",
+                        help="an interpreter that has the peers this one lacks (mealpy needs numpy <= 1.26)")
     engine.add_argument("--out", type=Path, default=None,
                         help="also write the figures to this JSON file (for 'riimpii bench report')")
     engine.set_defaults(run=_bench_engine)
@@ -470,20 +476,28 @@ def _bench_suite(args: argparse.Namespace) -> int:
 
 def _bench_engine(args: argparse.Namespace) -> int:
     import datetime
+    import os
     import shlex
 
-    from riimpii.bench import engine
+    from riimpii.bench import engine, peers
     from riimpii.bench.runner import machine_info
 
+    if args.peers_python is not None:
+        peers.check_interpreter(args.peers_python)
+    load_start = round(os.getloadavg()[0], 2)
     rows = engine.engine_benchmark(population=args.population, dimension=args.dimension,
                                    generations=args.generations, repeats=args.repeats)
     print(engine.engine_text(rows, args.population, args.dimension, args.generations))
+    against = peers.peer_benchmark(population=args.population, generations=args.generations, seeds=args.seeds,
+                                   peers_python=args.peers_python)
+    print("\n" + peers.peer_text(against))
     if args.out is not None:
         meta = {"command": "engine", "command_line": shlex.join(["riimpii", *sys.argv[1:]]),
                 "finished": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
-                "machine": machine_info()}
+                "load_start": load_start, "machine": machine_info()}
         io.write_json(args.out, {"meta": meta, "population": args.population, "dimension": args.dimension,
-                                 "generations": args.generations, "repeats": args.repeats, "rows": rows})
+                                 "generations": args.generations, "repeats": args.repeats, "rows": rows,
+                                 "peers": against})
         print(f"wrote {args.out}")
     return 0
 

@@ -8,20 +8,24 @@ the whole file stays quick. Commands run in-process through ``riimpii.cli.main``
 from __future__ import annotations
 
 import csv
+import importlib.util
 import itertools
 import json
 import shutil
+import sys
+import types
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 import riimpii
-from riimpii.bench import summary
+from riimpii.bench import peer_worker, peers, summary
 from riimpii.bench.engine import engine_benchmark, plain_de
 from riimpii.bench.runner import run_seed
 from riimpii.bench.suites import Instance, best_known_table, chao, data_folder, tsiligirides, zermelo
 from riimpii.cli import main
+from riimpii.errors import DataError
 from riimpii.io import save_problem
 from riimpii.route import RouteProblem
 
@@ -267,7 +271,143 @@ def test_shipped_suites_and_table_match_the_shared_data(shared_benchmarks):
 def test_engine_rows_and_the_plain_loop_minimises():
     rows = engine_benchmark(population=8, dimension=3, generations=5, repeats=1)
     assert [r["loop"] for r in rows] == ["riimpii engine + DE", "plain numpy DE"]
-    assert rows[1]["ratio"] == 1.0 and all(r["evals_per_s"] > 0 for r in rows)
+    assert rows[1]["ratio"] == 1.0 and rows[1]["cpu_ratio"] == 1.0 and all(r["evals_per_s"] > 0 for r in rows)
     rng = np.random.default_rng(0)
     start = rng.uniform(-1, 1, size=(20, 4))
     assert plain_de(np.random.default_rng(0), 20, 4, 60) < np.einsum("nd,nd->n", start, start).min()
+
+
+# -- the comparison with the peer frameworks --------------------------------------------------
+
+TINY = {"population": 6, "generations": 3, "seeds": 1}
+"""A budget of 6 · 4 = 24 evaluations: the peers part of a test stays well under a second."""
+
+
+def random_search(name: str, population: int, generations: int) -> peer_worker.Run:
+    """A stand-in peer: uniform random batches on the cost; its ``bbo`` raises."""
+
+    def run(seed: int, cost: peer_worker.TimedCost) -> tuple[float, int]:
+        if name == "bbo":
+            raise RuntimeError("this peer's bbo is broken")
+        rng = np.random.default_rng(seed)
+        shape = (population, len(peer_worker.LOW))
+        batches = [cost(rng.uniform(peer_worker.LOW, peer_worker.HIGH, shape))
+                   for _ in range(generations + 1)]
+        return float(min(batch.min() for batch in batches)), generations
+
+    return run
+
+
+@pytest.fixture
+def fake_peers(monkeypatch):
+    """Peers ``fakepeer`` (importable: DE, and a BBO that raises) and ``absentpeer`` (not importable)."""
+    monkeypatch.setitem(sys.modules, "fakepeer", types.ModuleType("fakepeer"))
+    monkeypatch.setattr(peer_worker, "LIBRARIES", ("fakepeer", "absentpeer"))
+    monkeypatch.setattr(peer_worker, "ALGORITHMS", {"fakepeer": (random_search, ("de", "bbo")),
+                                                    "absentpeer": (random_search, ("de",))})
+    monkeypatch.setitem(peers.INSTALL_HINTS, "fakepeer", "pip install fakepeer")
+    monkeypatch.setitem(peers.INSTALL_HINTS, "absentpeer", "pip install absentpeer")
+
+
+def test_riimpii_rows_spend_exactly_the_budget_on_the_shared_cost():
+    document = peers.peer_benchmark(**TINY)
+    budget = TINY["population"] * (TINY["generations"] + 1)
+    assert document["budget"] == budget
+    ours = [r for r in document["rows"] if r["library"] == "riimpii"]
+    assert [r["algorithm"] for r in ours] == list(peers.RIIMPII_ALGORITHMS)
+    for row in ours:
+        assert row["evaluations"] == budget and row["generations"] == TINY["generations"]
+        assert row["ratio"] == 1.0 and row["overhead_ms"] > 0 and row["evals_per_s"] > 0
+        # the best of 24 points in the box is no better than the cost's lower bound, |GOAL - START|
+        assert row["best"] >= np.linalg.norm(peer_worker.GOAL - peer_worker.START)
+
+
+def test_a_missing_peer_is_skipped_with_a_note_and_a_failing_algorithm_noted(fake_peers):
+    document = peers.peer_benchmark(**TINY)
+    assert document["notes"] == [
+        "fakepeer bbo: failed: RuntimeError: this peer's bbo is broken",
+        "absentpeer: skipped, not importable here (ModuleNotFoundError: No module named 'absentpeer'); "
+        "pip install absentpeer",
+    ]
+    rows = {(r["algorithm"], r["library"].split()[0]): r for r in document["rows"]}
+    assert ("de", "absentpeer") not in rows and ("bbo", "fakepeer") not in rows and ("bbo", "riimpii") in rows
+    theirs, ours = rows["de", "fakepeer"], rows["de", "riimpii"]
+    assert theirs["where"] == "here" and theirs["evaluations"] == document["budget"]
+    assert theirs["ratio"] == pytest.approx(ours["overhead_ms"] / theirs["overhead_ms"])
+    assert theirs["cpu_ratio"] == pytest.approx(ours["cpu_overhead_ms"] / theirs["cpu_overhead_ms"])
+    header, cells = peers.peer_rows(document)
+    assert len(cells) == len(document["rows"]) and all(len(c) == len(header) for c in cells)
+
+
+def test_the_worker_protocol_round_trip_through_another_interpreter():
+    # the worker is a fresh process (``-I``): it knows the three peers and no other library
+    request = peers.worker_request(["mealpy", "pymoo", "pygmo", "fakepeer"], **TINY)
+    reply = peers.ask_worker(Path(sys.executable), request)
+    assert reply["protocol"] == peer_worker.PROTOCOL and reply["numpy"] == np.__version__
+    assert reply["python"] == sys.version.split()[0]
+    assert reply["libraries"]["fakepeer"] == {"missing": "not a library this worker knows"}
+    budget = TINY["population"] * (TINY["generations"] + 1)
+    for library in ("mealpy", "pymoo", "pygmo"):
+        entry = reply["libraries"][library]
+        if importlib.util.find_spec(library) is None:
+            assert entry == {"missing": f"ModuleNotFoundError: No module named '{library}'"}
+        else:
+            assert all(m["evaluations"] >= budget for m in entry["algorithms"].values() if "error" not in m)
+    # the reply is the last line: whatever a library printed before it is ignored
+    noisy = "a library's banner\n" + json.dumps(reply) + "\n\n"
+    assert peers.decode_reply(noisy, "test") == reply
+    with pytest.raises(DataError, match="test: the peer worker's reply is not JSON"):
+        peers.decode_reply(json.dumps(reply) + "\ndone\n", "test")
+    with pytest.raises(DataError, match="not a reply of peer worker protocol 1"):
+        peers.decode_reply(json.dumps({"protocol": 0}), "test")
+    with pytest.raises(DataError, match="wrote no reply"):
+        peers.decode_reply("\n", "test")
+
+
+def test_bench_engine_asks_the_other_interpreter_for_the_peers_it_lacks(capsys, tmp_path):
+    out = tmp_path / "engine.json"
+    status, text, err = run(capsys, "bench", "engine", "--repeats", "1", "--population", "6", "--dimension",
+                            "3", "--generations", "3", "--seeds", "1", "--peers-python", sys.executable,
+                            "--out", out)
+    assert status == 0, err
+    lacking = [lib for lib in peer_worker.LIBRARIES if importlib.util.find_spec(lib) is None]
+    for library in lacking:  # the other interpreter is this one: it lacks them too
+        missing = f"ModuleNotFoundError: No module named '{library}'"
+        assert (f"note: {library}: skipped, not importable here ({missing}) nor by {sys.executable} "
+                f"({missing}); {peers.INSTALL_HINTS[library]}") in text
+    stored = json.loads(out.read_text())
+    document = stored["peers"]
+    assert document["interpreters"]["peers_python"] == {"python": sys.version.split()[0],
+                                                        "numpy": np.__version__, "path": sys.executable}
+    libraries = {r["library"].split()[0] for r in document["rows"]}
+    assert libraries == {"riimpii"} | (set(peer_worker.LIBRARIES) - set(lacking))
+    page = tmp_path / "page.md"
+    assert run(capsys, "bench", "report", out, "-o", page)[0] == 0
+    section = page.read_text()
+    assert "### Against mealpy, pymoo and pygmo" in section and "run cpu s" in section
+    cost = f"a B-spline through {peer_worker.N_CONTROL} control points, sampled at {peer_worker.N_SAMPLES}"
+    assert cost in section
+    de = next(r for r in document["rows"] if r["algorithm"] == "de")
+    assert f"| de | riimpii | {np.__version__} | {de['overhead_ms']:.3f} |" in section
+    assert f"1-minute load average {stored['meta']['load_start']:.2f} at the start" in section
+
+
+def test_a_bad_peers_python_is_a_one_line_error_before_anything_runs(capsys, tmp_path):
+    not_executable = tmp_path / "python"
+    not_executable.write_text("#!/bin/sh\n")
+    failing = tmp_path / "failing"
+    failing.write_text("#!/bin/sh\necho starting >&2\necho 'no numpy here' >&2\nexit 3\n")
+    failing.chmod(0o755)
+    silent = tmp_path / "silent"
+    silent.write_text("#!/bin/sh\nexit 0\n")
+    silent.chmod(0o755)
+    for path, reason in ((tmp_path / "nosuch", "no such file"), (tmp_path, "not an executable file"),
+                         (not_executable, "not an executable file")):
+        status, text, err = run(capsys, "bench", "engine", "--peers-python", path)
+        assert_one_line_error(status, err, "--peers-python", str(path), reason)
+        assert text == ""  # refused before the benchmark started
+    for path, reason in ((failing, "the peer worker failed (exit 3): no numpy here"),
+                         (silent, "the peer worker wrote no reply")):
+        with pytest.raises(DataError) as error:
+            peers.ask_worker(path, peers.worker_request(["pygmo"], **TINY))
+        assert str(error.value) == f"--peers-python: {path}: {reason}"

@@ -10,8 +10,10 @@ the output folder
   tables per instance and per backend (:mod:`riimpii.bench.summary`);
 - ``gap_vs_wall.png``, ``convergence.png``, ``boxplots.png`` (:mod:`riimpii.bench.figures`).
 
-:mod:`riimpii.bench.report` turns stored results into a Markdown page and
-:mod:`riimpii.bench.engine` times the metaheuristic engine against a plain numpy loop.
+:mod:`riimpii.bench.report` turns stored results into a Markdown page,
+:mod:`riimpii.bench.engine` times the metaheuristic engine against a plain numpy loop
+and :mod:`riimpii.bench.peers` against mealpy, pymoo and pygmo (run in another
+interpreter by :mod:`riimpii.bench.peer_worker` where they are not installed here).
 """
 
 from __future__ import annotations

@@ -1,10 +1,10 @@
 """``riimpii bench report``: a Markdown page from stored benchmark results.
 
 Every number on the page is read from the ``results.json`` a bench wrote (or the JSON
-of ``riimpii bench engine --out``); nothing is typed by hand. Each section says on
-what machine and when its runs were made, the load average the runs started under
-(the machine may be shared) and the command that made them, and gives CPU time next
-to wall time.
+of ``riimpii bench engine --out``, with its comparison with the peer frameworks);
+nothing is typed by hand. Each section says on what machine and when its runs were
+made, the load average the runs started under (the machine may be shared) and the
+command that made them, and gives CPU time next to wall time.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from riimpii.bench import engine, summary
+from riimpii.bench import engine, peers, summary
 from riimpii.errors import DataError
 from riimpii.io import read_json
 
@@ -74,16 +74,39 @@ def _bench_section(data: Mapping[str, Any]) -> str:
 
 def _engine_section(data: Mapping[str, Any]) -> str:
     meta = data["meta"]
-    return "\n".join([
-        "## engine: per-generation overhead against a plain numpy loop", "",
+    load_start = f"{meta['load_start']:.2f} at the start, " if "load_start" in meta else ""
+    against_what = "a plain numpy loop" + (" and the peer frameworks" if "peers" in data else "")
+    lines = [
+        f"## engine: per-generation overhead against {against_what}", "",
         f"- command: `{meta.get('command_line')}`",
         f"- machine: {_machine(meta)}",
-        f"- measured: {meta['finished']} (UTC); 1-minute load average then "
-        f"{meta['machine']['load_average'][0]:.2f}",
-        f"- DE, population {data['population']}, dimension {data['dimension']}, "
-        f"{data['generations']} generations, median of {data['repeats']} repeats",
+        f"- measured: {meta['finished']} (UTC); 1-minute load average {load_start}"
+        f"{meta['machine']['load_average'][0]:.2f} at the end",
+        "", "### Against a plain numpy loop", "",
+        f"DE, population {data['population']}, dimension {data['dimension']}, sphere cost, "
+        f"{data['generations']} generations, median of {data['repeats']} repeats.",
         "", summary.markdown_table(*engine.engine_rows(data["rows"])),
-    ])
+    ]
+    if "peers" in data:
+        against = data["peers"]
+        cost = against["cost"]
+        lines += [
+            "", "### Against mealpy, pymoo and pygmo", "",
+            f"The same standalone numpy path cost in every framework (a B-spline through "
+            f"{cost['control_points']} control points, sampled at {cost['samples']} points, its length "
+            f"plus penalties in {cost['discs']} discs), population "
+            f"{against['population']}, {against['budget']:,} evaluations, medians over {against['seeds']} "
+            "seeds. riimpii and pymoo price a population per call, mealpy and pygmo one individual per "
+            "call; mealpy's firefly algorithm evaluates after every pairwise move, so its generations "
+            "are fewer for the same evaluations, and it may pass the budget within its last generation "
+            "(evaluations are as counted). pygmo runs C++ loops. The ratios are riimpii's time per "
+            "generation outside the cost over the library's, on the wall and on the CPU clock (below "
+            "1: riimpii's loop is faster); the machine is shared, so the CPU clock is the fairer one.", "",
+            f"- interpreters: {peers.interpreters_line(against)}",
+            *(f"- note: {note}" for note in against["notes"]),
+            "", summary.markdown_table(*peers.peer_rows(against)),
+        ]
+    return "\n".join(lines)
 
 
 def report(paths: Sequence[str | Path], command_line: str | None = None) -> str:
