@@ -9,10 +9,13 @@ real coast as land, every Eq. 10 violation term active. It times, in one process
 - the same through the numpy reference path (``TrajectoryProblem._fly_numpy``);
 - the issue's "plain numpy simpler cost": length plus 10 obstacle penalties over 200
   samples, vectorised over the batch;
+- the compiled kernel with its B-spline sampling but without the problem's Python
+  wrapper (``flight_kernel.fly_splines``: what the wrapper costs is the difference);
 - the compiled kernel alone, with the B-spline sampling done beforehand;
 - a whole 5,050-evaluation budget (101 batches of 50) in evaluations per second;
 
-and prints the ratios. The first call's time is reported apart: it is numba's compile
+and prints the ratios and whether the issue's criterion (≤ 10 µs per individual for
+``evaluate_batch``) is met. The first call's time is reported apart: it is numba's compile
 time, or its on-disk cache load when an earlier process compiled (``--cold`` points the
 cache at an empty folder first, so the compile itself is measured).
 
@@ -37,6 +40,7 @@ BATCH = 50
 SAMPLES = 200
 LEG = (5990.0, 6010.0)
 BUDGET_BATCHES = 101  # 5,050 evaluations
+CRITERION_US = 10.0  # issue 3: the full OPP cost per individual in batches of 50, median
 
 
 def main() -> None:
@@ -68,6 +72,7 @@ def main() -> None:
                     float(np.max(np.abs(fast.time - slow.time) / slow.time)))
 
     samples = next(problem._spline_groups(population))[1]
+    polygons = problem._polygons(population)
     timings = {
         "evaluate_batch (kernel)": median_per_individual(
             lambda: problem.evaluate_batch(population), args.repeats),
@@ -75,6 +80,8 @@ def main() -> None:
             lambda: reference.evaluate_batch(population), max(args.repeats // 10, 20)),
         "plain numpy simpler cost": median_per_individual(
             lambda: simpler_cost(samples, problem), args.repeats),
+        "fly_splines (kernel + sampling, no wrapper)": median_per_individual(
+            lambda: fly_splines(problem, polygons), args.repeats),
         "kernel alone (samples given)": median_per_individual(
             lambda: problem._fly(samples), args.repeats),
     }
@@ -103,6 +110,8 @@ def main() -> None:
     for name, (wall, cpu) in timings.items():
         print(f"{name:44s} {wall:8.2f} {cpu:8.2f} {wall / base[0]:12.2f} {wall / simpler[0]:13.2f} "
               f"{cpu / simpler[1]:12.2f}")
+    verdict = "met" if base[0] <= CRITERION_US else "not met"
+    print(f"issue 3 criterion, evaluate_batch ≤ {CRITERION_US:g} µs per individual (wall, median): {verdict}")
     evaluations = BUDGET_BATCHES * BATCH
     print(f"budget of {evaluations} evaluations (random populations, mixed sample counts): "
           f"{budget_time:.3f} s, {evaluations / budget_time:,.0f} evaluations/s")
@@ -167,6 +176,13 @@ def simpler_cost(samples, problem):
     distance = np.linalg.norm(samples[:, :, None, :] - centers, axis=-1)
     penetration = np.maximum(radii - distance, 0.0).max(axis=1)
     return length + 1000.0 * penetration.sum(axis=1)
+
+
+def fly_splines(problem, polygons):
+    """The kernel on whole control polygons at the base sample count, without the wrapper."""
+    from riimpii import flight_kernel
+
+    return flight_kernel.fly_splines(problem._flight_world(), polygons, SAMPLES, problem.sample_spacing, True)
 
 
 def median_per_individual(call, repeats: int) -> tuple[float, float]:

@@ -238,3 +238,76 @@ def test_import_does_not_import_numba():
     code = "import sys, riimpii; print('numba' in sys.modules)"
     output = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert output.stdout.strip() == "False"
+
+
+def test_expm1_matches_numpy_over_the_whole_range():
+    """Degree 13 suffices on |r| ≤ ln2/2: dense q in [−40, 0] and the reduction's switch points."""
+    import numba
+
+    from riimpii.flight_kernel import _FAR_EXPONENT, _expm1
+
+    @numba.njit
+    def ours(q):
+        out = np.empty_like(q)
+        for i in range(len(q)):
+            out[i] = _expm1(q[i])
+        return out
+
+    switches = -(np.arange(58) + 0.5) * math.log(2.0)  # where the nearest k changes
+    q = np.concatenate([np.linspace(_FAR_EXPONENT, 0.0, 200_001),
+                        *(switches * (1.0 + ulps * 2.0**-52) for ulps in (-4, -1, 0, 1, 4)),
+                        [-1e-300, -5e-324, -1e-20, -1e-8]])
+    np.testing.assert_allclose(ours(q), np.expm1(q), rtol=4e-16, atol=0)
+
+
+def test_land_blocks_bound_every_lookup_tightly():
+    from riimpii.flight_kernel import _block_minima
+
+    rng = np.random.default_rng(6)
+    distance = rng.normal(0.0, 10.0, (37, 50))
+    block = 4
+    minima = _block_minima(distance, block)
+    ny, nx = distance.shape
+    read = np.full(minima.shape, np.inf)  # the smallest value a lookup of each block reads
+    for r0 in range(ny):
+        for c0 in range(nx):
+            r1, c1 = min(r0 + 1, ny - 1), min(c0 + 1, nx - 1)
+            cell = (r0 // block, c0 // block)
+            read[cell] = min(read[cell], distance[[r0, r0, r1, r1], [c0, c1, c0, c1]].min())
+    np.testing.assert_array_equal(minima, read)
+
+
+def test_land_at_the_raster_edge_is_read_like_the_reference():
+    """Samples on, just inside and just outside the western edge, where land starts."""
+    land = np.zeros((120, 160), dtype=bool)
+    land[:, :3] = True
+    problem = TrajectoryProblem(start=[0, 0, 20], goal=[6000, 0, 20], bounds=BOUNDS,
+                                land=LandMask(land, RASTER, 50.0))
+    edge = RASTER[0]
+    offsets = [-1e-6, -4e-8, -1e-12, 0.0, 1e-12, 4e-8, 1e-6]
+    xs = [edge + offset for offset in offsets] + [np.nextafter(edge, -np.inf), np.nextafter(edge, np.inf)]
+    y = np.linspace(-100.0, 100.0, 11)
+    samples = np.array([np.column_stack([np.full_like(y, x), y, np.full_like(y, 20.0)]) for x in xs])
+    kernel, reference = problem._fly(samples), numpy_twin(problem)._fly(samples)
+    np.testing.assert_allclose(kernel["collision"], reference["collision"], rtol=1e-9, atol=0)
+    assert np.any(reference["collision"] > 0) and np.any(reference["collision"] == 0)  # both sides
+
+
+@pytest.mark.parametrize("offset", [-1e-3, 1e-3])
+def test_grazed_obstacle_is_found_and_a_near_miss_is_not(offset):
+    """A sample 1 mm inside or outside a disc's edge: the clearance prefilter keeps the first."""
+    disc = Obstacle(center=(3000.0, 100.0 + offset, 20.0), radius=100.0)
+    problem = TrajectoryProblem(start=[0, 0, 20], goal=[6000, 0, 20], bounds=BOUNDS,
+                                obstacles=ObstacleSet((disc,)))
+    kernel, _ = fly_both(problem, {"waypoints": [[3000, 0, 20]]})
+    expected = -offset if offset < 0 else 0.0
+    assert kernel["violations"]["collision"] == pytest.approx(expected, rel=1e-9)
+
+
+@pytest.mark.parametrize("count", range(1, 10))
+def test_interleaved_extremes_and_sums(count):
+    from riimpii.flight_kernel import _extremes, _total
+
+    row = np.random.default_rng(count).normal(0.0, 1e3, count + 3)  # entries past count are ignored
+    assert _extremes(row, count) == (row[:count].min(), row[:count].max())
+    assert _total(row, count) == pytest.approx(math.fsum(row[:count]), rel=1e-15, abs=1e-12)
