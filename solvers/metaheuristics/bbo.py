@@ -7,11 +7,13 @@ of rank r (0 the best) holds S = n − 1 − r species of S_max = n − 1, so
 
 and the best habitat emigrates most and never immigrates. Migration follows the
 pseudo-code of Fig. 3/5: a habitat h_i immigrates with probability λ_i; it then makes
-n draws of an emigrating habitat h_j with probability ∝ μ_j, and each draw, accepted
-with probability μ_j, copies one random SIV (coordinate) of h_j into h_i (values are
-read from the generation's start). The species-count probabilities P_S are the steady
-state of Eq. 14 (detailed balance, P_S ∝ Π_{s<S} λ_s / μ_{s+1}; binomial when I = E),
-and a habitat's SIVs are each replaced by a uniform value with the probability
+n draws of an emigrating habitat h_j with probability ∝ μ_j among the other habitats
+("emigration rates μ of the other solutions are considered", §3.1.2), and each draw,
+accepted with probability μ_j, copies one random SIV (coordinate) of h_j into h_i
+(values are read from the generation's start). The species-count probabilities P_S
+are the steady state of Eq. 14 (detailed balance, P_S ∝ Π_{s<S} λ_s / μ_{s+1};
+binomial when I = E), and a habitat's SIVs are each replaced by a uniform value with
+the probability
 
     m(S) = m_max (1 − P_S / P_max)                                      (Eq. 16)
 
@@ -38,7 +40,8 @@ class BBOOptions(EngineOptions):
     emigration: float = option(1.0, "E of Eq. 14, the largest emigration rate", low=0.0, high=1.0)
     mutation_max: float = option(0.05, "m_max of Eq. 16, the largest per-SIV mutation chance",
                                  low=0.0, high=1.0)
-    elites: int = option(2, "best habitats kept from one generation to the next", low=0)
+    elites: int = option(5, "best habitats kept from one generation to the next (Fig. 3 leaves the "
+                         "number free; 5 measured better than 2 on paths, no worse on routes)", low=0)
 
 
 def migration_rates(n: int, immigration: float, emigration: float) -> tuple[np.ndarray, np.ndarray]:
@@ -54,6 +57,22 @@ def species_probabilities(immigration_rates: np.ndarray, emigration_rates: np.nd
     log_p = np.concatenate([[0.0], np.cumsum(np.log(np.maximum(ratios, 1e-300)))])
     p = np.exp(log_p - log_p.max())
     return p / p.sum()
+
+
+def emigrants(rng: np.random.Generator, emigration: np.ndarray, habitats: np.ndarray,
+              draws: int) -> np.ndarray:
+    """``draws`` emigrating habitats for each habitat i in ``habitats``, (len(habitats), draws).
+
+    Each draw is one of the other habitats, j with probability μ_j / (Σμ − μ_i): an
+    inverse transform over the cumulative μ with i's own slice cut out (a uniform in
+    [0, Σμ − μ_i) that reaches the start of i's slice is moved past it).
+    """
+    cumulative = np.cumsum(emigration)
+    own = emigration[habitats][:, None]
+    own_start = (cumulative - emigration)[habitats][:, None]
+    uniform = rng.random((len(habitats), draws)) * (cumulative[-1] - own)
+    uniform += own * (uniform >= own_start)
+    return np.minimum(np.searchsorted(cumulative, uniform, side="right"), len(emigration) - 1)
 
 
 def mutation_rates(probabilities: np.ndarray, mutation_max: float) -> np.ndarray:
@@ -84,7 +103,7 @@ class Biogeography(Algorithm):
         immigrates = rng.random(n) < self.immigration
         rows = np.flatnonzero(immigrates)
         if len(rows) and self.emigration.sum() > 0:
-            source = rng.choice(n, size=(len(rows), n), p=self.emigration / self.emigration.sum())
+            source = emigrants(rng, self.emigration, rows, n)
             accepted = rng.random(source.shape) < self.emigration[source]
             siv = rng.integers(d, size=source.shape)
             target = np.broadcast_to(rows[:, None], source.shape)

@@ -162,9 +162,12 @@ def construct_routes(priorities, weights, uniforms, times, adjacency, to_end, ne
     """Build one route per row, padded with −1 to (pop, k + 1).
 
     With ``uniforms`` empty the next node from i is the eligible j of highest
-    ``priorities[row, j] * weights[i, j]`` (the priority-vector decoding); otherwise it
-    is drawn by roulette with probability ∝ ``weights[i, j]`` over the eligible set,
-    using ``uniforms[row, step]`` (Eq. 12).
+    ``priorities[row, j] * weights[i, j]`` (the first such j; the priority-vector
+    decoding); otherwise it is drawn by roulette with probability ∝ ``weights[i, j]``
+    over the eligible set, using ``uniforms[row, step]`` (Eq. 12). One pass over the
+    nodes per step both finds the eligible set and scores it; the eligibility test
+    calls :func:`_can_finish` only when j's fastest path to the end is not its direct
+    edge (a call with its array arguments costs more than the rest of the step).
     """
     roulette = uniforms.shape[0] > 0
     pop = uniforms.shape[0] if roulette else priorities.shape[0]
@@ -173,6 +176,7 @@ def construct_routes(priorities, weights, uniforms, times, adjacency, to_end, ne
     routes = np.full((pop, k + 1), -1, dtype=np.int64)
     visited = np.zeros(k, dtype=np.bool_)
     candidates = np.empty(k, dtype=np.int64)
+    cumulative = np.empty(k)
     for row in range(pop):
         visited[:] = False
         visited[start] = True
@@ -182,18 +186,32 @@ def construct_routes(priorities, weights, uniforms, times, adjacency, to_end, ne
         time = 0.0
         while True:
             count = 0
+            chosen = -1
+            score = 0.0
+            total = 0.0
             for j in range(k):
+                if visited[j] and j != end:
+                    continue
                 if not adjacency[cur, j]:
                     continue
                 arrival = time + times[cur, j]
                 if j == end:
-                    if arrival <= budget and (not tour or length >= 3):
-                        candidates[count] = j
-                        count += 1
-                elif not visited[j] and _can_finish(j, arrival, visited, times, adjacency, to_end,
-                                                    next_hop, end, budget):
+                    if not (arrival <= budget and (not tour or length >= 3)):
+                        continue
+                elif arrival + to_end[j] > budget:
+                    continue
+                elif next_hop[j] != end and not _can_finish(j, arrival, visited, times, adjacency, to_end,
+                                                            next_hop, end, budget):
+                    continue
+                if roulette:
+                    total += weights[cur, j]
                     candidates[count] = j
-                    count += 1
+                    cumulative[count] = total
+                else:
+                    value = priorities[row, j] * weights[cur, j]
+                    if count == 0 or value > score:
+                        chosen, score = j, value
+                count += 1
             if count == 0:  # only through rounding at the budget's edge, or in a tour
                 if tour:
                     routes[row, 1:] = -1
@@ -207,24 +225,12 @@ def construct_routes(priorities, weights, uniforms, times, adjacency, to_end, ne
                             break
                         node = next_hop[node]
                 break
-            chosen = candidates[0]
             if roulette:
-                total = 0.0
-                for c in range(count):
-                    total += weights[cur, candidates[c]]
                 target = uniforms[row, length - 1] * total
-                acc = 0.0
-                for c in range(count):
-                    acc += weights[cur, candidates[c]]
-                    chosen = candidates[c]
-                    if acc > target:
-                        break
-            else:
-                score = priorities[row, chosen] * weights[cur, chosen]
-                for c in range(1, count):
-                    value = priorities[row, candidates[c]] * weights[cur, candidates[c]]
-                    if value > score:
-                        chosen, score = candidates[c], value
+                c = 0
+                while c < count - 1 and not cumulative[c] > target:
+                    c += 1
+                chosen = candidates[c]
             routes[row, length] = chosen
             length += 1
             if chosen == end:

@@ -20,6 +20,7 @@ import dataclasses
 from abc import ABC, abstractmethod
 from typing import Any, ClassVar, Literal
 
+import numba
 import numpy as np
 
 from riimpii.backend import Backend, Capabilities, Outcome, SolveContext
@@ -99,7 +100,8 @@ class Algorithm(ABC):
         """Take the proposed candidates back with their evaluation."""
 
     def clip(self, points: np.ndarray) -> np.ndarray:
-        return np.clip(points, self.search.low, self.search.high)
+        """``points`` clipped to the search box (``np.clip``'s result; its wrapper costs more)."""
+        return np.minimum(np.maximum(points, self.search.low), self.search.high)
 
     def keep_best(self, kept: int, candidates: np.ndarray, evaluated: Evaluated, size: int) -> None:
         """Survivors: the best ``size`` of the first ``kept`` members and the candidates.
@@ -114,10 +116,41 @@ class Algorithm(ABC):
         self.cost, self.violation = merged.cost[order], merged.violation[order]
 
 
+@numba.njit(cache=True)
 def no_worse(violation_a: np.ndarray, cost_a: np.ndarray, violation_b: np.ndarray,
              cost_b: np.ndarray) -> np.ndarray:
-    """Elementwise: a is at least as good as b (feasibility first, then cost)."""
-    return (violation_a < violation_b) | ((violation_a == violation_b) & (cost_a <= cost_b))
+    """Elementwise: a is at least as good as b (feasibility first, then cost).
+
+    Compiled: one pass instead of the five array operations of
+    ``(va < vb) | ((va == vb) & (ca <= cb))``, which it returns.
+    """
+    better = np.empty(len(violation_a), dtype=np.bool_)
+    for i in range(len(better)):
+        better[i] = violation_a[i] < violation_b[i] or (violation_a[i] == violation_b[i]
+                                                        and cost_a[i] <= cost_b[i])
+    return better
+
+
+@numba.njit(cache=True)
+def _ahead(a: float, b: float) -> bool:
+    """a < b in the order where NaN comes last (``np.lexsort``'s)."""
+    return a < b or (b != b and a == a)
+
+
+@numba.njit(cache=True)
+def best_index(violation: np.ndarray, cost: np.ndarray) -> int:
+    """``np.lexsort((cost, violation))[0]``: the first of the least violation, then the least cost.
+
+    Compiled: a scan costs a fraction of the sort the engine would otherwise make every
+    generation.
+    """
+    best = 0
+    for i in range(1, len(cost)):
+        same = violation[i] == violation[best] or (violation[i] != violation[i]
+                                                   and violation[best] != violation[best])
+        if _ahead(violation[i], violation[best]) or (same and _ahead(cost[i], cost[best])):
+            best = i
+    return best
 
 
 class _Incumbent:
@@ -129,7 +162,7 @@ class _Incumbent:
         self.solution: dict[str, Any] | None = None
 
     def offer(self, search: Any, candidates: np.ndarray, evaluated: Evaluated) -> bool:
-        index = evaluated.best()
+        index = best_index(evaluated.violation, evaluated.cost)
         violation, cost = float(evaluated.violation[index]), float(evaluated.cost[index])
         if (violation, cost) < (self.violation, self.cost):
             self.violation, self.cost = violation, cost
@@ -178,7 +211,8 @@ def run(search: Any, algorithm: Algorithm, options: Any, context: SolveContext) 
         evaluated = search.evaluate(candidates)
         context.n_evals += len(candidates)
         if options.local_search:
-            context.n_evals += local_search.polish(search, candidates, evaluated, evaluated.best())
+            context.n_evals += local_search.polish(search, candidates, evaluated,
+                                                   best_index(evaluated.violation, evaluated.cost))
         return evaluated
 
     def note(candidates: np.ndarray, evaluated: Evaluated, iteration: int) -> bool:

@@ -24,7 +24,7 @@ from riimpii.solvers.metaheuristics.encodings import (
     TrajectorySearch,
     route_of,
 )
-from riimpii.solvers.metaheuristics.engine import PAPER, EngineOptions, comparable
+from riimpii.solvers.metaheuristics.engine import PAPER, EngineOptions, best_index, comparable, no_worse
 from riimpii.solvers.metaheuristics.pso import ParticleSwarm, PSOOptions
 from riimpii.testing import (
     brute_force_route,
@@ -102,6 +102,17 @@ def test_species_probabilities_are_binomial_when_rates_are_equal_and_stationary_
 def test_mutation_rate_eq16_by_hand():
     p = np.array([1, 4, 6, 4, 1]) / 16
     assert np.allclose(bbo.mutation_rates(p, 0.1), 0.1 * np.array([5 / 6, 1 / 3, 0, 1 / 3, 5 / 6]))
+
+
+def test_emigrants_are_the_other_habitats_in_proportion_to_their_emigration_rates():
+    _, emigration = bbo.migration_rates(6, 1.0, 1.0)
+    draws = 60_000
+    sources = bbo.emigrants(np.random.default_rng(0), emigration, np.arange(6), draws)
+    for habitat in range(6):
+        counts = np.bincount(sources[habitat], minlength=6)
+        expected = np.where(np.arange(6) == habitat, 0.0, emigration)
+        assert counts[habitat] == 0  # never its own emigrant
+        assert np.allclose(counts / draws, expected / expected.sum(), atol=0.01)  # ≥ 5 σ
 
 
 # -- DE (Eq. 19–22) ---------------------------------------------------------------------
@@ -259,6 +270,68 @@ def test_every_decoded_route_is_feasible_or_the_problem_is_proven_infeasible(pro
         assert np.all(evaluation.cost >= -best - 1e-9)  # nothing beats the optimum
 
 
+def _reference_routes(problem, priorities, weights, uniforms):
+    """The decoding rule of the encodings module, one Dijkstra per eligibility question."""
+    from scipy.sparse.csgraph import dijkstra
+
+    k, start, end, budget = problem.n_nodes, problem.start, problem.end, problem.budget
+    times = np.where(problem.adjacency, problem.time_matrix, 0.0)
+    rows = []
+    for row in range(len(uniforms) if len(uniforms) else len(priorities)):
+        route, time = [start], 0.0
+        while True:
+            cur = route[-1]
+            eligible = []
+            for j in range(k):
+                if not problem.adjacency[cur, j]:
+                    continue
+                arrival = time + problem.time_matrix[cur, j]
+                if j == end:
+                    if arrival <= budget and (start != end or len(route) >= 3):
+                        eligible.append(j)
+                elif j not in route:
+                    open_graph = times.copy()
+                    open_graph[[v for v in route if v != end]] = 0.0  # no edges out of visited nodes
+                    open_graph[:, [v for v in route if v != end]] = 0.0  # nor into them
+                    if arrival + dijkstra(open_graph, indices=j)[end] <= budget:
+                        eligible.append(j)
+            if not eligible:  # the fastest path home, or an unclosable tour
+                if start == end:
+                    route = [start]
+                else:
+                    while route[-1] != end:
+                        route.append(int(RouteGraph.of(problem).next_hop[route[-1]]))
+                break
+            if len(uniforms):
+                total = np.cumsum([weights[cur, j] for j in eligible])
+                chosen = eligible[min(int(np.sum(total <= uniforms[row, len(route) - 1] * total[-1])),
+                                      len(eligible) - 1)]
+            else:
+                scores = [priorities[row, j] * weights[cur, j] for j in eligible]
+                chosen = eligible[int(np.argmax(scores))]  # the first of the highest
+            route.append(chosen)
+            if chosen == end:
+                break
+            time += problem.time_matrix[cur, chosen]
+        rows.append(route)
+    return rows
+
+
+@given(route_problems(), st.integers(0, 2**31), st.sampled_from([0.0, 1.0]))
+def test_the_compiled_decoder_follows_its_rule_step_by_step(problem, seed, heuristic):
+    search = RouteSearch(problem, heuristic)
+    if search.graph.proven_infeasible():
+        return
+    rng = np.random.default_rng(seed)
+    priorities = np.round(search.random(rng, 6), 1)  # ties (unbiased, h = 0) go to the first node
+    decoded = [route_of(r) for r in search.decode(priorities)]
+    assert decoded == _reference_routes(problem, priorities, search.bias, np.zeros((0, 0)))
+    weights = rng.random((problem.n_nodes,) * 2) + 0.01
+    uniforms = rng.random((6, problem.n_nodes + 1))
+    built = [route_of(r) for r in AntRouteSearch(problem).construct(weights, uniforms)]
+    assert built == _reference_routes(problem, None, weights, uniforms)
+
+
 def test_a_route_over_budget_from_the_start_is_proven_infeasible():
     problem = tiny_route_problems()[-1]
     assert RouteGraph.of(problem).proven_infeasible()
@@ -380,6 +453,20 @@ def test_penalty_comparison_is_the_eq10_cost_alone_and_feasibility_first_is_deb(
     assert comparable(evaluated, "feasibility").best() == 0  # feasible first
     assert comparable(evaluated, "penalty").best() == 1  # the lower penalised cost
     assert np.array_equal(comparable(evaluated, "penalty").cost, evaluated.cost)
+
+
+@given(st.lists(st.tuples(st.sampled_from([0.0, 0.5, math.inf, math.nan]),
+                          st.sampled_from([-1.0, 0.0, 2.0, math.inf, math.nan])), min_size=1, max_size=12))
+def test_the_generation_best_is_lexsorts_first_feasibility_then_cost_nan_last(pairs):
+    violation, cost = np.array(pairs).T
+    assert best_index(violation, cost) == np.lexsort((cost, violation))[0]
+
+
+def test_no_worse_is_feasibility_first_then_cost():
+    violation_a, cost_a = np.array([0.0, 0.0, 1.0, 0.5]), np.array([1.0, 2.0, 0.0, 5.0])
+    violation_b, cost_b = np.array([0.0, 0.0, 0.0, 1.0]), np.array([1.0, 1.0, 9.0, 0.0])
+    # equal; a costs more; a breaks more; a breaks less (its cost does not matter)
+    assert no_worse(violation_a, cost_a, violation_b, cost_b).tolist() == [True, False, False, True]
 
 
 def test_the_paper_preset_is_accepted_by_every_backend_and_reproduces_the_literal_encoding():
