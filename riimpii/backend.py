@@ -86,15 +86,15 @@ class SolveContext:
         The incumbent is kept when it is better (feasibility first, then cost); a
         callback raising ``StopIteration`` stops the solve with that incumbent.
         """
-        snapshot = Snapshot(dict(solution), float(cost), float(violation), self.n_evals,
-                            self.elapsed(), iteration)
+        elapsed = self.elapsed()
         if self.best is None or (violation, cost) < (self.best.violation, self.best.cost):
-            self.best = snapshot
+            self.best = Snapshot(dict(solution), float(cost), float(violation), self.n_evals,
+                                 elapsed, iteration)
         self.history.append(
             {
                 "iteration": iteration,
                 "n_evals": self.n_evals,
-                "elapsed": snapshot.elapsed,
+                "elapsed": elapsed,
                 "best_cost": self.best.cost,
                 "best_violation": self.best.violation,
             }
