@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from riimpii.errors import ProblemError, SolutionError
-from riimpii.models.bspline import evaluate_curves
+from riimpii.models.bspline import clamped_knots, evaluate_curves, spline_degree
 from riimpii.models.currents import CurrentField, StillWater, current_from_dict
 from riimpii.models.kinematics import ground_speed
 from riimpii.models.land import LandMask
@@ -59,7 +59,10 @@ VIOLATION_TOLERANCE = 1e-9
 UNSTEADY_ITERATIONS = 3
 """Fixed-point passes of (times → currents → times) in a time-varying current."""
 
-MAX_REFINEMENTS = 8
+LEVELS_PER_DOUBLING = 4
+"""Refined sampling levels per doubling of the chords (consecutive counts differ by 2^(1/4))."""
+MAX_REFINEMENTS = 32
+"""Refined levels above the first: at most 2⁸ times its chords."""
 MAX_CONTROL_POINTS = 1000
 """Most interior control points (more is a memory error, not a path)."""
 MAX_SAMPLES = 100_000
@@ -291,7 +294,7 @@ class TrajectoryProblem(Problem):
 
     def _fly_splines(self, interior: np.ndarray, keep_samples: bool = False,
                      ) -> tuple[dict[str, np.ndarray], list[np.ndarray] | None]:
-        """Fly the B-splines of interior control points (pop, m, 3) on the sampling ladder.
+        """Fly the B-splines of interior control points (pop, m, 3), sampled as :meth:`_spline_groups` says.
 
         Returns the per-individual ``cost``, ``violation``, ``time``, ``length``,
         ``feasible``, every violation and per-sample ``times`` (the latter, and the
@@ -323,44 +326,59 @@ class TrajectoryProblem(Problem):
         from riimpii import flight_kernel
 
         polygons = self._polygons(interior)
-        pending = np.arange(len(polygons))
-        n = self._base_samples()
-        for level in range(MAX_REFINEMENTS + 1):
-            rows, done, samples, times = flight_kernel.fly_splines(
-                world, polygons[pending], n, self.sample_spacing, level == MAX_REFINEMENTS,
-                keep_samples)
-            if done.any():
-                flight = dict(zip(flight_kernel.OUTPUT_COLUMNS, rows[done].T, strict=True))
+        everyone = np.arange(len(polygons))
+        rows, done, samples, times = flight_kernel.fly_splines(
+            world, polygons, self._base_samples(), self.sample_spacing, False, keep_samples)
+        groups = [(everyone[done], rows[done], samples[done], times[done])]
+        for indices, n in self._refined_groups(polygons, everyone[~done]):
+            rows, _, samples, times = flight_kernel.fly_splines(
+                world, polygons[indices], n, self.sample_spacing, True, keep_samples)
+            groups.append((indices, rows, samples, times))
+        for indices, rows, samples, times in groups:
+            if len(indices):
+                flight = dict(zip(flight_kernel.OUTPUT_COLUMNS, rows.T, strict=True))
                 flight["feasible"] = flight["violation"] == 0
-                flight["times"] = times[done]
-                yield pending[done], samples[done], flight
-            pending = pending[~done]
-            if len(pending) == 0:
-                return
-            n = 2 * n - 1
+                flight["times"] = times
+                yield indices, samples, flight
 
     def _spline_groups(self, interior: np.ndarray):
         """Yield (indices, samples) so that every individual's chords are ≤ sample_spacing.
 
-        Each individual gets the first of n₀, 2n₀−1, 4n₀−3, … samples whose chords are
-        short enough; this depends on the individual only, so a batch and a single
-        evaluation sample it identically.
+        Each individual is sampled at n₀ uniform parameters when all its chords there
+        are short enough, else at the first refined level (:meth:`_refined_groups`)
+        whose chords provably are; this depends on the individual only, so a batch and
+        a single evaluation sample it identically.
         """
         polygons = self._polygons(interior)
-        pending = np.arange(len(polygons))
-        n = self._base_samples()
-        for level in range(MAX_REFINEMENTS + 1):
-            samples = evaluate_curves(polygons[pending], n)
-            chords = np.linalg.norm(np.diff(samples, axis=1), axis=-1).max(axis=1)
-            done = chords <= self.sample_spacing
-            if level == MAX_REFINEMENTS:
-                done[:] = True
-            if done.any():
-                yield pending[done], samples[done]
-            pending = pending[~done]
-            if len(pending) == 0:
-                return
-            n = 2 * n - 1
+        samples = evaluate_curves(polygons, self._base_samples())
+        fits = np.linalg.norm(np.diff(samples, axis=1), axis=-1).max(axis=1) <= self.sample_spacing
+        if fits.any():
+            yield np.flatnonzero(fits), samples[fits]
+        for indices, n in self._refined_groups(polygons, np.flatnonzero(~fits)):
+            yield indices, evaluate_curves(polygons[indices], n)
+
+    def _refined_groups(self, polygons: np.ndarray, indices: np.ndarray):
+        """Yield (indices, n): the individuals among ``indices`` that share a refined count n.
+
+        A clamped B-spline's velocity C′(u) is the B-spline of the derivative control
+        points Q_i = p (P_{i+1} − P_i) / (u_{i+p+1} − u_{i+1}), a convex combination of
+        them at every u, so a chord between samples Δu apart is at most Δu · max |Q_i|.
+        The refined levels n_j = ⌈(n₀ − 1) 2^(j/4)⌉ + 1 (j = 1 … ``MAX_REFINEMENTS``)
+        are tried in order and the first whose (n_j − 1) · ``sample_spacing`` reaches
+        max |Q_i| is taken, so its chords are all short enough without sampling the
+        coarser levels first (the last level is taken when none does).
+        """
+        if len(indices) == 0:
+            return
+        degree = spline_degree(polygons.shape[1])
+        legs = np.linalg.norm(np.diff(polygons[indices], axis=1), axis=-1)
+        speed = (degree * legs / leg_spans(polygons.shape[1])).max(axis=1)  # m per unit u, ≥ max |C′(u)|
+        first = self._base_samples() - 1
+        counts = np.array([math.ceil(first * 2.0 ** (j / LEVELS_PER_DOUBLING)) + 1
+                           for j in range(1, MAX_REFINEMENTS + 1)])
+        level = np.minimum(np.searchsorted(counts - 1, speed / self.sample_spacing), MAX_REFINEMENTS - 1)
+        for j in np.unique(level):
+            yield indices[level == j], int(counts[j])
 
     def _polyline_samples(self, waypoints: np.ndarray) -> np.ndarray:
         vertices = np.vstack([self.start, waypoints, self.goal])
@@ -514,6 +532,16 @@ class TrajectoryProblem(Problem):
             obstacles=ObstacleSet.from_list(obstacles, default_time=start_time),
             **values,
         )
+
+
+def leg_spans(n_points: int) -> np.ndarray:
+    """u_{i+p+1} − u_{i+1} for each leg P_i → P_{i+1} of a clamped uniform B-spline's polygon.
+
+    The derivative control points are Q_i = p (P_{i+1} − P_i) / span_i (de Boor).
+    """
+    degree = spline_degree(n_points)
+    knots = clamped_knots(n_points, degree)
+    return knots[degree + 1:n_points + degree] - knots[1:n_points]
 
 
 def _point(value: Any, field: str) -> np.ndarray:

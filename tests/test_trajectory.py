@@ -153,6 +153,27 @@ def test_samples_are_dense_and_timed():
     assert samples[-1, 3] - samples[0, 3] == pytest.approx(evaluation["time"])
 
 
+def test_a_path_too_fast_for_the_first_level_takes_the_first_refined_level_its_speed_fits():
+    """By hand: leg of 6 km, 4 interior points, knots (0, 0, 0, 0, 1/3, 2/3, 1, 1, 1, 1).
+
+    n₀ = ⌈1.5 · 6000 / 25⌉ + 1 = 361; refined levels n_j = ⌈360 · 2^(j/4)⌉ + 1 = 430, 511,
+    607, … The first leg's derivative control point is Q₀ = 3 |P₁ − P₀| / (1/3), and C′(0)
+    = Q₀, so the bound max |Q_i| is the curve's top speed when Q₀ is the largest.
+    """
+    problem = leg(sample_spacing=25.0)
+    greville = np.array([1 / 9, 1 / 3, 2 / 3, 8 / 9])  # mean of knots i+1 … i+3
+    line = problem.start + greville[:, None] * (problem.goal - problem.start)
+    assert len(problem.evaluate({"control_points": line.tolist()})["samples"]) == 361  # uniform speed
+    fast = line.copy()
+    fast[0, 0] = 1500.0  # Q₀ = 9 · 1500 = 13,500 m per unit parameter: 540 chords of 25 m
+    samples = np.array(problem.evaluate({"control_points": fast.tolist()})["samples"])[:, :3]
+    chords = np.linalg.norm(np.diff(samples, axis=0), axis=1)
+    assert len(samples) == 607  # 606 chords ≥ 540; 510 would not be enough
+    assert 22.0 < chords.max() <= 13_500 / 606  # the bound, nearly reached by the first chord
+    even = problem.straight_control_points()  # P₁ at 1200 m: Q₀ = 10,800, 432 chords
+    assert len(problem.evaluate({"control_points": even.tolist()})["samples"]) == 511
+
+
 @given(st.integers(0, 2**31))
 def test_batch_agrees_with_single(seed):
     rng = np.random.default_rng(seed)

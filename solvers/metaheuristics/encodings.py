@@ -33,8 +33,9 @@ import numpy as np
 from scipy.sparse.csgraph import csgraph_from_dense, dijkstra
 
 from riimpii.errors import SolutionError
+from riimpii.models.bspline import clamped_knots, spline_degree
 from riimpii.route import BUDGET_TOLERANCE, RouteProblem
-from riimpii.trajectory import TrajectoryProblem
+from riimpii.trajectory import TrajectoryProblem, leg_spans
 
 PRIORITY_LOW, PRIORITY_HIGH = 0.0, 1.0
 """The box of a route priority (any real order works; the box keeps steps comparable)."""
@@ -382,14 +383,50 @@ class AntRouteSearch(RouteSearch):
         self._replace_route(evaluated, index, route)
 
 
+def greville_abscissae(n_points: int) -> np.ndarray:
+    """ξ_i, the mean of the knots u_{i+1} … u_{i+p} of the clamped uniform knot vector, for each point."""
+    degree = spline_degree(n_points)
+    knots = clamped_knots(n_points, degree)
+    return np.array([knots[i + 1:i + degree + 1].mean() for i in range(n_points)])
+
+
+def uniform_line(problem: TrajectoryProblem) -> np.ndarray:
+    """Interior control points on the straight line whose B-spline is flown at uniform speed.
+
+    The points sit at the Greville abscissae ξ_i; by the linear precision of B-splines
+    (Σ ξ_i N_i(u) = u) the curve is start + u (goal − start), so equal parameter steps
+    are equal chords. Evenly spaced points give a curve that moves about 2.3 times
+    faster near the ends than on average (cubic, 8 interior points), and the sampling
+    rule of :class:`~riimpii.trajectory.TrajectoryProblem` gives it twice the samples.
+    """
+    fractions = greville_abscissae(problem.n_control + 2)[1:-1, None]
+    return problem.start + fractions * (problem.goal - problem.start)
+
+
+def end_taper(n_control: int) -> np.ndarray:
+    """Per interior control point, the share of the corridor's half-width it may move.
+
+    Moving P_i by δ changes the derivative control points Q_{i−1}, Q_i of the curve by
+    p δ / s, s the knot span u_{i+p+1} − u_{i+1} of the leg; the spans are shortest at
+    the clamped ends (1/7 and 2/7 against 3/7 inside, cubic with 8 interior points), so
+    the same move makes the curve up to three times faster there, and a path's samples
+    grow with its top speed (``TrajectoryProblem._refined_groups``). Scaling P_i's
+    reach by min(s_{i−1}, s_i) / max s (1/3, 2/3, 1, …, 1, 2/3, 1/3) keeps a move's
+    effect on the speed the same all along the leg.
+    """
+    spans = leg_spans(n_control + 2)
+    return np.minimum(spans[:-1], spans[1:]) / spans.max()
+
+
 class TrajectorySearch:
     """Interior control points (n_control, 3), flattened, in one of two frames.
 
     ``frame="box"`` (the paper's literal reading): each coordinate is a control point's
     x, y or z inside the problem's box. ``frame="corridor"``: control point i is coded
     as its (along-track, cross-track) offset in metres from the i-th point of the
-    straight line, both within ± ``spread`` times the horizontal start–goal distance (at
-    least one ``sample_spacing``), and its depth — the per-point bounds [L^i_ϑ, U^i_ϑ]
+    uniformly flown straight line (:func:`uniform_line`), both within ± ``spread``
+    times the horizontal start–goal distance (at least one ``sample_spacing``) times
+    the point's :func:`end_taper`, and its depth — the per-point bounds [L^i_ϑ, U^i_ϑ]
     of §2.3 ("the respective search region between start and target points") laid
     along the leg; decoded points are clipped to the problem's box. Coordinate-wise
     operators (crossover, migration, mutation) then change a path's shape at one point
@@ -408,16 +445,17 @@ class TrajectorySearch:
         self.spread = spread
         self.detour_share = detour_share
         self.frame = frame
-        self.base = problem.straight_control_points()
+        self.base = uniform_line(problem)
         horizontal = (problem.goal - problem.start)[:2]
         self.distance = float(np.linalg.norm(horizontal))
         along = horizontal / self.distance if self.distance > 0 else np.array([1.0, 0.0])
         self.axes = np.array([[along[0], along[1], 0.0], [-along[1], along[0], 0.0]])
         depth_low, depth_high = problem.bounds_low[2], problem.bounds_high[2]
         if frame == "corridor":
-            reach = max(spread * self.distance, problem.sample_spacing)
-            self.low = np.tile([-reach, -reach, depth_low], problem.n_control)
-            self.high = np.tile([reach, reach, depth_high], problem.n_control)
+            reach = max(spread * self.distance, problem.sample_spacing) * end_taper(problem.n_control)
+            depth = np.ones(problem.n_control)
+            self.low = np.column_stack([-reach, -reach, depth_low * depth]).ravel()
+            self.high = np.column_stack([reach, reach, depth_high * depth]).ravel()
         else:
             self.low = np.tile(problem.bounds_low, problem.n_control)
             self.high = np.tile(problem.bounds_high, problem.n_control)
@@ -466,14 +504,15 @@ class TrajectorySearch:
     def detours(self, rng: np.random.Generator, n: int) -> np.ndarray:
         """``n`` coded smooth lateral detours from the straight line, spanning both sides.
 
-        Control point i at the fraction s_i along the line is moved sideways by
-        a · sin(π s_i^γ), a bulge of amplitude a uniform in ± ``spread`` times the
-        start–goal distance that peaks at the fraction p = 0.5^(1/γ) uniform in
-        [0.2, 0.8]; depths are uniform in the box. A population drawn around the
+        Control point i at the fraction s_i = ξ_i (its Greville abscissa) along the line
+        is moved sideways by a · sin(π s_i^γ), a bulge of amplitude a uniform in
+        ± ``spread`` times the start–goal distance that peaks at the fraction
+        p = 0.5^(1/γ) uniform in [0.2, 0.8], clipped to the corridor; depths are uniform
+        in the box. A population drawn around the
         straight line alone rarely reaches the detours that land, vortices whose
         cross-current exceeds the sway limit, or obstacles force.
         """
-        fractions = np.linspace(0.0, 1.0, self.shape[0] + 2)[1:-1]
+        fractions = greville_abscissae(self.shape[0] + 2)[1:-1]
         amplitude = rng.uniform(-self.spread, self.spread, size=(n, 1)) * self.distance
         exponent = np.log(0.5) / np.log(rng.uniform(0.2, 0.8, size=(n, 1)))
         offset = amplitude * np.sin(np.pi * fractions[None, :] ** exponent)

@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 import riimpii
 from riimpii import RouteProblem, TrajectoryProblem
 from riimpii.errors import BackendError, OptionError, SolutionError
+from riimpii.models.bspline import evaluate_curves
 from riimpii.registry import backends
 from riimpii.scenarios import paper_route_problem
 from riimpii.solvers.metaheuristics import aco, bbo, de, fa, ga, local_search
@@ -22,7 +23,9 @@ from riimpii.solvers.metaheuristics.encodings import (
     RouteGraph,
     RouteSearch,
     TrajectorySearch,
+    end_taper,
     route_of,
+    uniform_line,
 )
 from riimpii.solvers.metaheuristics.engine import PAPER, EngineOptions, best_index, comparable, no_worse
 from riimpii.solvers.metaheuristics.pso import ParticleSwarm, PSOOptions
@@ -404,20 +407,48 @@ def _leg(**fields):
 def test_corridor_coordinates_are_along_and_cross_track_offsets_from_the_straight_line():
     problem = _leg()
     search = TrajectorySearch(problem, 0.5, frame="corridor")
+    line = uniform_line(problem)
     coded_line = search.straight.reshape(5, 3)
     assert np.allclose(coded_line[:, :2], 0.0)  # the straight line: no offsets
-    assert np.allclose(coded_line[:, 2], problem.straight_control_points()[:, 2])  # depths as they are
-    assert np.allclose(search.decode(search.straight[None])[0], problem.straight_control_points())
+    assert np.allclose(coded_line[:, 2], line[:, 2])  # depths as they are
+    assert np.allclose(search.decode(search.straight[None])[0], line)
     unit = np.array([3000, 1000]) / math.hypot(3000, 1000)
     coded = search.straight.copy()
     coded[0:2] = [100.0, 200.0]  # the first control point: 100 m along, 200 m to the left
     moved = search.decode(coded[None])[0, 0]
-    expected = problem.straight_control_points()[0, :2] + 100 * unit + 200 * np.array([-unit[1], unit[0]])
+    expected = line[0, :2] + 100 * unit + 200 * np.array([-unit[1], unit[0]])
     assert np.allclose(moved[:2], expected)
-    reach = 0.5 * math.hypot(3000, 1000)
-    assert np.allclose(search.high.reshape(5, 3)[:, :2], reach)
+    reach = 0.5 * math.hypot(3000, 1000) * np.array([1 / 3, 2 / 3, 1, 2 / 3, 1 / 3])
+    assert np.allclose(search.high.reshape(5, 3)[:, :2], reach[:, None])
     points = search.decode(search.random(np.random.default_rng(1), 30))
     assert np.allclose(search.encode(search.decode(search.encode(points))), search.encode(points))
+
+
+def test_the_straight_line_of_the_corridor_is_flown_at_uniform_speed():
+    problem = _leg()
+    samples = evaluate_curves(problem._polygons(uniform_line(problem)[None]), 101)[0]
+    chords = np.linalg.norm(np.diff(samples, axis=0), axis=1)
+    assert np.allclose(chords, np.linalg.norm(problem.goal - problem.start) / 100)
+    even = evaluate_curves(problem._polygons(problem.straight_control_points()[None]), 101)[0]
+    assert np.linalg.norm(np.diff(even, axis=0), axis=1).max() > 1.5 * chords[0]  # evenly spaced points
+
+
+def test_end_taper_by_hand_and_a_full_sideways_move_of_any_point_gives_the_same_top_speed():
+    """Knot spans of the legs, cubic, 8 interior points: 1/7, 2/7, 3/7 … 3/7, 2/7, 1/7."""
+    assert np.allclose(end_taper(8), [1 / 3, 2 / 3, 1, 1, 1, 1, 2 / 3, 1 / 3])
+    assert np.allclose(end_taper(5), [1 / 3, 2 / 3, 1, 2 / 3, 1 / 3])  # spans 1/4, 2/4, 3/4, 3/4, 2/4, 1/4
+    problem = _leg()
+    search = TrajectorySearch(problem, 0.5, frame="corridor")
+    knots = np.array([0, 0, 0, 0, 0.25, 0.5, 0.75, 1, 1, 1, 1])
+    spans = knots[4:10] - knots[1:7]
+    top_speeds = []
+    for i in range(5):
+        coded = search.straight.copy()
+        coded[3 * i + 1] = search.high[3 * i + 1]  # control point i to the corridor's edge
+        polygon = problem._polygons(search.decode(coded[None]))[0]
+        q = 3 * np.linalg.norm(np.diff(polygon, axis=0), axis=1) / spans  # derivative control points
+        top_speeds.append(q.max())
+    assert np.allclose(top_speeds, top_speeds[2])
 
 
 @pytest.mark.parametrize("frame", ["corridor", "box"])
@@ -426,10 +457,11 @@ def test_detours_bulge_sideways_within_the_spread_on_both_sides(frame):
     search = TrajectorySearch(problem, 0.4, detour_share=1.0, frame=frame)
     points = search.decode(search.detours(np.random.default_rng(2), 200))
     unit = np.array([3000, 1000]) / math.hypot(3000, 1000)
-    offset = points[..., :2] - problem.straight_control_points()[None, :, :2]
+    offset = points[..., :2] - uniform_line(problem)[None, :, :2]
     along, across = offset @ unit, offset @ np.array([-unit[1], unit[0]])
     assert np.allclose(along, 0.0, atol=1e-6)  # a detour moves points sideways only
-    assert np.abs(across).max() <= 0.4 * math.hypot(3000, 1000) + 1e-6
+    reach = 0.4 * math.hypot(3000, 1000) * (end_taper(5) if frame == "corridor" else 1.0)
+    assert np.all(np.abs(across) <= reach + 1e-6)
     assert (across.max(axis=1) > 100).any() and (across.min(axis=1) < -100).any()
     assert np.all(np.sign(across[:, :1]) * across >= -1e-6)  # one side per detour
     population = search.random(np.random.default_rng(2), 10)
