@@ -6,8 +6,9 @@ in effect then, the obstacles' predicted discs), warm-started from the previous 
 plan; the vehicle flies the leg through the true ocean (the current map may update
 mid-leg) and the clock advances by the flown time. Every flown or planned leg time
 replaces the estimate of its edge, and the mission re-routes from the current node
-with the remaining time (Eq. 11) whenever the clock has drifted from the plan, the
-current map has changed, or the next planned leg no longer fits.
+with the remaining time (Eq. 11) whenever the current map has changed, the vehicle is
+ahead of the plan, or the rest of the plan or the next planned leg no longer fits; a
+re-route starts from the rest of the plan (warm start) with a small budget.
 
 Guarantees: the flown route is elementary (TAMP re-plans over the waypoints not yet
 visited); before a leg is flown, its planned time plus the expected time of the rest
@@ -20,7 +21,7 @@ import dataclasses
 import itertools
 import time
 from collections.abc import Callable, Mapping
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -33,6 +34,7 @@ from riimpii.models.kinematics import ground_speed
 from riimpii.registry import backends, get_backend
 from riimpii.route import RouteProblem
 from riimpii.trajectory import TrajectoryProblem
+from riimpii.validation import integer
 
 TAMP_PREFERENCE = ("ga", "greedy")
 OPP_PREFERENCE = ("de", "straight")
@@ -40,6 +42,8 @@ EDGE_SAMPLES = 16
 """Points per edge when estimating straight-line times through the sensed current."""
 MAX_REROUTES_PER_NODE = 5
 """Re-routes tried at one node before the vehicle flies the plan it has."""
+REPLAN_ITER = 20
+"""Default generations of a warm-started re-route (MissionSettings.replan_iter)."""
 UNREACHABLE_FACTOR = 100.0
 """An edge whose straight line meets a current stronger than the vehicle is estimated
 at this many budgets (finite, so TAMP never picks it while anything else fits)."""
@@ -63,7 +67,8 @@ class MissionSettings:
     tamp_options, opp_options
         Their options.
     replan_threshold
-        Drift of the clock from the plan (s) that triggers re-routing.
+        Time (s) the vehicle must gain on the plan to trigger a re-route (being late
+        triggers one only when the plan no longer fits).
     time_margin
         Factor on straight-line edge estimates, for the detours that coast and
         obstacles force (≥ 1).
@@ -75,6 +80,12 @@ class MissionSettings:
     count_compute
         Add the planners' compute time to the clock (Eq. 11). Off makes a mission
         exactly reproducible from its seed; on is the paper's accounting.
+    replan_iter
+        Generations (``max_iter``) of a re-route, which starts from the rest of the
+        current plan (``warm_start``), for TAMP backends with a ``max_iter`` option and
+        warm starts; the first plan keeps the backend's own budget (``tamp_options`` or
+        its default). ``None``: re-routes get that budget too. Chosen by measurement
+        (``benchmarks/mission.py --compare``, docs/tutorials/mission.md).
     """
 
     tamp: str | None = None
@@ -86,6 +97,7 @@ class MissionSettings:
     n_control: int = 6
     leg_padding: float = 1000.0
     count_compute: bool = True
+    replan_iter: int | None = REPLAN_ITER
 
     def resolved(self) -> MissionSettings:
         tamp = self.tamp or default_backend(TAMP_PREFERENCE)
@@ -98,7 +110,12 @@ class MissionSettings:
             raise OptionError(f"replan_threshold: must be >= 0, got {self.replan_threshold:g}")
         if self.n_control < 1:
             raise OptionError(f"n_control: must be >= 1, got {self.n_control}")
-        return dataclasses.replace(self, tamp=tamp, opp=opp)
+        replan_iter = self.replan_iter
+        if replan_iter is not None:
+            replan_iter = integer(replan_iter, "replan_iter", OptionError)
+            if replan_iter < 1:
+                raise OptionError(f"replan_iter: must be >= 1 or None, got {replan_iter}")
+        return dataclasses.replace(self, tamp=tamp, opp=opp, replan_iter=replan_iter)
 
 
 def expected_times(scenario: MissionScenario, current: CurrentField, at: float) -> np.ndarray:
@@ -123,6 +140,16 @@ def expected_times(scenario: MissionScenario, current: CurrentField, at: float) 
     times = np.where(np.isfinite(times), times, UNREACHABLE_FACTOR * scenario.budget)
     np.fill_diagonal(times, 0.0)
     return times
+
+
+class PlannedLeg(NamedTuple):
+    """OPP's plan of the next leg: its problem, solution, planned time (s) and compute (s)."""
+
+    problem: TrajectoryProblem
+    solution: Mapping[str, Any]
+    time: float
+    compute: float
+    status: str
 
 
 class _Mission:
@@ -172,7 +199,7 @@ class _Mission:
                 travel_time=self.estimates[np.ix_(index, index)], edge_prize=prizes or None,
                 name="mission-reroute",
             )
-            result = solve(problem, self.settings.tamp, seed=self.next_seed(), **self.settings.tamp_options)
+            result = solve(problem, self.settings.tamp, seed=self.next_seed(), **self.route_options(local))
             status = result.status
             if result.solution is not None and result.evaluation["feasible"]:
                 route = [int(index[i]) for i in result.solution["route"]]
@@ -186,6 +213,28 @@ class _Mission:
                                      compute=compute))
         self.progress(f"t={self.clock:7.0f} s  route from {self.node} ({reason}): {route}")
         return compute
+
+    def route_options(self, local: Mapping[int, int]) -> dict[str, Any]:
+        """TAMP's options; a re-route starts from the rest of the plan and runs ``replan_iter``.
+
+        The warm start puts the current plan in the population, so with an elitist
+        backend a re-route returns a route at least as good as continuing the plan
+        (when the plan still fits), and needs far fewer generations than a cold solve.
+        The plan goes in alone (``warm_fraction=0``; the metaheuristics' default seeds a
+        fifth of the population with it and its copies): the rest of the population
+        stays diverse, which measured more prize (``benchmarks/mission.py --compare``).
+        """
+        options = dict(self.settings.tamp_options)
+        tamp = get_backend(self.settings.tamp, "route")
+        if not self.plan or not tamp.capabilities.supports_warm_start:
+            return options
+        options["warm_start"] = {"route": [local[node] for node in self.plan]}
+        names = {field.name for field in dataclasses.fields(tamp.Options)}
+        if "warm_fraction" in names:
+            options.setdefault("warm_fraction", 0.0)
+        if self.settings.replan_iter is not None and "max_iter" in names:
+            options["max_iter"] = self.settings.replan_iter
+        return options
 
     def expected_rest(self, after: int) -> float:
         """Expected time of the plan from its ``after``-th node to the end."""
@@ -208,23 +257,42 @@ class _Mission:
             name=f"leg-{self.node}-{goal}",
         )
 
-    def warm_start(self, problem: TrajectoryProblem) -> dict[str, Any] | None:
-        """The previous leg's control points carried into this leg's frame (§4.2)."""
+    def warm_start(self, problem: TrajectoryProblem, earlier: PlannedLeg | None) -> dict[str, Any] | None:
+        """The ``earlier`` plan of this very leg, else the previous leg's control points
+        carried into this leg's frame (§4.2)."""
         opp = get_backend(self.settings.opp, "trajectory")
-        if self.previous_leg is None or not opp.capabilities.supports_warm_start:
+        if not opp.capabilities.supports_warm_start:
+            return None
+        if earlier is not None:
+            return dict(earlier.solution)
+        if self.previous_leg is None:
             return None
         before, points = self.previous_leg
         moved = _transfer(points, before.start, before.goal, problem.start, problem.goal)
         return {"control_points": np.clip(moved, problem.bounds_low, problem.bounds_high).tolist()}
 
-    def plan_leg(self, goal: int) -> tuple[TrajectoryProblem, Any, float, str]:
+    def plan_leg(self, goal: int, earlier: PlannedLeg | None) -> PlannedLeg:
+        """OPP's plan of the leg to ``goal``; ``earlier``: a plan of it dropped by a re-route.
+
+        While the vehicle waits at a waypoint its clock and sensed ocean stay as they
+        are, so a re-route that keeps the next goal asks for the same leg again: a
+        stochastic backend tries again from the earlier plan (an elitist one can only
+        improve on it), a deterministic one would repeat it, so it is kept.
+        """
+        opp = get_backend(self.settings.opp, "trajectory")
+        if earlier is not None and not opp.capabilities.is_stochastic:
+            return earlier._replace(compute=0.0)
         problem = self.leg_problem(goal, self.scenario.sensed_current(self.clock))
         started = time.perf_counter()
         result = solve(problem, self.settings.opp, seed=self.next_seed(),
-                       warm_start=self.warm_start(problem), **self.settings.opp_options)
+                       warm_start=self.warm_start(problem, earlier), **self.settings.opp_options)
         compute = time.perf_counter() - started
-        solution = result.solution or {"control_points": problem.straight_control_points().tolist()}
-        return problem, solution, compute, result.status
+        if result.solution is None:
+            solution = {"control_points": problem.straight_control_points().tolist()}
+            evaluation = problem.evaluate(solution)
+        else:
+            solution, evaluation = result.solution, result.evaluation  # solve() evaluated it
+        return PlannedLeg(problem, solution, evaluation["time"], compute, result.status)
 
     # -- the loop -----------------------------------------------------------------------
 
@@ -233,46 +301,45 @@ class _Mission:
         tamp_compute = self.route("start")
         if self.plan_arrivals[-1] > scenario.budget:
             return self.report("infeasible", note="the expected time to the end exceeds the budget")
-        reroutes_here, discarded = 0, 0.0
+        reroutes_here, opp_compute = 0, 0.0
+        planned: dict[int, PlannedLeg] = {}  # legs planned at this node, by goal
         while len(self.plan) > 1:
             goal = self.plan[1]
-            problem, solution, opp_compute, opp_status = self.plan_leg(goal)
-            planned = problem.evaluate(solution)
-            self.estimates[self.node, goal] = planned["time"]
-            overrun = self.clock + planned["time"] + self.expected_rest(1) - scenario.budget
+            leg = planned[goal] = self.plan_leg(goal, planned.get(goal))
+            opp_compute += leg.compute  # a dropped plan's compute time is charged too
+            self.estimates[self.node, goal] = leg.time
+            overrun = self.clock + leg.time + self.expected_rest(1) - scenario.budget
             if len(self.plan) > 2 and overrun > 0 and reroutes_here < MAX_REROUTES_PER_NODE:
                 reroutes_here += 1
-                discarded += opp_compute  # the plan is dropped, its compute time is not
                 tamp_compute += self.route(f"next leg overruns by {overrun:.0f} s")
                 continue
-            self.fly(problem, solution, planned["time"], tamp_compute, discarded + opp_compute, opp_status)
-            tamp_compute, reroutes_here, discarded = 0.0, 0, 0.0
+            self.fly(leg, tamp_compute, opp_compute)
+            tamp_compute, reroutes_here, opp_compute, planned = 0.0, 0, 0.0, {}
             if len(self.plan) > 1:
                 tamp_compute = self.after_leg()
         status = "completed" if self.clock <= scenario.budget + 1e-9 else "over_budget"
         return self.report(status)
 
-    def fly(self, problem: TrajectoryProblem, solution: Any, planned_time: float, tamp_compute: float,
-            opp_compute: float, opp_status: str) -> None:
+    def fly(self, leg: PlannedLeg, tamp_compute: float, opp_compute: float) -> None:
         """Wait for the planners (Eq. 11), then fly the leg through the true ocean."""
         goal = self.plan[1]
         wait = tamp_compute + opp_compute if self.settings.count_compute else 0.0
         depart = self.clock + wait
-        flown = dataclasses.replace(problem, current=self.scenario.true_current,
-                                    start_time=depart).evaluate(solution)
+        flown = dataclasses.replace(leg.problem, current=self.scenario.true_current,
+                                    start_time=depart).evaluate(leg.solution)
         edge = (min(self.node, goal), max(self.node, goal))
         self.legs.append(LegRecord(
             start=self.node, goal=goal, start_time=depart,
             expected_time=float(self.plan_arrivals[1] - self.plan_arrivals[0]),
-            planned_time=planned_time, flown_time=flown["time"], wait=wait,
-            tamp_compute=tamp_compute, opp_compute=opp_compute, opp_status=opp_status,
+            planned_time=leg.time, flown_time=flown["time"], wait=wait,
+            tamp_compute=tamp_compute, opp_compute=opp_compute, opp_status=leg.status,
             feasible=flown["feasible"], cost=flown["cost"], violations=flown["violations"],
             prize=self.tasks.pop(edge, 0.0),
             kept_up=not self.legs or opp_compute <= self.legs[-1].flown_time,
             samples=flown["samples"],
         ))
-        if "control_points" in solution:
-            self.previous_leg = (problem, np.asarray(solution["control_points"]))
+        if "control_points" in leg.solution:
+            self.previous_leg = (leg.problem, np.asarray(leg.solution["control_points"]))
         self.clock = depart + flown["time"]
         self.estimates[self.node, goal] = flown["time"]
         self.node = goal
@@ -281,7 +348,15 @@ class _Mission:
         self.plan_arrivals = self.plan_arrivals[1:]
 
     def after_leg(self) -> float:
-        """Re-route when the current map changed or the clock drifted (Eq. 11)."""
+        """Re-route when something relevant to the plan changed (Eq. 11); returns compute s.
+
+        Relevant: the current map changed; the vehicle is ahead of the plan by more than
+        ``replan_threshold`` (the drift since the plan was made, so small gains add up),
+        time a re-route may spend on more tasks; or the rest of the plan no longer fits
+        the remaining time. Being late on a plan that still fits is not: every route
+        that fits now also fitted, after the leg just flown, when the plan was chosen,
+        so the plan stays as it is.
+        """
         scenario = self.scenario
         sensed = sum(1 for t in scenario.update_times if t <= self.clock)
         if sensed != self.sensed_map:
@@ -290,9 +365,11 @@ class _Mission:
                 scenario, scenario.sensed_current(self.clock), self.clock)
             return self.route("current map updated")
         drift = self.clock - self.plan_arrivals[0]
-        if abs(drift) > self.settings.replan_threshold:
+        overrun = self.clock + self.expected_rest(0) - scenario.budget
+        if drift < -self.settings.replan_threshold:
             return self.route(f"drift {drift:+.0f} s")
-        self.plan_arrivals = [a + drift for a in self.plan_arrivals]
+        if overrun > 0:
+            return self.route(f"drift {drift:+.0f} s, the plan overruns by {overrun:.0f} s")
         return 0.0
 
     def report(self, status: str, note: str = "") -> MissionReport:

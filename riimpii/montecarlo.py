@@ -203,7 +203,7 @@ def run_sweep(
             progress(len(done), total)
 
     while queue:
-        pool = executor or _process_pool(workers)
+        pool = executor or process_pool(workers)
         running: dict[concurrent.futures.Future, dict[str, Any]] = {}
         try:
             while queue or running:
@@ -239,9 +239,29 @@ def _error_row(task: Mapping[str, Any], error: str) -> dict[str, Any]:
     return row
 
 
-def _process_pool(workers: int) -> concurrent.futures.ProcessPoolExecutor:
+THREAD_VARIABLES = ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+"""Thread-pool sizes pinned to 1 in each worker: one mission per core, no oversubscription."""
+
+
+def one_thread_per_worker() -> None:
+    """Worker initializer: numba, OpenMP and BLAS run one thread each in this process.
+
+    The variables hold for libraries loaded from now on (numba reads its own at import,
+    which comes later: the solvers are imported on first use), and threadpoolctl
+    limits the BLAS numpy has already loaded.
+    """
+    from threadpoolctl import threadpool_limits
+
+    for name in THREAD_VARIABLES:
+        os.environ[name] = "1"
+    threadpool_limits(1)
+
+
+def process_pool(workers: int) -> concurrent.futures.ProcessPoolExecutor:
+    """A pool of ``workers`` fresh (spawned) processes, one thread each."""
     return concurrent.futures.ProcessPoolExecutor(
-        max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+        max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+        initializer=one_thread_per_worker)
 
 
 def summarise(rows: Iterable[Mapping[str, Any]], pairings: Sequence[tuple[str, str]]) -> list[dict[str, Any]]:

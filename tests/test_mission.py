@@ -135,3 +135,110 @@ def test_embedded_default_is_the_seed_1_world():
     from riimpii.mission_scenario import default_mission_scenario
 
     assert default_mission_scenario().to_dict() == generate_mission_scenario(seed=1).to_dict()
+
+
+@pytest.mark.parametrize(("value", "message"), [
+    (0, r"^replan_iter: must be >= 1 or None, got 0$"),
+    (2.5, r"^replan_iter: expected an integer, got "),
+    (True, r"^replan_iter: expected an integer, got a boolean$"),
+])
+def test_replan_iter_is_validated(value, message):
+    from riimpii import OptionError
+
+    with pytest.raises(OptionError, match=message):
+        MissionSettings(tamp="greedy", opp="straight", replan_iter=value).resolved()
+
+
+def test_a_reroute_starts_from_the_plan_and_never_loses_its_prize(scenario):
+    """Re-routing from an unchanged state with a one-generation budget keeps the plan's prize.
+
+    The first plan has the GA's full budget; the re-route gets ``replan_iter=1``. Only
+    the warm start (the rest of the plan, kept by the elitist survival) makes the
+    re-route at least as good; a cold one-generation GA falls short.
+    """
+    from riimpii.mission import _Mission
+
+    settings = MissionSettings(tamp="ga", opp="straight", count_compute=False, replan_iter=1,
+                               tamp_options={"population": 20, "max_iter": 60}).resolved()
+    mission = _Mission(scenario, settings, np.random.SeedSequence(2), None)
+    mission.route("start")
+    planned = list(mission.plan)
+
+    def prize(route):
+        tasks = {(min(int(i), int(j)), max(int(i), int(j))): w for i, j, w in scenario.tasks}
+        return sum(tasks.get((min(a, b), max(a, b)), 0.0) for a, b in itertools.pairwise(route))
+
+    mission.route("again")
+    assert mission.plan_arrivals[-1] <= scenario.budget
+    assert prize(mission.plan) >= prize(planned) > 0
+    cold = MissionSettings(tamp="ga", opp="straight", count_compute=False,
+                           tamp_options={"population": 20, "max_iter": 1}).resolved()
+    fresh = _Mission(scenario, cold, np.random.SeedSequence(2), None)
+    fresh.route("start")
+    assert prize(fresh.plan) < prize(planned)
+
+
+def test_being_late_on_a_plan_that_fits_keeps_it_and_gaining_time_reroutes(scenario):
+    """After a leg: late but fitting → no re-route, plan unchanged; early or overrunning → re-route."""
+    import dataclasses
+
+    from riimpii.mission import _Mission
+
+    settings = MissionSettings(tamp="greedy", opp="straight", count_compute=False,
+                               replan_threshold=30.0).resolved()
+    world = dataclasses.replace(scenario, currents=scenario.currents[:1])  # no map update
+
+    def after_one_leg(lateness: float) -> tuple[_Mission, list[int], list[float]]:
+        mission = _Mission(world, settings, np.random.SeedSequence(0), None)
+        mission.route("start")
+        plan, arrivals = list(mission.plan), list(mission.plan_arrivals)
+        mission.node, mission.clock = plan[1], arrivals[1] + lateness  # as if the leg were flown
+        mission.visited.append(plan[1])
+        mission.plan, mission.plan_arrivals = plan[1:], arrivals[1:]
+        mission.after_leg()
+        return mission, plan[1:], arrivals[1:]
+
+    slack = world.budget - after_one_leg(0.0)[2][-1]
+    assert slack > 2 * settings.replan_threshold  # the greedy plan leaves room to be late
+    late, plan, arrivals = after_one_leg(slack / 2)
+    assert len(late.plans) == 1 and late.plan == plan and late.plan_arrivals == arrivals
+    early, _, _ = after_one_leg(-2 * settings.replan_threshold)
+    assert len(early.plans) == 2 and early.plans[-1].reason.startswith("drift -60 s")
+    overrun, _, _ = after_one_leg(slack + 1.0)
+    assert len(overrun.plans) == 2 and "the plan overruns by 1 s" in overrun.plans[-1].reason
+
+
+def test_a_leg_planned_again_at_the_same_waypoint_starts_from_its_earlier_plan(monkeypatch):
+    """An overrun re-route that keeps the next goal asks OPP for the same leg again.
+
+    The second call gets the first plan as its warm start, so DE (elitist per
+    individual) returns a plan at least as good; a leg is never planned cold twice.
+    """
+    import riimpii.mission as mission_module
+
+    calls: dict[tuple, list] = {}
+    real_solve = mission_module.solve
+
+    def recording_solve(problem, backend, **kwargs):
+        result = real_solve(problem, backend, **kwargs)
+        if problem.kind == "trajectory":
+            key = (tuple(problem.start), tuple(problem.goal), problem.start_time)
+            calls.setdefault(key, []).append((kwargs["warm_start"], result))
+        return result
+
+    monkeypatch.setattr(mission_module, "solve", recording_solve)
+    settings = MissionSettings(tamp="ga", opp="de", count_compute=False,
+                               tamp_options={"population": 20, "max_iter": 30},
+                               opp_options={"population": 10, "max_iter": 10})
+    for world_seed in range(3, 11):  # small worlds and tiny budgets overrun often
+        world = generate_mission_scenario(seed=world_seed, n_waypoints=12, n_tasks=8)
+        run_mission(world, settings, seed=5)
+        repeated = [attempts for attempts in calls.values() if len(attempts) > 1]
+        if repeated:
+            break
+    assert repeated, "no leg was planned twice: the cases no longer test the retry"
+    for attempts in repeated:
+        for (_, first), (warm, again) in itertools.pairwise(attempts):
+            assert warm == first.solution
+            order = [(r.evaluation["violation"], r.evaluation["cost"]) for r in (again, first)]
+            assert order[0] <= order[1]  # feasibility first, then cost, as DE's best is kept

@@ -150,3 +150,16 @@ def test_a_sweep_grows_in_place_without_reseeding(tmp_path):
     grown = run_sweep(SweepSpec(runs=3, tamp=("greedy",), opp=("straight",), seed=4, **SMALL), tmp_path)
     assert grown[:2] == first and len(grown) == 3
     assert grown[2]["key"] == "run=2/tamp=greedy/opp=straight"
+
+
+def test_pool_workers_run_one_thread_each():
+    """Two workers on two cores must not each start a BLAS or numba thread per core."""
+    from threadpoolctl import threadpool_info
+
+    from riimpii.montecarlo import THREAD_VARIABLES, process_pool
+
+    with process_pool(1) as pool:
+        pools = pool.submit(threadpool_info).result()
+        variables = [pool.submit(os.getenv, name).result() for name in THREAD_VARIABLES]
+    assert pools and all(entry["num_threads"] == 1 for entry in pools)
+    assert variables == ["1"] * len(THREAD_VARIABLES)

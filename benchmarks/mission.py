@@ -1,0 +1,283 @@
+"""Benchmark of the closed-loop mission and its Monte Carlo sweep (issue 5's measured criteria).
+
+One run prints, each with wall and CPU time and the load average around it:
+
+- **compile**: the first default mission, whose extra time over the median below is
+  numba's compile (``--cold``: into an empty cache, so the compile itself is measured)
+  or its cache load, reported apart;
+- **(a) the default mission** as ``riimpii mission`` flies it (the embedded scenario,
+  ga + de, planners' seed 1, compute time on the clock), ``--repeats`` times after the
+  first: the median wall and CPU time of ``run_mission``, and apart the report
+  (``report.json`` text and the summary table) and the three figures;
+- **(c) speed-up from 1 to 2 workers**: one small sweep (``--sweep-runs`` worlds, ga +
+  de, compute time off the clock so both sweeps fly identical missions, which is
+  checked) through ``run_sweep`` with 1 worker and then 2, each from a fresh process
+  pool (spawn, imports and numba cache load included): the ratio of wall times, the
+  workers' CPU time, the concurrency (Σ task wall time / sweep wall time: 2 when both
+  workers fly all the time), the CPU share a worker got while flying (workers' CPU
+  time / Σ task wall time: 1 on an idle machine, less when other work takes the
+  cores) and the threads each worker runs (numba, BLAS);
+- **(b) the full 150 × 16 sweep's projection**: every pairing of ``riimpii
+  montecarlo``'s defaults flies the first ``--worlds`` worlds of the seed-0 sweep in
+  this process (``run_task``, each backend warmed up first, its compile apart);
+  projected = 150 × Σ over pairings of the mean mission time, serial and divided by
+  (c)'s speed-up for 2 workers.
+
+``--compare`` adds the study behind ``MissionSettings.replan_iter``: mission prize,
+tasks, re-plans, TAMP compute and wall time over planner seeds on the default world
+and ``--compare-worlds`` drawn worlds, for several re-route budgets.
+
+Run: ``python benchmarks/mission.py [--repeats 5] [--worlds 1] [--sweep-runs 8] [--cold]
+[--compare]``. On a shared machine the 1 → 2 worker speed-up is bounded by the free
+cores: rerun it when the load average is below 0.5.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import statistics
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+SWEEP_RUNS = 150
+SWEEP_TAMP = ("ga", "pso", "aco", "bbo")
+SWEEP_OPP = ("pso", "bbo", "de", "fa")
+COMPARED_REPLAN_ITER = (None, 50, 20, 10)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=5, help="default missions timed after the first")
+    parser.add_argument("--worlds", type=int, default=1, help="sweep worlds per pairing for the projection")
+    parser.add_argument("--sweep-runs", type=int, default=8, help="worlds of the 1- vs 2-worker sweep")
+    parser.add_argument("--cold", action="store_true", help="compile into an empty numba cache")
+    parser.add_argument("--compare", action="store_true", help="also run the replan_iter study")
+    parser.add_argument("--compare-seeds", type=int, default=5, help="planner seeds per world (--compare)")
+    parser.add_argument("--compare-worlds", type=int, default=2, help="drawn worlds besides the default")
+    parser.add_argument("--skip", default="", help="comma-separated sections to skip: mission,sweep,"
+                        "projection")
+    args = parser.parse_args()
+    if args.cold:
+        os.environ["NUMBA_CACHE_DIR"] = tempfile.mkdtemp(prefix="riimpii-numba-")
+    skip = set(filter(None, args.skip.split(",")))
+
+    started = time.perf_counter()
+    import numba
+    import numpy as np
+
+    import riimpii  # noqa: F401
+
+    print(f"import riimpii: {time.perf_counter() - started:.2f} s; numba {numba.__version__} "
+          f"(threads {numba.config.NUMBA_NUM_THREADS}), numpy {np.__version__}, "
+          f"python {sys.version.split()[0]}, {os.cpu_count()} cores")
+    print(f"command: {' '.join([sys.executable, *sys.argv])}")
+    speedup = None
+    if "mission" not in skip:
+        default_mission(args.repeats, args.cold)
+    if "sweep" not in skip:
+        speedup = worker_speedup(args.sweep_runs)
+    if "projection" not in skip:
+        projection(args.worlds, speedup)
+    if args.compare:
+        compare_replan_budgets(args.compare_seeds, args.compare_worlds)
+    print(f"load average at the end: {load()}")
+
+
+def load() -> str:
+    return "/".join(f"{value:.2f}" for value in os.getloadavg())
+
+
+def timed(call: Callable[..., Any], *args: Any, **kwargs: Any) -> tuple[Any, float, float]:
+    """``call(*args, **kwargs)``, its wall time and this process's CPU time (s)."""
+    wall, cpu = time.perf_counter(), time.process_time()
+    value = call(*args, **kwargs)
+    return value, time.perf_counter() - wall, time.process_time() - cpu
+
+
+def default_mission(repeats: int, cold: bool) -> None:
+    """(a): the default mission, its first run (compile) apart, then the report and figures."""
+    from riimpii import plotting
+    from riimpii.io import dumps
+    from riimpii.mission import MissionSettings, run_mission
+    from riimpii.mission_scenario import default_mission_scenario
+
+    world = default_mission_scenario()
+    settings = MissionSettings()
+
+    print(f"\n(a) default mission: embedded world, {settings.resolved().tamp} + "
+          f"{settings.resolved().opp}, seed 1, compute time on the clock; load {load()}")
+    report, first_wall, first_cpu = timed(run_mission, world, settings, seed=1)
+    runs = [timed(run_mission, world, settings, seed=1) for _ in range(repeats)]
+    wall = statistics.median(r[1] for r in runs)
+    cpu = statistics.median(r[2] for r in runs)
+    print(f"{'run':>5} {'wall s':>7} {'cpu s':>6} {'TAMP s':>7} {'OPP s':>6} {'legs':>5} {'re-plans':>8} "
+          f"{'prize':>6} {'status':>9}")
+    for i, (mission, w, c) in enumerate([(report, first_wall, first_cpu), *runs]):
+        tamp = sum(plan.compute for plan in mission.plans)
+        opp = sum(leg.opp_compute for leg in mission.legs)
+        print(f"{'first' if i == 0 else i:>5} {w:7.2f} {c:6.2f} {tamp:7.2f} {opp:6.2f} "
+              f"{len(mission.legs):5d} {mission.replans:8d} {mission.prize:6.1f} {mission.status:>9}")
+    print(f"median of {repeats} after the first: wall {wall:.2f} s, cpu {cpu:.2f} s "
+          f"(criterion: wall <= 2 s: {'met' if wall <= 2.0 else 'NOT met'})")
+    print(f"first mission over the median ({'cold compile' if cold else 'compile or cache load'}): "
+          f"wall {first_wall - wall:.2f} s, cpu {first_cpu - cpu:.2f} s")
+    mission = runs[-1][0] if runs else report
+    _, text_wall, text_cpu = timed(lambda: (dumps(mission.to_dict()), mission.summary()))
+    with tempfile.TemporaryDirectory() as folder:
+        def figures():
+            plotting.save_figure(plotting.plot_mission_map(mission), Path(folder) / "map.png")
+            plotting.save_figure(plotting.plot_mission_timing(mission), Path(folder) / "timing.png")
+            plotting.save_figure(plotting.plot_mission_costs(mission), Path(folder) / "costs.png")
+
+        _, figure_wall, figure_cpu = timed(figures)
+    print(f"apart from the mission: report.json text + summary wall {text_wall:.3f} s "
+          f"(cpu {text_cpu:.3f} s); three figures wall {figure_wall:.2f} s (cpu {figure_cpu:.2f} s)")
+
+
+def worker_threads() -> dict[str, Any]:
+    """Runs in a pool worker: the thread counts it flies missions with."""
+    import numba
+    from threadpoolctl import threadpool_info
+
+    return {"numba": numba.config.NUMBA_NUM_THREADS,
+            "blas": sorted({(pool["internal_api"], pool["num_threads"]) for pool in threadpool_info()})}
+
+
+def children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def reap_children() -> None:
+    """Wait for the pool's exited workers, so their CPU time is counted."""
+    import multiprocessing
+
+    deadline = time.monotonic() + 30
+    while multiprocessing.active_children() and time.monotonic() < deadline:
+        time.sleep(0.05)
+
+
+def worker_speedup(runs: int) -> float:
+    """(c): the same sweep with 1 and with 2 workers; returns the wall-time ratio."""
+    from riimpii import montecarlo
+
+    with montecarlo.process_pool(1) as pool:
+        threads = pool.submit(worker_threads).result()
+    reap_children()
+    spec = montecarlo.SweepSpec(runs=runs, tamp=("ga",), opp=("de",), count_compute=False)
+    print(f"\n(c) speed-up: {runs} worlds x ga + de through run_sweep, compute time off the clock; "
+          f"worker threads {threads}")
+    print(f"{'workers':>7} {'wall s':>7} {'workers cpu s':>13} {'Σ task wall s':>13} {'concurrency':>11} "
+          f"{'cpu share':>9} {'load before':>16}")
+    results = {}
+    for workers in (1, 2):
+        before = load()
+        cpu = children_cpu()
+        with tempfile.TemporaryDirectory() as folder:
+            rows, wall, _ = timed(montecarlo.run_sweep, spec, folder, workers=workers)
+        reap_children()
+        task_wall = sum(row["wall_time"] for row in rows)
+        results[workers] = (rows, wall)
+        errors = [row["error"] for row in rows if row["error"]]
+        cpu = children_cpu() - cpu
+        print(f"{workers:7d} {wall:7.2f} {cpu:13.2f} {task_wall:13.2f} {task_wall / wall:11.2f} "
+              f"{cpu / task_wall:9.2f} {before:>16}" + (f"  errors: {errors}" if errors else ""))
+    timing = ("wall_time", "compute_time", "cost")
+    same = ([{k: v for k, v in row.items() if k not in timing} for row in sorted(results[1][0], key=key)]
+            == [{k: v for k, v in row.items() if k not in timing} for row in sorted(results[2][0], key=key)])
+    ratio = results[1][1] / results[2][1]
+    print(f"speed-up 1 -> 2 workers: {ratio:.2f}x (criterion >= 1.7x: "
+          f"{'met' if ratio >= 1.7 else 'NOT met'}); identical missions in both sweeps: {same}; "
+          f"load now {load()}")
+    return ratio
+
+
+def key(row: dict[str, Any]) -> str:
+    return row["key"]
+
+
+def projection(worlds: int, speedup: float | None) -> None:
+    """(b): every default pairing on the first ``worlds`` worlds of the seed-0 sweep."""
+    from riimpii.mission import MissionSettings, run_mission
+    from riimpii.mission_scenario import generate_mission_scenario
+    from riimpii.montecarlo import SweepSpec, run_task
+
+    spec = SweepSpec(runs=worlds, tamp=SWEEP_TAMP, opp=SWEEP_OPP)
+    print(f"\n(b) projection of the {SWEEP_RUNS} x {len(spec.pairings)} sweep "
+          f"(riimpii montecarlo defaults): {worlds} world(s) per pairing; load {load()}")
+    small = generate_mission_scenario(seed=0, n_waypoints=10, n_tasks=5)
+    warm_up = {}
+    for name, kind in [(name, "TAMP") for name in SWEEP_TAMP] + [(name, "OPP") for name in SWEEP_OPP]:
+        if kind == "TAMP":
+            settings = MissionSettings(tamp=name, opp="straight", tamp_options={"max_iter": 2})
+        else:
+            settings = MissionSettings(tamp="greedy", opp=name, opp_options={"max_iter": 2})
+        warm_up[f"{kind} {name}"] = timed(run_mission, small, settings, seed=0)[1]
+    print("warm-up (compile or cache load, one tiny mission each): "
+          + ", ".join(f"{name} {seconds:.2f} s" for name, seconds in warm_up.items()))
+    data = spec.to_dict()
+    per_pairing: dict[tuple[str, str], list[tuple[float, float]]] = {}
+    for task in spec.tasks():
+        row, wall, cpu = timed(run_task, task, data)
+        if row["error"]:
+            print(f"  {task['key']}: {row['error']}")
+        per_pairing.setdefault((task["tamp"], task["opp"]), []).append((wall, cpu))
+    print(f"{'TAMP':<5} {'OPP':<4} {'wall s':>7} {'cpu s':>6}   (mean per mission)")
+    total_wall = total_cpu = 0.0
+    for (tamp, opp), times in per_pairing.items():
+        wall = statistics.fmean(t[0] for t in times)
+        cpu = statistics.fmean(t[1] for t in times)
+        total_wall, total_cpu = total_wall + wall, total_cpu + cpu
+        print(f"{tamp:<5} {opp:<4} {wall:7.2f} {cpu:6.2f}")
+    serial = SWEEP_RUNS * total_wall
+    line = (f"projected {SWEEP_RUNS} x {len(spec.pairings)} = {SWEEP_RUNS * len(spec.pairings)} missions: "
+            f"1 worker {serial / 3600:.2f} h wall ({SWEEP_RUNS * total_cpu / 3600:.2f} h cpu)")
+    if speedup is not None:
+        line += f", 2 workers {serial / speedup / 3600:.2f} h (at the measured {speedup:.2f}x)"
+    print(line + f"; load now {load()}")
+    print(f"with two idle cores (cpu time, 2 workers, no pool start-up): "
+          f"{SWEEP_RUNS * total_cpu / 2 / 3600:.2f} h")
+
+
+def compare_replan_budgets(seeds: int, worlds: int) -> None:
+    """The replan_iter study: prize and compute of the mission for several re-route budgets."""
+    import numpy as np
+
+    from riimpii.mission import MissionSettings, run_mission
+    from riimpii.mission_scenario import default_mission_scenario, generate_mission_scenario
+
+    scenarios = [("default", default_mission_scenario())]
+    scenarios += [(f"world {w}", generate_mission_scenario(seed=w)) for w in range(2, 2 + worlds)]
+    print(f"\nreplan_iter study: ga + de, planner seeds 1..{seeds}, compute time on the clock; load {load()}")
+    print(f"{'replan_iter':>11} {'prize':>7} {'tasks':>6} {'re-plans':>8} {'TAMP s':>7} {'wall s':>7} "
+          f"{'cpu s':>6} {'completed':>9}   (means over {len(scenarios)} worlds x {seeds} seeds)")
+    run_mission(scenarios[0][1], MissionSettings(), seed=0)  # warm-up: compile or cache load
+    by_budget = {}
+    for replan_iter in COMPARED_REPLAN_ITER:
+        settings = MissionSettings(replan_iter=replan_iter)
+        figures = []
+        for _, world in scenarios:
+            for seed in range(1, seeds + 1):
+                report, wall, cpu = timed(run_mission, world, settings, seed=seed)
+                figures.append((report.prize, report.tasks_completed, report.replans,
+                                sum(plan.compute for plan in report.plans), wall, cpu,
+                                report.status == "completed"))
+        by_budget[replan_iter] = np.array(figures, dtype=float)
+        mean = by_budget[replan_iter].mean(axis=0)
+        print(f"{replan_iter!s:>11} {mean[0]:7.1f} {mean[1]:6.1f} {mean[2]:8.1f} {mean[3]:7.2f} "
+              f"{mean[4]:7.2f} {mean[5]:6.2f} {int(by_budget[replan_iter][:, 6].sum()):>5d}/{len(figures)}")
+    full = by_budget[None][:, 0]
+    for replan_iter in COMPARED_REPLAN_ITER[1:]:
+        difference = by_budget[replan_iter][:, 0] - full
+        print(f"prize with replan_iter={replan_iter} minus full budget: mean {difference.mean():+.1f}, "
+              f"per mission min {difference.min():+.1f} max {difference.max():+.1f}")
+
+
+if __name__ == "__main__":
+    main()
