@@ -24,11 +24,24 @@ time. In normalised time τ = (t − t₀)/T ∈ [0, 1]:
 
 IPOPT finds a local optimum only, and from a straight line it can converge to absurd
 looping paths, so the initial guess is the global ``lattice`` reference (a coarse
-one: it only needs the right corridor) unless a warm start is given (for instance a
-metaheuristic's result). The solution comes back as waypoints sampled from the
-collocation polynomials at most ``sample_spacing`` apart, so the problem's evaluator
-re-checks everything; IPOPT's return status is in ``raw``. A failed solve is status
-``unknown`` with IPOPT's reason, never an exception.
+one, 32 directions, refined: it only needs the right corridor) unless a warm start
+is given (for instance a metaheuristic's result). IPOPT starts from it with a small
+barrier parameter (``mu_init``) and its warm-start initialisation: with IPOPT's
+default μ₀ = 0.1 the barrier of the tens of thousands of path inequalities outweighs
+the objective T/T0 ≈ 1, and on paper scenario 2 it pushed T from the start's 3,160 s
+to 13,147 s in 150 iterations (a 120-s run ended at 17,253 s); with μ₀ = 1e-5 it
+converged in 16 iterations to 3,154 s.
+
+The solution comes back as waypoints sampled from the collocation polynomials at
+most ``sample_spacing`` apart, so the problem's evaluator re-checks everything;
+IPOPT's return status is in ``raw``. The answer is never worse than the start: when
+the evaluator ranks IPOPT's path (feasibility first, then the Eq. 10 cost) no better
+than the initial guess, or IPOPT fails, the guess comes back, ``raw["returned"]``
+says so and ``raw["reason"]`` why; the status is the evaluator's verdict on the path
+returned (``feasible`` or ``unknown``), never an exception. A time limit covers the
+initial guess too and is kept however long the uninterruptible steps take (see
+:class:`_IpoptRun`); on a time limit IPOPT's latest iterate is compared with the start
+in the same way.
 
 Currents must be analytic (uniform/linear, Lamb vortices, sums of them), written as
 CasADi expressions; gridded and scheduled fields are refused with a clear error.
@@ -38,6 +51,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import threading
 import time
 from typing import Any, ClassVar, Literal
 
@@ -48,8 +62,12 @@ from riimpii.errors import ProblemError
 from riimpii.models.currents import CurrentField, LambVortexField, LinearCurrent, StillWater, SumCurrent
 from riimpii.options import option
 from riimpii.registry import register_backend
-from riimpii.solvers.lattice import LatticeOptions, lattice_path
+from riimpii.solvers.lattice import LatticeOptions, lattice_path, path_rank
 from riimpii.trajectory import TrajectoryProblem
+
+ABANDONED = "Abandoned_At_Time_Limit"
+"""riimpii's status (not IPOPT's) for a solve left running at the deadline: its latest
+iterate, if IPOPT reached one, is what comes back."""
 
 IPOPT_STOP_REASONS = {
     "Solve_Succeeded": "converged",
@@ -58,14 +76,17 @@ IPOPT_STOP_REASONS = {
     "Maximum_CpuTime_Exceeded": "time_limit",
     "Maximum_WallTime_Exceeded": "time_limit",
     "User_Requested_Stop": "time_limit",
+    ABANDONED: "time_limit",
 }
 """IPOPT return statuses that leave a usable iterate, and the stop reason each means;
 any other status is a failed solve (status ``unknown``, no solution)."""
 
 CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
-WARM_START_INTERVALS = 50
-"""The lattice warm start uses a spacing of the start–goal distance over this."""
+WARM_START_INTERVALS = 100
+"""The lattice warm start uses a spacing of the start–goal distance over this. Measured
+on paper scenarios 1–3 (32 directions): 50 gave starts of 2,743, 3,159 and 2,792 s,
+100 gave 2,635, 3,159 and 2,578 s for 1.0–1.6 s of CPU time."""
 
 LAND_WINDOW = 1500.0
 """The land interpolant (and the path) stay within this many metres of the initial
@@ -78,8 +99,9 @@ MAX_TURN = 1.0
 polynomials then resolve the motion (without it, long intervals let IPOPT fly loops
 the polynomials cannot represent)."""
 
-POST_PROCESSING = 0.1
-"""Seconds of a time limit kept for sampling and evaluating the solution after IPOPT."""
+POST_PROCESSING = 0.05
+"""Share of a time limit kept for sampling and evaluating the solution after IPOPT."""
+
 
 MAX_PITCH = 1.4
 """|θ| bound, rad (the water-relative velocity keeps a horizontal component)."""
@@ -97,9 +119,13 @@ class CasadiOptions:
     initial_guess: Literal["lattice", "straight"] = option(
         "lattice", "initial guess when no warm start is given: the coarse lattice reference "
         "or the straight line")
-    lattice_neighbours: int = option(16, "stencil of the lattice initial guess (8, 16 or 32)",
+    lattice_neighbours: int = option(32, "stencil of the lattice initial guess (8, 16 or 32)",
                                      low=8, high=32)
     max_iter: int = option(3000, "IPOPT iteration limit", low=1)
+    mu_init: float = option(
+        1e-5, "IPOPT's initial barrier parameter, used with its warm-start initialisation "
+        "(IPOPT's default 0.1 drowns the objective in the barrier of the path constraints)",
+        low=0.0, low_open=True)
     tolerance: float = option(1e-8, "IPOPT convergence tolerance (tol)", low=0.0, low_open=True)
     limit_margin: float = option(0.03, "fraction kept below the sway and yaw-rate limits "
                                  "(the evaluator measures them on chords)", low=0.0, high=0.5)
@@ -179,31 +205,45 @@ class _Guess:
     times: np.ndarray
     time: float
     solution: dict
+    evaluation: dict
 
 
-def _initial_guess(problem: TrajectoryProblem, options: CasadiOptions, context: SolveContext,
-                   ) -> tuple[_Guess, str]:
+def _initial_guess(problem: TrajectoryProblem, options: CasadiOptions, warm_start: Any,
+                   deadline: float | None) -> tuple[_Guess, str]:
+    """The path IPOPT starts from and where it comes from: the warm start, the lattice
+    (its refinement stops at ``deadline``) or the straight line."""
     source = "warm_start"
-    solution = None if context.warm_start is None else dict(context.warm_start)
+    solution = None if warm_start is None else dict(warm_start)
     if solution is None and options.initial_guess == "lattice":
         distance = float(np.linalg.norm(problem.goal[:2] - problem.start[:2]))
         spacing = max(problem.sample_spacing, distance / WARM_START_INTERVALS)
         path = lattice_path(problem, LatticeOptions(neighbours=options.lattice_neighbours,
-                                                    spacing=spacing, passes=2))
+                                                    spacing=spacing, passes=2), deadline)
         solution, source = path.solution, "lattice"
     if solution is None:
         solution, source = {"control_points": problem.straight_control_points().tolist()}, "straight"
     evaluation = problem.evaluate(solution)
-    context.n_evals += 1
-    context.record(solution, evaluation["cost"], evaluation["violation"])
     samples = np.asarray(evaluation["samples"])
     times = samples[:, 3] - problem.start_time
     keep = np.concatenate([[True], np.diff(times) > 0])
-    return _Guess(samples[keep, :3], times[keep], float(evaluation["time"]), solution), source
+    return _Guess(samples[keep, :3], times[keep], float(evaluation["time"]), solution, evaluation), source
 
 
-def _deadline_callback(ca: Any, deadline: float, nlp: dict) -> Any:
-    """A CasADi iteration callback that asks IPOPT to stop once ``deadline`` has passed."""
+class _Watch:
+    """What the IPOPT thread shares with the caller: the deadline, the abandon flag and
+    the latest iterate (the unknowns, written at every iteration by the callback)."""
+
+    def __init__(self, deadline: float | None) -> None:
+        self.deadline = deadline
+        self.abandoned = threading.Event()
+        self.latest: np.ndarray | None = None
+
+    def stop(self) -> bool:
+        return self.abandoned.is_set() or (self.deadline is not None and time.perf_counter() >= self.deadline)
+
+
+def _iteration_callback(ca: Any, watch: _Watch, nlp: dict) -> Any:
+    """A CasADi iteration callback: keeps the iterate, asks IPOPT to stop past the deadline."""
     sizes = {"x": nlp["x"].numel(), "lam_x": nlp["x"].numel(), "g": nlp["g"].numel(),
              "lam_g": nlp["g"].numel(), "f": 1}
 
@@ -229,16 +269,81 @@ def _deadline_callback(ca: Any, deadline: float, nlp: dict) -> Any:
             return ca.Sparsity.dense(size, 1) if size else ca.Sparsity(0, 0)
 
         def eval(self, arg: Any) -> list:
-            return [1 if time.perf_counter() >= deadline else 0]
+            watch.latest = np.array(arg[0]).ravel()
+            return [1 if watch.stop() else 0]
 
     return Deadline()
+
+
+class _IpoptRun:
+    """Find the initial guess, build the collocation NLP and solve it, within a deadline.
+
+    Without a deadline it runs in the caller's thread. With one, in a worker thread
+    that the caller waits for until the deadline and then abandons: the lattice's
+    Dijkstra pass, building the solver and IPOPT's first iteration cannot be
+    interrupted (measured here on a paper scenario, 1–1.6 s, 2.4–3.3 s and 1.1–1.7 s
+    of CPU time, and many times that in wall time on a loaded machine), while numpy,
+    SciPy and CasADi release the GIL as they work, so the caller keeps the time limit
+    whatever they take. The abandoned thread stops at its next check (the lattice's
+    deadline, the iteration callback's flag); IPOPT's latest iterate, if any, is the
+    answer (status :data:`ABANDONED`), else the guess, if it was ready.
+    """
+
+    def __init__(self, problem: TrajectoryProblem, options: CasadiOptions, warm_start: Any, ca: Any,
+                 deadline: float | None) -> None:
+        self.problem, self.options, self.warm_start, self.ca = problem, options, warm_start, ca
+        self.watch = _Watch(deadline)
+        self.guess: tuple[_Guess, str] | None = None
+        self.model: _Model | None = None
+        self.result: tuple[str | None, dict] = (None, {})
+        self.error: BaseException | None = None
+
+    def _work(self) -> None:
+        try:
+            self.guess = _initial_guess(self.problem, self.options, self.warm_start, self.watch.deadline)
+            if self.watch.stop():
+                return
+            self.model = _Model(self.problem, self.options, self.guess[0], self.ca)
+            self.result = self.model.solve(self.watch, self.options)
+        except BaseException as error:  # re-raised in the caller's thread
+            self.error = error
+
+    def run(self) -> tuple[str | None, dict]:
+        """IPOPT's status and values (see :meth:`_Model.solve`); ``(None, {})``: no iterate in time."""
+        if self.watch.deadline is None:
+            self._work()
+        else:
+            worker = threading.Thread(target=self._work, name="casadi-ipopt", daemon=True)
+            worker.start()
+            try:
+                worker.join(max(self.watch.deadline - time.perf_counter(), 0.0))
+            except BaseException:  # an interrupt: the worker stops at its next check
+                self.watch.abandoned.set()
+                raise
+            if worker.is_alive():
+                self.watch.abandoned.set()
+                latest, model = self.watch.latest, self.model
+                if latest is None or model is None:
+                    return None, {}
+                return ABANDONED, model.values(latest)
+        if self.error is not None:
+            raise self.error
+        return self.result
 
 
 # -- the backend ---------------------------------------------------------------------------
 
 @register_backend
 class CasadiControl(Backend):
-    """Minimum-time direct collocation with IPOPT, warm-started from the lattice."""
+    """Minimum-time direct collocation with IPOPT, warm-started from the lattice.
+
+    Returns IPOPT's path only where the problem's evaluator ranks it above the
+    initial guess (the lattice path, or the warm start), else the guess with
+    ``raw["returned"] = "initial_guess"`` and the reason; so the result is never
+    worse than its start. A time limit counts the initial guess and is kept within
+    a few per cent on a loaded machine (IPOPT runs in a worker thread that is
+    abandoned at the deadline).
+    """
 
     name = "casadi"
     summary = "minimum-time optimal control, direct collocation + IPOPT (local; lattice start)"
@@ -253,36 +358,55 @@ class CasadiControl(Backend):
         import casadi as ca
 
         symbolic_current(problem.current, ca.SX.sym("x"), ca.SX.sym("y"), ca.SX.sym("t"), ca)
-        guess, source = _initial_guess(problem, options, context)
-        out_of_time = Outcome(status="feasible", stop_reason="time_limit", solution=guess.solution,
-                              raw={"initial_guess": source, "reason": "time limit before IPOPT"})
-        if context.time_up():
-            return out_of_time
-        model = _Model(problem, options, guess, ca)
-        if context.time_up():
-            return out_of_time
         deadline = None
         if context.time_limit is not None:
-            deadline = context.started + context.time_limit - POST_PROCESSING
-        status, values = model.solve(deadline, options)
-        raw = {"initial_guess": source, "ipopt_status": status, "intervals": model.intervals,
-               "degree": options.degree}
+            deadline = context.started + (1 - POST_PROCESSING) * context.time_limit
+        run = _IpoptRun(problem, options, context.warm_start, ca, deadline)
+        status, values = run.run()
+        if run.guess is None:
+            return Outcome(status="unknown", stop_reason="time_limit", solution=None,
+                           raw={"reason": "the time limit came before the initial guess was ready"})
+        guess, source = run.guess
+        context.n_evals += 1
+        context.record(guess.solution, guess.evaluation["cost"], guess.evaluation["violation"])
+        raw: dict[str, Any] = {"initial_guess": source, "initial_time": guess.evaluation["time"],
+                               "initial_cost": guess.evaluation["cost"],
+                               "initial_violation": guess.evaluation["violation"]}
+        if run.model is not None:
+            raw.update(intervals=run.model.intervals, degree=options.degree)
+        if status is None:
+            return _kept_start(guess, "time_limit", raw, "the time limit came before IPOPT's first iterate")
+        raw["ipopt_status"] = status
         if status not in IPOPT_STOP_REASONS:
-            return Outcome(status="unknown", stop_reason="converged", solution=None,
-                           raw={**raw, "reason": f"IPOPT: {status}"})
-        solution = {"waypoints": model.waypoints(values).tolist()}
+            return _kept_start(guess, "converged", raw, f"IPOPT: {status}")
+        solution = {"waypoints": run.model.waypoints(values).tolist()}
         raw["ocp_time"] = float(values["T"])
         evaluation = problem.evaluate(solution)
         context.n_evals += 1
         context.record(solution, evaluation["cost"], evaluation["violation"], iteration=1)
-        claimed = "feasible" if status in CONVERGED and evaluation["feasible"] else "unknown"
-        if status not in CONVERGED:
-            raw["reason"] = f"IPOPT: {status}"
-        elif not evaluation["feasible"]:
+        stop_reason = IPOPT_STOP_REASONS[status]
+        found = f"IPOPT: {status}, its path {evaluation['time']:.1f} s"
+        if evaluation["violation"] > 0:
             broken = {k: v for k, v in evaluation["violations"].items() if v > 0}
-            raw["reason"] = f"the evaluator finds violations {broken}"
-        return Outcome(status=claimed, stop_reason=IPOPT_STOP_REASONS[status], solution=solution,
-                       raw=raw)
+            found += f" with the evaluator's violations {broken}"
+        if path_rank(evaluation) >= path_rank(guess.evaluation):
+            return _kept_start(guess, stop_reason, raw, found + ", no better than its start")
+        if status not in CONVERGED or evaluation["violation"] > 0:
+            raw["reason"] = found
+        claimed = "feasible" if evaluation["feasible"] else "unknown"
+        return Outcome(status=claimed, stop_reason=stop_reason, solution=solution, raw=raw)
+
+
+def _kept_start(guess: _Guess, stop_reason: str, raw: dict, reason: str) -> Outcome:
+    """The initial guess as the answer, when IPOPT had no time or did not improve on it.
+
+    Its status is the evaluator's verdict on the guess (``feasible`` or ``unknown``),
+    ``raw["returned"]`` says that the guess came back and ``raw["reason"]`` why.
+    """
+    claimed = "feasible" if guess.evaluation["feasible"] else "unknown"
+    return Outcome(status=claimed, stop_reason=stop_reason, solution=guess.solution,
+                   raw={**raw, "returned": "initial_guess",
+                        "reason": f"{reason}: the initial guess ({raw['initial_guess']}) is returned"})
 
 
 class _Model:
@@ -460,26 +584,35 @@ class _Model:
 
     # -- solving --------------------------------------------------------------------------
 
-    def solve(self, deadline: float | None, options: CasadiOptions) -> tuple[str, dict]:
+    def solve(self, watch: _Watch, options: CasadiOptions) -> tuple[str | None, dict]:
         """IPOPT's return status and, where it left an iterate, the states and time.
 
-        With a ``deadline`` (``time.perf_counter`` seconds) IPOPT stops at the first
-        iteration past it (``User_Requested_Stop``): an iteration callback reads the
-        clock, which also counts CasADi's set-up before IPOPT's own timer starts.
+        With a deadline IPOPT stops at the first iteration past it
+        (``User_Requested_Stop``, from the iteration callback, which also counts
+        CasADi's set-up before IPOPT's own timer starts; IPOPT's ``max_wall_time``
+        backs it up). When the deadline has passed once the solver is built, IPOPT
+        is not started and the status is ``None``.
         """
         ca = self.ca
-        ipopt = {"print_level": 0, "sb": "yes", "max_iter": options.max_iter, "tol": options.tolerance}
-        settings = {"print_time": False, "ipopt": ipopt}
-        if deadline is not None:
-            settings["iteration_callback"] = _deadline_callback(ca, deadline, self.nlp)
+        ipopt = {"print_level": 0, "sb": "yes", "max_iter": options.max_iter, "tol": options.tolerance,
+                 "mu_init": options.mu_init, "warm_start_init_point": "yes"}
+        settings = {"print_time": False, "ipopt": ipopt,
+                    "iteration_callback": _iteration_callback(ca, watch, self.nlp)}
+        if watch.deadline is not None:
+            ipopt["max_wall_time"] = max(watch.deadline - time.perf_counter(), 1e-3)
         solver = ca.nlpsol("ocp", "ipopt", self.nlp, settings)
+        if watch.stop():
+            return None, {}
         try:
             found = solver(x0=self.initial, lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg)
         except RuntimeError:  # CasADi raises where IPOPT leaves no usable iterate
             return str(solver.stats().get("return_status", "unknown failure")), {}
-        grid, colloc, _, scale = self._split(np.asarray(found["x"]).ravel())
-        return solver.stats()["return_status"], {"grid": grid, "colloc": colloc,
-                                                 "T": self.t0 * float(scale[0, 0])}
+        return solver.stats()["return_status"], self.values(np.asarray(found["x"]).ravel())
+
+    def values(self, unknowns: np.ndarray) -> dict:
+        """The grid and collocation states and the final time T (s) of a vector of unknowns."""
+        grid, colloc, _, scale = self._split(unknowns)
+        return {"grid": grid, "colloc": colloc, "T": self.t0 * float(scale[0, 0])}
 
     def waypoints(self, values: dict) -> np.ndarray:
         """Interior waypoints (m, 3) sampled from the collocation polynomials."""

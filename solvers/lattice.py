@@ -5,12 +5,31 @@ A grid over the search box, each node linked to its neighbours along a stencil o
 locally uniform current (the current at the link's midpoint, flown by the ground-speed
 rule of :mod:`riimpii.models.kinematics`); links that the current forbids, that touch
 land or an obstacle's uncertainty disc, are dropped; Dijkstra
-(``scipy.sparse.csgraph.dijkstra``) finds the fastest path. Its error is set by the
-directions, not the grid spacing (a path of grid links mixes the two stencil
-directions that bracket the best heading): measured on a four-vortex case, 8
+(``scipy.sparse.csgraph.dijkstra``) finds the fastest path. The graph path's error is
+set by the directions, not the grid spacing (a path of grid links mixes the two
+stencil directions that bracket the best heading): measured on a four-vortex case, 8
 neighbours +7 %, 16 neighbours +1.5 %, 32 neighbours +0.5 %; in a uniform current the
 worst case is 1/cos(Δ/2) − 1 for the largest angle Δ between stencil directions
-(+2.8 % with 16, +1.3 % with 32).
+(+2.8 % with 16, +1.3 % with 32; the ``zermelo`` bench suite's cross-current leg
+measures +3.1 % and +1.2 %).
+
+**Refinement.** That error is continuous, so the graph path is then refined under the
+problem's own evaluator (:class:`RefinedPolyline`): vertices whose removal does not
+worsen the path are dropped (a zigzag between two stencil directions straightens;
+in a uniform current the straight line, the optimum, remains), then the remaining
+vertices move (Powell, at most ``refine_evals`` evaluations). Every candidate is
+compared by (violation, Eq. 10 cost), so refining never makes the path worse and a
+feasible path stays feasible. On the ``zermelo`` suite the refined path is within
+0.3 % of the closed forms with 16 directions and 0.2 % with 32 (0 % for the uniform
+currents), where the graph paths are up to 3.1 % and 1.2 % above.
+
+**Default stencil: 32.** Chosen by measurement on the paper OPP scenarios
+(``paper_trajectory_problem(seed)``, seeds 1–20, both refined): 32 directions were
+never slower than 16, 1.2 % faster in the median and up to 17.6 % (seed 1: 2,619 s
+against 3,178 s; the sway limit in strong vortex currents leaves few admissible
+headings, and 16 directions miss them), for 2.4 times the CPU time (median 7.9 s
+against 3.3 s per leg here). Refinement cannot make up for a missed corridor (it
+gained a median 0.8 % on the 16-direction paths, at most 6 %); more directions can.
 
 Approximations, all checked afterwards by the problem's evaluator, which decides the
 status:
@@ -40,6 +59,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 
 import numpy as np
 from scipy.sparse import csr_matrix
@@ -68,7 +88,7 @@ MIN_SAMPLE_SPACING_CELLS = 0.5
 
 @dataclasses.dataclass(frozen=True)
 class LatticeOptions:
-    neighbours: int = option(16, "stencil size: 8, 16 or 32 directions per node", low=8, high=32)
+    neighbours: int = option(32, "stencil size: 8, 16 or 32 directions per node", low=8, high=32)
     spacing: float | None = option(
         None, "grid spacing, m; None: the problem's sample_spacing, coarsened to at most "
         "max_nodes nodes", low=0.0, low_open=True)
@@ -77,6 +97,9 @@ class LatticeOptions:
     passes: int = option(3, "Dijkstra passes that refine the link times where currents or "
                          "obstacles change in time (one pass otherwise)", low=1, high=10)
     sway_limit: bool = option(True, "drop links whose cross-current exceeds the vehicle's max_sway")
+    refine: bool = option(True, "refine the lattice polyline under the problem's evaluator: drop "
+                          "vertices that do not pay, then move the rest (Powell)")
+    refine_evals: int = option(2000, "most evaluations of the vertex-moving refinement", low=1)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -111,11 +134,15 @@ class LatticePath:
     facts: dict
 
 
-def lattice_path(problem: TrajectoryProblem, options: LatticeOptions | None = None) -> LatticePath:
+def lattice_path(problem: TrajectoryProblem, options: LatticeOptions | None = None,
+                 deadline: float | None = None) -> LatticePath:
     """The fastest lattice path from start to goal (``solution`` None when there is none).
 
     Every pass's path is evaluated by the problem and the best (feasible first, then
-    the Eq. 10 cost) is kept. Raises :class:`~riimpii.errors.OptionError` for a
+    the Eq. 10 cost) is kept, then refined (:class:`RefinedPolyline`) unless
+    ``options.refine`` is off. Past ``deadline`` (``time.perf_counter`` seconds; a
+    caller's time limit) no further pass starts and the refinement stops with what
+    it has. Raises :class:`~riimpii.errors.OptionError` for a
     stencil size other than 8, 16 or 32 and :class:`~riimpii.errors.ProblemError`
     when the grid would exceed ``max_nodes``, before building it.
     """
@@ -135,7 +162,9 @@ def lattice_path(problem: TrajectoryProblem, options: LatticeOptions | None = No
     links = _links(grid, points, options.neighbours)
     table = _half_grid_current(problem, grid)
     timed = None
-    for _ in range(passes):
+    for done in range(passes):
+        if done and _past(deadline):
+            break
         if timed is None or table is None:
             timed = _link_times(problem, table, links, points, arrival, options.sway_limit)
         graph = _graph(problem, grid, points, links, arrival, timed)
@@ -149,7 +178,7 @@ def lattice_path(problem: TrajectoryProblem, options: LatticeOptions | None = No
         vertices = _with_depth(problem, _simplified(points[chain[::-1]]))
         solution = {"waypoints": vertices[1:-1].tolist()}
         evaluation = problem.evaluate(solution)
-        rank = (evaluation["violation"], evaluation["cost"])
+        rank = path_rank(evaluation)
         if best is None or rank < best[0]:
             best = (rank, solution, evaluation)
             facts["graph_time"] = float(times[goal_index])
@@ -157,7 +186,125 @@ def lattice_path(problem: TrajectoryProblem, options: LatticeOptions | None = No
         arrival = np.where(np.isfinite(times), problem.start_time + times, arrival)
     if best is None:
         return LatticePath(None, None, facts)
-    return LatticePath(best[1], best[2], facts)
+    _, solution, evaluation = best
+    facts["lattice_time"] = evaluation["time"]
+    if options.refine:
+        waypoints = np.reshape(solution["waypoints"], (-1, 3))
+        vertices = np.vstack([problem.start, waypoints, problem.goal])[:, :2]
+        refined = RefinedPolyline(problem, vertices, evaluation, deadline)
+        refined.refine(grid.spacing, options.refine_evals)
+        solution, evaluation = refined.solution, refined.evaluation
+        facts["refine_evals"] = refined.evals
+    return LatticePath(solution, evaluation, facts)
+
+
+def _past(deadline: float | None) -> bool:
+    return deadline is not None and time.perf_counter() >= deadline
+
+
+class _OutOfTime(Exception):
+    """Raised inside the refinement when its deadline has passed."""
+
+
+def path_rank(evaluation: dict) -> tuple[float, float]:
+    """Feasibility first, then the Eq. 10 cost: how every candidate path is compared."""
+    return evaluation["violation"], evaluation["cost"]
+
+
+class RefinedPolyline:
+    """A horizontal polyline (start, vertices, goal) improved under the problem's evaluator.
+
+    The lattice path is the fastest in its graph, but its segments follow the stencil's
+    directions: where the best heading lies between two of them it zigzags (in a
+    uniform current its time is 1/cos(Δ/2) above the straight line's, Δ the angle
+    between them), and where the best path curves its corners sit on grid nodes.
+    Both are continuous errors that the evaluator, the single source of truth, can
+    remove: :meth:`shortcut` drops every vertex whose removal does not worsen the
+    path, :meth:`relax` then moves the remaining vertices. Every candidate is
+    evaluated in full (time, currents and obstacles at the time the vehicle is
+    there, every violation; depth linear in arc length) and compared by
+    (violation, cost), so the polyline only ever gets better and a feasible lattice
+    path stays feasible.
+    """
+
+    def __init__(self, problem: TrajectoryProblem, vertices: np.ndarray, evaluation: dict,
+                 deadline: float | None = None):
+        self.problem = problem
+        self.vertices = np.array(vertices, dtype=float)
+        self.evaluation = evaluation
+        self.deadline = deadline
+        self.evals = 0
+
+    def refine(self, scale: float, max_evals: int) -> None:
+        """:meth:`shortcut`, then :meth:`relax`; past the deadline the incumbent stays."""
+        try:
+            self.shortcut()
+            self.relax(scale, max_evals)
+        except _OutOfTime:
+            pass
+
+    @property
+    def solution(self) -> dict:
+        return self._solution(self.vertices)
+
+    def _solution(self, vertices: np.ndarray) -> dict:
+        return {"waypoints": _with_depth(self.problem, vertices)[1:-1].tolist()}
+
+    def _evaluate(self, vertices: np.ndarray) -> dict:
+        if _past(self.deadline):
+            raise _OutOfTime
+        self.evals += 1
+        return self.problem.evaluate(self._solution(vertices))
+
+    def _offer(self, vertices: np.ndarray) -> dict:
+        """Evaluate ``vertices`` and keep them when they are no worse than the incumbent."""
+        evaluation = self._evaluate(vertices)
+        if path_rank(evaluation) <= path_rank(self.evaluation):
+            self.vertices, self.evaluation = vertices, evaluation
+        return evaluation
+
+    def shortcut(self) -> None:
+        """Drop interior vertices one at a time while that does not worsen the path.
+
+        A zigzag between two stencil directions loses a corner at every accepted
+        removal (the chord's heading lies between theirs); in a uniform current the
+        straight line, the optimum, is what remains.
+        """
+        improved = True
+        while improved:
+            improved, i = False, 1
+            while i < len(self.vertices) - 1:
+                candidate = np.delete(self.vertices, i, axis=0)
+                if self._offer(candidate) is self.evaluation:
+                    improved = True
+                else:
+                    i += 1
+
+    def relax(self, scale: float, max_evals: int) -> None:
+        """Move the interior vertices to lower the Eq. 10 cost (Powell within the search box).
+
+        ``scale`` (m, the grid spacing) is the unit of the moves: Powell's first line
+        searches step about one grid spacing, its position tolerance is a thousandth of
+        it. Powell needs no derivative, which the evaluator's sampling (chord counts
+        change as a segment's length does) and its max-type violations do not have.
+        """
+        from scipy.optimize import minimize
+
+        if len(self.vertices) <= 2:
+            return
+        origin = self.vertices.copy()
+        interior = origin[1:-1]
+        low = (self.problem.bounds_low[:2] - interior) / scale
+        high = (self.problem.bounds_high[:2] - interior) / scale
+
+        def cost(moves: np.ndarray) -> float:
+            candidate = origin.copy()
+            candidate[1:-1] = interior + scale * moves.reshape(-1, 2)
+            return self._offer(candidate)["cost"]
+
+        minimize(cost, np.zeros(interior.size), method="Powell",
+                 bounds=list(zip(low.ravel(), high.ravel(), strict=True)),
+                 options={"maxfev": max_evals, "xtol": 1e-3, "ftol": 1e-10})
 
 
 def _moving(problem: TrajectoryProblem) -> bool:
@@ -363,15 +510,21 @@ def _with_depth(problem: TrajectoryProblem, xy: np.ndarray) -> np.ndarray:
 
 @register_backend
 class Lattice(Backend):
-    """Dijkstra on a fine current-aware grid: the global travel-time reference.
+    """Dijkstra on a fine current-aware grid, then refined: the global travel-time reference.
 
     Deterministic; the graph is exact for a steady current and static obstacles (see
-    the module notes for moving ones). No path through the lattice: status
-    ``unknown`` with the reason.
+    the module notes for moving ones). The graph's fastest path is refined under the
+    problem's evaluator (``refine``: vertices dropped where that does not worsen it,
+    then moved by Powell's method), which removes the error of the stencil's
+    directions (up to 3 % with 16 directions in a uniform current; the straight line
+    comes back there) and never makes the path worse; ``raw`` keeps the graph's
+    time (``graph_time``) and the unrefined path's evaluated time (``lattice_time``).
+    No path through the lattice: status ``unknown`` with the reason.
     """
 
     name = "lattice"
-    summary = "Dijkstra on a fine current-aware grid, 8/16/32 directions (deterministic reference)"
+    summary = ("Dijkstra on a fine current-aware grid, 8/16/32 directions, refined under the evaluator "
+               "(deterministic reference)")
     capabilities = Capabilities(problem_kinds=frozenset({"trajectory"}))
     Options = LatticeOptions
 
@@ -381,7 +534,7 @@ class Lattice(Backend):
         if path.solution is None:
             return Outcome(status="unknown", stop_reason="converged", solution=None,
                            raw={**path.facts, "reason": "no lattice path reaches the goal"})
-        context.n_evals += path.facts["passes"]
+        context.n_evals += path.facts["passes"] + path.facts.get("refine_evals", 0)
         context.record(path.solution, path.evaluation["cost"], path.evaluation["violation"])
         return Outcome(status="feasible", stop_reason="converged", solution=path.solution,
                        raw=path.facts)

@@ -22,11 +22,21 @@ or out of the end), arc binaries x_ij and visit binaries y_v:
 ``"paper"`` is the same lexicographic problem ``cpsat`` solves (maximise the prize, then
 the time among routes of that prize; see :mod:`riimpii.solvers.cpsat`), with the same
 valid Eq. 7 lower bound Φ2/max(P̄, 1). The MILP solver is HiGHS through cvxpy, or SCIP.
+
+The solver prints nothing unless ``verbose`` asks for its log. HiGHS writes a banner
+("Running HiGHS ...") to the C-level stdout when a process creates its first
+``Highs`` object, before any option can be set (cvxpy creates one to read HiGHS's
+infinity); the backend creates that first object itself with the stdout file
+descriptor pointed at ``os.devnull`` for that instant (POSIX only).
 """
 
 from __future__ import annotations
 
+import ctypes
 import dataclasses
+import functools
+import os
+import sys
 import warnings
 from typing import Any, Literal
 
@@ -46,6 +56,7 @@ PRIZE_TOLERANCE = 1e-6
 class MilpOptions:
     solver: Literal["HIGHS", "SCIP"] = option("HIGHS", "the MILP solver cvxpy calls")
     max_arcs: int = option(50_000, "refuse graphs with more directed arcs than this (memory)", low=1)
+    verbose: bool = option(False, "print the MILP solver's banner and log to stdout")
 
 
 @register_backend
@@ -69,7 +80,9 @@ class Milp(Backend):
 
         check_size(problem, options.max_arcs, self.name)
         model = _MtzModel(cp, problem)
-        first = model.solve(model.prize, options.solver, context, offset=model.prize_offset)
+        if options.solver == "HIGHS" and not options.verbose:
+            _silence_highs_banner()
+        first = model.solve(model.prize, options, context, offset=model.prize_offset)
         raw: dict[str, Any] = {"n_arcs": count_arcs(problem), "status": first.status}
         if first.status == "infeasible":
             return Outcome(status="infeasible", stop_reason="converged", solution=None, raw=raw)
@@ -84,7 +97,7 @@ class Milp(Backend):
         route, stop_reason, proven = first.route, first.stop_reason, False
         if first.status == "optimal":
             floor = first.value - PRIZE_TOLERANCE * max(1.0, abs(first.value))
-            second = model.solve(model.time, options.solver, context,
+            second = model.solve(model.time, options, context,
                                  extra=[model.prize + model.prize_offset >= floor])
             raw["status_time"] = second.status
             if second.route is not None:
@@ -164,13 +177,15 @@ class _MtzModel:
         self.prize = visits @ y + problem.edge_prize_matrix[tails, heads] @ x
         self.constraints = constraints
 
-    def solve(self, objective: Any, solver: str, context: SolveContext,
+    def solve(self, objective: Any, options: MilpOptions, context: SolveContext,
               extra: list[Any] | None = None, offset: float = 0.0) -> _Solved:
         """Maximise ``objective`` + ``offset`` within what is left of the time limit."""
         import cvxpy as cp
 
-        # HiGHS stops at a relative gap of 1e-4 by default: an exact backend closes it.
-        settings: dict[str, Any] = {"output_flag": False, "mip_rel_gap": 0.0} if solver == "HIGHS" else {}
+        solver = options.solver
+        settings: dict[str, Any] = {"verbose": options.verbose}
+        if solver == "HIGHS":  # HiGHS stops at a relative gap of 1e-4 by default: an exact backend closes it
+            settings.update(output_flag=options.verbose, mip_rel_gap=0.0)
         if context.time_limit is not None:
             left = context.time_limit - context.elapsed()
             if left <= 0:
@@ -220,6 +235,32 @@ def _lifted_mtz(
         (np.r_[np.broadcast_to(big, len(arcs)), np.broadcast_to(lift, len(arcs))[back]],
          (np.r_[rows, rows[back]], np.r_[arcs, reverse[arcs][back]])), shape=(len(arcs), m))
     return [steps @ order + coefficients @ x <= bound]
+
+
+@functools.cache
+def _silence_highs_banner() -> None:
+    """Create the process's first ``Highs`` object with stdout (fd 1) on ``os.devnull``.
+
+    HiGHS prints its banner once a process, from that object's constructor, to the C
+    stdout; C buffers are flushed on both sides of the redirection so that nothing of
+    anyone else's output is lost or moved. Not on Windows (no C library to flush).
+    """
+    if os.name != "posix":
+        return
+    import highspy
+
+    libc = ctypes.CDLL(None)
+    sys.stdout.flush()
+    libc.fflush(None)
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+            highspy.Highs()
+            libc.fflush(None)
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
 
 
 def _has_incumbent(solver: str, program: Any) -> bool:

@@ -57,8 +57,23 @@ def test_success_is_only_ever_reported_for_paths_the_evaluator_accepts():
         assert "ipopt_status" in result.raw
         if result.status in SOLUTION_PRESENT:
             assert result.evaluation["feasible"]
-            assert result.raw["ipopt_status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
         assert result.status in SOLUTION_PRESENT or "reason" in result.raw
+        start = (result.raw["initial_violation"], result.raw["initial_cost"])
+        assert (result.evaluation["violation"], result.evaluation["cost"]) <= start
+
+
+def test_never_returns_a_path_worse_than_its_start():
+    """From the optimum itself (the straight line in a uniform current) IPOPT, stopped
+    after a few iterations, cannot improve: the start comes back, and says so."""
+    flow = (0.4, -0.3)
+    problem = leg(LinearCurrent(flow))
+    optimum = uniform_minimum_time((0, 0), GOAL, flow, 2.0)
+    result = riimpii.solve(problem, "casadi", warm_start={"waypoints": []}, intervals=100, max_iter=3)
+    assert result.raw["returned"] == "initial_guess"
+    assert result.raw["ipopt_status"] == "Maximum_Iterations_Exceeded"
+    assert result.status == "feasible" and result.solution == {"waypoints": []}
+    assert result.objective == pytest.approx(optimum, rel=1e-9)
+    assert "no better than its start" in result.raw["reason"]
 
 
 def test_an_impossible_leg_is_status_unknown_with_ipopts_reason():
@@ -83,3 +98,19 @@ def test_fields_without_a_closed_form_are_refused_by_name():
     schedule = ScheduledCurrent((LinearCurrent((0.1, 0.0)), LinearCurrent((0.2, 0.0))), (0.0, 100.0))
     with pytest.raises(ProblemError, match=r"current: .*schedule"):
         riimpii.solve(leg(schedule), "casadi")
+
+
+@pytest.mark.parametrize("limit", [0.2, 1.5])
+def test_the_time_limit_counts_the_initial_guess_and_is_kept(limit):
+    """The lattice start of this leg alone takes longer than 0.2 s; IPOPT's set-up longer
+    than what 1.5 s leaves. The solve still ends within the limit (+10 %, and a little for
+    the evaluation that ``solve`` adds), with the start or nothing when there was no time."""
+    problem = leg(LinearCurrent((0.0, 0.0), ((0.0, 5e-4), (0.0, 0.0))))
+    result = riimpii.solve(problem, "casadi", time_limit=limit)
+    assert result.wall_time <= 1.1 * limit + 0.2
+    assert result.stop_reason == "time_limit" or result.raw["ipopt_status"] == "Solve_Succeeded"
+    if result.solution is None:
+        assert result.status == "unknown" and "initial guess" in result.raw["reason"]
+    else:
+        start = (result.raw["initial_violation"], result.raw["initial_cost"])
+        assert (result.evaluation["violation"], result.evaluation["cost"]) <= start

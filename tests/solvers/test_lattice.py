@@ -23,32 +23,46 @@ def leg(current, **extra):
                              vehicle=Vehicle(max_sway=1.5), **extra)
 
 
-def test_uniform_current_32_within_3_percent_and_16_as_its_two_bracketing_directions_predict():
-    """In a uniform current the best lattice path mixes the two stencil directions that
+def test_uniform_current_graph_paths_mix_the_two_bracketing_directions_as_predicted():
+    """In a uniform current the best graph path mixes the two stencil directions that
     bracket the goal's bearing; its time solves a 2×2 system (an independent prediction)."""
     flow = (0.3, -0.2)
     problem = leg(LinearCurrent(flow))
     optimum = uniform_minimum_time((0, 0), GOAL, flow, 2.0)
-    best32 = riimpii.solve(problem, "lattice", neighbours=32)
+    best32 = riimpii.solve(problem, "lattice", neighbours=32, refine=False)
     assert best32.status == "feasible"
     assert optimum * (1 - 1e-9) <= best32.objective <= 1.03 * optimum
     directions = np.array([[1.0, 0.0], [2.0, 1.0]]) / np.array([[1.0], [np.sqrt(5.0)]])
     lengths = np.linalg.solve(directions.T, GOAL)
     mixed = sum(length / ground_speed(np.append(d, 0), np.append(flow, 0), 2.0)
                 for length, d in zip(lengths, directions, strict=True))
-    best16 = riimpii.solve(problem, "lattice", neighbours=16)
+    best16 = riimpii.solve(problem, "lattice", neighbours=16, refine=False)
     assert best16.objective == pytest.approx(mixed, rel=5e-3)
-    assert optimum < best16.objective
+    assert mixed > 1.03 * optimum  # the unrefined 16-stencil misses the 3 % criterion here
 
 
 @pytest.mark.parametrize("neighbours", [16, 32])
-def test_linear_shear_within_3_percent_of_zermelo(neighbours):
+def test_refined_uniform_current_path_is_the_straight_line(neighbours):
+    """Shortcutting the zigzag leaves the straight line: the closed form to rounding."""
+    flow = (0.3, -0.2)
+    result = riimpii.solve(leg(LinearCurrent(flow)), "lattice", neighbours=neighbours)
+    assert result.status == "feasible"
+    assert result.objective == pytest.approx(uniform_minimum_time((0, 0), GOAL, flow, 2.0), rel=1e-9)
+    assert result.solution["waypoints"] == []
+    assert result.raw["lattice_time"] > result.objective
+
+
+@pytest.mark.parametrize("neighbours", [16, 32])
+def test_linear_shear_within_half_a_percent_of_zermelo_once_refined(neighbours):
     k = 5e-4
     optimum = shear_minimum_time((0, 0), GOAL, 2.0, k).time
-    result = riimpii.solve(leg(LinearCurrent((0.0, 0.0), ((0.0, k), (0.0, 0.0)))), "lattice",
-                           neighbours=neighbours)
+    problem = leg(LinearCurrent((0.0, 0.0), ((0.0, k), (0.0, 0.0))))
+    result = riimpii.solve(problem, "lattice", neighbours=neighbours)
     assert result.status == "feasible"
-    assert optimum * (1 - 1e-4) <= result.objective <= 1.03 * optimum
+    assert optimum * (1 - 1e-4) <= result.objective <= 1.005 * optimum
+    unrefined = riimpii.solve(problem, "lattice", neighbours=neighbours, refine=False)
+    assert unrefined.objective == pytest.approx(result.raw["lattice_time"])
+    assert result.objective < unrefined.objective <= 1.03 * optimum
 
 
 def test_more_directions_never_give_a_slower_graph():
@@ -68,8 +82,11 @@ def test_goes_around_an_island_and_stays_off_land():
     result = riimpii.solve(problem, "lattice")
     assert result.status == "feasible"
     assert result.evaluation["violations"]["collision"] == 0
+    assert result.objective <= result.raw["lattice_time"]  # refining never makes it worse
     # round the wall (x 2000–2600 m, y −1500–2500 m) by its nearer, southern end
-    assert result.evaluation["length"] > np.hypot(2000, 1500) + 600 + np.hypot(2400, 1500)
+    samples = np.array(result.evaluation["samples"])
+    assert np.all(np.diff(samples[:, 0]) > 0)
+    assert np.interp(2300.0, samples[:, 0], samples[:, 1]) < -1450.0
 
 
 def test_rejects_a_stencil_it_does_not_have_and_a_grid_too_large():

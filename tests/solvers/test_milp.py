@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -79,3 +81,22 @@ def test_short_time_limit_returns_within_it_with_a_flagged_status():
     assert result.status in ("feasible", "unknown")
     if result.status == "feasible":
         assert result.bound >= result.objective - 1e-6
+
+
+QUIET_SOLVE = """
+import riimpii
+from riimpii.testing import tiny_route_problems
+result = riimpii.solve(tiny_route_problems()[0], "milp", verbose={verbose})
+print("status", result.status)
+"""
+
+
+@pytest.mark.parametrize("verbose", [False, True])
+def test_prints_the_solvers_banner_and_log_only_when_asked(verbose):
+    """HiGHS prints its banner from C once a process: only a fresh process can show it."""
+    run = subprocess.run([sys.executable, "-c", QUIET_SOLVE.format(verbose=verbose)],
+                         capture_output=True, text=True, timeout=120, check=True)
+    assert run.stdout.splitlines()[-1] == "status optimal"
+    assert ("Running HiGHS" in run.stdout) == verbose
+    if not verbose:
+        assert run.stdout == "status optimal\n"
