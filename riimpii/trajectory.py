@@ -142,6 +142,8 @@ class TrajectoryProblem(Problem):
             raise ProblemError(f"n_control: must be <= {MAX_CONTROL_POINTS}, got {self.n_control}")
         set_(self, "start_time", finite_number(self.start_time, "start_time"))
         set_(self, "sample_spacing", positive(self.sample_spacing, "sample_spacing"))
+        distance = float(np.linalg.norm(self.goal - self.start))
+        set_(self, "_base_count", max(16, math.ceil(1.5 * distance / self.sample_spacing)) + 1)
         if self._base_samples() > MAX_SAMPLES:
             raise ProblemError(
                 f"sample_spacing: {self.sample_spacing:g} m gives {self._base_samples()} samples from "
@@ -158,6 +160,9 @@ class TrajectoryProblem(Problem):
         set_(self, "bounds", {"low": low.tolist(), "high": high.tolist()})
         set_(self, "_low", low)
         set_(self, "_high", high)
+        slack = 1e-9 * (1.0 + np.abs(high - low))  # points within rounding of the box count as inside
+        set_(self, "_inside_low", low - slack)
+        set_(self, "_inside_high", high + slack)
         for field in ("start", "goal"):
             self._check_endpoint(field, getattr(self, field))
 
@@ -225,8 +230,9 @@ class TrajectoryProblem(Problem):
         return points
 
     def _check_inside(self, points: np.ndarray, field: str) -> None:
-        slack = 1e-9 * (1.0 + np.abs(self._high - self._low))
-        outside = np.any((points < self._low - slack) | (points > self._high + slack), axis=-1)
+        if (points >= self._inside_low).all() and (points <= self._inside_high).all():
+            return  # the common case, in two passes; the per-point test below names the first outside
+        outside = np.any((points < self._inside_low) | (points > self._inside_high), axis=-1)
         if np.any(outside):
             index = np.unravel_index(int(np.argmax(outside)), outside.shape)
             where = "][".join(str(int(i)) for i in index)
@@ -283,14 +289,16 @@ class TrajectoryProblem(Problem):
                                result["time"].copy(), result["time"])
 
     def _base_samples(self) -> int:
-        distance = float(np.linalg.norm(self.goal - self.start))
-        return max(16, math.ceil(1.5 * distance / self.sample_spacing)) + 1
+        """n₀ = max(16, ⌈1.5 d / sample_spacing⌉) + 1 for the start-to-goal distance d (set once)."""
+        return self._base_count
 
     def _polygons(self, interior: np.ndarray) -> np.ndarray:
-        pop = len(interior)
-        return np.concatenate(
-            [np.broadcast_to(self.start, (pop, 1, 3)), interior,
-             np.broadcast_to(self.goal, (pop, 1, 3))], axis=1)
+        """Whole control polygons (pop, m + 2, 3): start, the interior points, goal."""
+        polygons = np.empty((len(interior), interior.shape[1] + 2, 3))
+        polygons[:, 0] = self.start
+        polygons[:, 1:-1] = interior
+        polygons[:, -1] = self.goal
+        return polygons
 
     def _fly_splines(self, interior: np.ndarray, keep_samples: bool = False,
                      ) -> tuple[dict[str, np.ndarray], list[np.ndarray] | None]:
@@ -300,46 +308,57 @@ class TrajectoryProblem(Problem):
         ``feasible``, every violation and per-sample ``times`` (the latter, and the
         samples, only with ``keep_samples``: one array per individual).
         """
+        from riimpii.flight_kernel import OUTPUT_COLUMNS
+
         pop = len(interior)
-        keys = ("cost", "violation", "time", "length", *VIOLATIONS)
-        result = {key: np.empty(pop) for key in keys}
-        result["feasible"] = np.empty(pop, dtype=bool)
+        world = self._flight_world()
+        groups = (self._numpy_groups(interior) if world is None
+                  else self._kernel_groups(world, interior, keep_samples))
+        table = np.empty((pop, len(OUTPUT_COLUMNS)))
         samples: list[np.ndarray] = [np.empty((0, 3))] * pop
         times: list[np.ndarray] = [np.empty(0)] * pop
-        world = self._flight_world()
-        if world is None:
-            groups = ((indices, shaped, self._fly_numpy(shaped))
-                      for indices, shaped in self._spline_groups(interior))
-        else:
-            groups = self._kernel_groups(world, interior, keep_samples)
-        for indices, shaped, flight in groups:
-            for key in result:
-                result[key][indices] = flight[key]
+        for indices, rows, shaped, flown_times in groups:
+            if indices is None:  # one group of everyone, in order
+                table, indices = rows, range(pop)
+            else:
+                table[indices] = rows
             if keep_samples:
                 for row, i in enumerate(indices):
-                    samples[i], times[i] = shaped[row], flight["times"][row]
+                    samples[i], times[i] = shaped[row], flown_times[row]
+        result = dict(zip(OUTPUT_COLUMNS, np.ascontiguousarray(table.T), strict=True))
+        result["feasible"] = result["violation"] == 0
         result["times"] = times
         return result, (samples if keep_samples else None)
 
     def _kernel_groups(self, world, interior: np.ndarray, keep_samples: bool):
-        """Like :meth:`_spline_groups`, flown by the kernel: (indices, samples, flight)."""
+        """Like :meth:`_spline_groups`, flown by the kernel: (indices, rows, samples, times).
+
+        ``rows`` (k, len(OUTPUT_COLUMNS)) are the kernel's per-path outputs; ``indices``
+        is ``None`` when every individual fits the base sampling (one group, in order).
+        """
         from riimpii import flight_kernel
 
         polygons = self._polygons(interior)
-        everyone = np.arange(len(polygons))
         rows, done, samples, times = flight_kernel.fly_splines(
             world, polygons, self._base_samples(), self.sample_spacing, False, keep_samples)
-        groups = [(everyone[done], rows[done], samples[done], times[done])]
-        for indices, n in self._refined_groups(polygons, everyone[~done]):
+        if done.all():
+            yield None, rows, samples, times
+            return
+        flown = np.flatnonzero(done)
+        if len(flown):
+            yield flown, rows[flown], samples[flown], times[flown]
+        for indices, n in self._refined_groups(polygons, np.flatnonzero(~done)):
             rows, _, samples, times = flight_kernel.fly_splines(
                 world, polygons[indices], n, self.sample_spacing, True, keep_samples)
-            groups.append((indices, rows, samples, times))
-        for indices, rows, samples, times in groups:
-            if len(indices):
-                flight = dict(zip(flight_kernel.OUTPUT_COLUMNS, rows.T, strict=True))
-                flight["feasible"] = flight["violation"] == 0
-                flight["times"] = times
-                yield indices, samples, flight
+            yield indices, rows, samples, times
+
+    def _numpy_groups(self, interior: np.ndarray):
+        """Like :meth:`_kernel_groups` (never one ``None`` group), flown by :meth:`_fly_numpy`."""
+        from riimpii.flight_kernel import OUTPUT_COLUMNS
+
+        for indices, shaped in self._spline_groups(interior):
+            flight = self._fly_numpy(shaped)
+            yield indices, np.column_stack([flight[key] for key in OUTPUT_COLUMNS]), shaped, flight["times"]
 
     def _spline_groups(self, interior: np.ndarray):
         """Yield (indices, samples) so that every individual's chords are ≤ sample_spacing.

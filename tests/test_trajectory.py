@@ -256,3 +256,34 @@ def test_batch_rejects_points_outside_bounds():
     population[1, 2, 0] = 1e5
     with pytest.raises(SolutionError, match=r"population\[1\]\[2\]: point lies outside bounds"):
         problem.evaluate_batch(population)
+
+
+def test_points_within_rounding_of_the_box_count_as_inside():
+    problem = leg()
+    slack = 1e-9 * (1.0 + 8000.0)  # x spans 8000 m in BOUNDS
+    population = np.repeat(problem.straight_control_points()[None], 2, axis=0)
+    population[1, 2, 0] = 7000.0 + 0.5 * slack
+    assert np.isfinite(problem.evaluate_batch(population).cost).all()  # evaluated, not rejected
+    population[1, 2, 0] = 7000.0 + 2.0 * slack
+    with pytest.raises(SolutionError, match=r"population\[1\]\[2\]: point lies outside bounds"):
+        problem.evaluate_batch(population)
+
+
+def test_batch_rows_follow_the_population_whichever_sampling_each_takes():
+    """Individuals at n₀ = 361 samples and at the refined 511 and 607 (see the test above),
+    interleaved, and a batch all at n₀: each row is its own single evaluation."""
+    problem = leg(current=LinearCurrent(offset=(0.3, -0.2), gradient=((0, 1e-4), (-1e-4, 0))))
+    greville = np.array([1 / 9, 1 / 3, 2 / 3, 8 / 9])
+    line = problem.start + greville[:, None] * (problem.goal - problem.start)
+    bent = line + np.array([0.0, 150.0, 5.0])  # its chords at n₀ stay under 25 m (16.7 m on the line)
+    fast = line.copy()
+    fast[0, 0] = 1500.0
+    even = problem.straight_control_points()
+    for population, counts in (([fast, line, even, bent, line], [607, 361, 511, 361, 361]),
+                               ([line, bent], [361, 361])):
+        singles = [problem.evaluate({"control_points": points.tolist()}) for points in population]
+        assert [len(single["samples"]) for single in singles] == counts
+        batch = problem.evaluate_batch(np.array(population))
+        assert batch.cost.tolist() == [single["cost"] for single in singles]  # exactly
+        assert batch.time.tolist() == [single["time"] for single in singles]  # exactly
+        assert batch.feasible.tolist() == [single["feasible"] for single in singles]

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import numba
 import numpy as np
 
 from riimpii.options import option
@@ -44,18 +45,66 @@ per encoding (docs/backends/metaheuristics.md)."""
 
 
 def distinct_triplets(rng: np.random.Generator, n: int) -> np.ndarray:
-    """(n, 3) indices r1, r2, r3, distinct from each other and from the row index (n ≥ 4)."""
+    """(n, 3) indices r1, r2, r3, distinct from each other and from the row index (n ≥ 4).
+
+    Row i ranks n − 1 uniform keys, one per other individual, and takes the three
+    smallest in order: a uniformly random ordered triplet (``np.argsort(keys)[:, :3]``,
+    picked in one compiled pass instead of a sort of every row).
+    """
     if n < 4:
         # too few individuals for four distinct ones: allow repeats but never the row itself
         return (np.arange(n)[:, None] + rng.integers(1, n, size=(n, 3))) % n
-    picks = np.argsort(rng.random((n, n - 1)), axis=1)[:, :3]
-    return picks + (picks >= np.arange(n)[:, None])  # skip the row's own index
+    return _three_smallest_others(rng.random((n, n - 1)))
 
 
-def convex_donor(population: np.ndarray, triplets: np.ndarray, weights: np.ndarray) -> np.ndarray:
-    """Eq. 20: Σ_j (λ_j / Σ λ) χ_rj for each row, with λ (n, 3) in [0, 1]."""
-    share = weights / weights.sum(axis=1, keepdims=True)
-    return np.einsum("nj,njd->nd", share, population[triplets])
+@numba.njit(cache=True)
+def _three_smallest_others(keys: np.ndarray) -> np.ndarray:
+    """The triplets of :func:`distinct_triplets` from its keys (n, n − 1).
+
+    Row i: the columns of its three smallest keys, smallest first, each column ≥ i
+    moved one up (past the row's own index).
+    """
+    n, m = keys.shape
+    picks = np.empty((n, 3), dtype=np.int64)
+    for i in range(n):
+        first = second = third = 0
+        key_first = key_second = key_third = np.inf
+        for j in range(m):
+            key = keys[i, j]
+            if key < key_third:
+                if key < key_second:
+                    third, key_third = second, key_second
+                    if key < key_first:
+                        second, key_second = first, key_first
+                        first, key_first = j, key
+                    else:
+                        second, key_second = j, key
+                else:
+                    third, key_third = j, key
+        for slot, column in enumerate((first, second, third)):
+            picks[i, slot] = column + (column >= i)
+    return picks
+
+
+@numba.njit(cache=True)
+def mutants(population: np.ndarray, triplets: np.ndarray, weights: np.ndarray, scale: float) -> np.ndarray:
+    """The mutants of Eq. 19–20 before clipping to the box, one per row of ``triplets`` (n, 3).
+
+    The random convex donor Σ_j (λ_j / Σ λ) χ_rj of the parents χ_r1, χ_r2, χ_r3, with
+    λ = ``weights`` (n, 3) in [0, 1], plus F (χ_r1 − χ_r2) with F = ``scale``. Compiled:
+    each parent is read once, where numpy would gather them and make some ten passes
+    over (n, d) arrays.
+    """
+    n, d = len(triplets), population.shape[1]
+    out = np.empty((n, d))
+    for i in range(n):
+        r1, r2, r3 = triplets[i, 0], triplets[i, 1], triplets[i, 2]
+        total = weights[i, 0] + weights[i, 1] + weights[i, 2]
+        share1, share2, share3 = weights[i, 0] / total, weights[i, 1] / total, weights[i, 2] / total
+        for k in range(d):
+            x1, x2, x3 = population[r1, k], population[r2, k], population[r3, k]
+            out[i, k] = share1 * x1 + share2 * x2 + share3 * x3 + scale * (x1 - x2)  # Eq. 20, Eq. 19
+    return out
 
 
 class DifferentialEvolution(Algorithm):
@@ -77,9 +126,7 @@ class DifferentialEvolution(Algorithm):
         n, d = self.population.shape
         triplets = distinct_triplets(self.rng, n)
         weights = self.rng.random((n, 3)) + 1e-12
-        x1, x2 = self.population[triplets[:, 0]], self.population[triplets[:, 1]]
-        mutant = self.clip(convex_donor(self.population, triplets, weights)
-                           + self.options.scale * (x1 - x2))  # Eq. 19–20
+        mutant = self.clip(mutants(self.population, triplets, weights, self.options.scale))  # Eq. 19–20
         take = self.rng.random((n, d)) <= self.crossover_rate
         take[:, self.rng.integers(d)] = True  # Eq. 21
         trial = np.where(take, mutant, self.population)

@@ -120,21 +120,31 @@ def test_emigrants_are_the_other_habitats_in_proportion_to_their_emigration_rate
 
 # -- DE (Eq. 19–22) ---------------------------------------------------------------------
 
-def test_donor_is_the_random_convex_combination_of_eq20():
+def test_triplets_are_the_three_smallest_keys_of_the_others_in_order():
+    for n in (4, 10, 51):
+        triplets = de.distinct_triplets(np.random.default_rng(n), n)
+        keys = np.random.default_rng(n).random((n, n - 1))  # the same draw, ranked by a full sort
+        ranked = np.argsort(keys, axis=1)[:, :3]
+        assert np.array_equal(triplets, ranked + (ranked >= np.arange(n)[:, None]))
+        assert np.all(triplets != np.arange(n)[:, None])
+        assert np.all((triplets[:, 0] != triplets[:, 1]) & (triplets[:, 1] != triplets[:, 2])
+                      & (triplets[:, 0] != triplets[:, 2]))
+
+
+def test_mutant_is_the_random_convex_donor_of_eq20_plus_the_difference_of_eq19():
     rng = np.random.default_rng(1)
     population = rng.normal(size=(10, 4))
     triplets = de.distinct_triplets(rng, 10)
-    assert np.all(triplets != np.arange(10)[:, None])
-    assert np.all((triplets[:, 0] != triplets[:, 1]) & (triplets[:, 1] != triplets[:, 2])
-                  & (triplets[:, 0] != triplets[:, 2]))
     weights = rng.random((10, 3))
-    donor = de.convex_donor(population, triplets, weights)
+    donor = de.mutants(population, triplets, weights, 0.0)
+    mutant = de.mutants(population, triplets, weights, 0.7)
     for row in range(10):
-        share = weights[row] / weights[row].sum()
-        assert np.allclose(donor[row], share @ population[triplets[row]])
         corners = population[triplets[row]]
+        share = weights[row] / weights[row].sum()
+        assert np.allclose(donor[row], share @ corners)
         assert np.all(donor[row] >= corners.min(axis=0) - 1e-12)
         assert np.all(donor[row] <= corners.max(axis=0) + 1e-12)
+        assert np.allclose(mutant[row], share @ corners + 0.7 * (corners[0] - corners[1]))
 
 
 # -- FA (Eq. 23) ------------------------------------------------------------------------
