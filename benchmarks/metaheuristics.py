@@ -166,22 +166,16 @@ def path_section(n: int, reference_names: list[str]) -> str:
                      "median CPU s", "infeasible seeds"], rows))
 
 
-def kernel_section(repeats: int = 20) -> str:
-    problem = paper_trajectory_problem(1, n_vortices=10, n_obstacles=10)
-    rng = np.random.default_rng(0)
-    spread = 0.1 * np.linalg.norm(problem.goal - problem.start)
-    noise = rng.normal(0, spread, (50, problem.n_control, 3))
-    points = np.clip(problem.straight_control_points()[None] + noise, problem.bounds_low, problem.bounds_high)
-    problem.evaluate_batch(points)
-    walls, cpus = [], []
-    for _ in range(repeats):
-        started, cpu = time.perf_counter(), time.process_time()
-        problem.evaluate_batch(points)
-        walls.append(time.perf_counter() - started)
-        cpus.append(time.process_time() - cpu)
-    rows = [[clock, 1e6 * statistics.median(times) / 50, 1e3 * 5050 * statistics.median(times) / 50]
-            for clock, times in (("wall", walls), ("CPU", cpus))]
-    return ("## Cost kernel: full OPP cost, batches of 50 (10 vortices, 10 obstacles, coast)\n\n"
+def kernel_section(repeats: int = 200) -> str:
+    """Issue 3's cost-kernel case as ``benchmarks/cost_kernel.py`` builds it: 200 samples exactly."""
+    import cost_kernel  # this folder is on sys.path when the script runs
+
+    problem = cost_kernel.issue_problem(3)
+    points = cost_kernel.population_at_200_samples(problem, np.random.default_rng(3))
+    wall, cpu = cost_kernel.median_per_individual(lambda: problem.evaluate_batch(points), repeats)
+    rows = [[clock, per, 5050 * per / 1e3] for clock, per in (("wall", wall), ("CPU", cpu))]
+    return ("## Cost kernel: full OPP cost, batches of 50 at 200 samples (10 vortices, 10 obstacles, "
+            "coast; benchmarks/cost_kernel.py has the ratios)\n\n"
             + table(["clock", "µs per individual", "5,050 evaluations, ms"], rows))
 
 
