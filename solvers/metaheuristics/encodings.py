@@ -55,6 +55,28 @@ def noisy_copies(vector: np.ndarray, rng: np.random.Generator, n: int, low: np.n
     return np.clip(copies, low, high)
 
 
+@numba.njit(cache=True)
+def _ahead(a: float, b: float) -> bool:
+    """a < b in the order where NaN comes last (``np.lexsort``'s)."""
+    return a < b or (b != b and a == a)
+
+
+@numba.njit(cache=True)
+def best_index(violation: np.ndarray, cost: np.ndarray) -> int:
+    """``np.lexsort((cost, violation))[0]``: the first of the least violation, then the least cost.
+
+    Compiled: a scan costs a fraction of the sort a lexicographic order would make of every
+    generation.
+    """
+    best = 0
+    for i in range(1, len(cost)):
+        same = violation[i] == violation[best] or (violation[i] != violation[i]
+                                                   and violation[best] != violation[best])
+        if _ahead(violation[i], violation[best]) or (same and _ahead(cost[i], cost[best])):
+            best = i
+    return best
+
+
 @dataclasses.dataclass(frozen=True)
 class Evaluated:
     """A population's costs (lower is better) and violations; routes when decoded."""
@@ -68,7 +90,8 @@ class Evaluated:
         return np.lexsort((self.cost, self.violation))
 
     def best(self) -> int:
-        return int(self.order()[0])
+        """The first index of :meth:`order`, found by a compiled scan instead of a sort."""
+        return best_index(self.violation, self.cost)
 
 
 # -- route graph data ------------------------------------------------------------------

@@ -131,28 +131,6 @@ def no_worse(violation_a: np.ndarray, cost_a: np.ndarray, violation_b: np.ndarra
     return better
 
 
-@numba.njit(cache=True)
-def _ahead(a: float, b: float) -> bool:
-    """a < b in the order where NaN comes last (``np.lexsort``'s)."""
-    return a < b or (b != b and a == a)
-
-
-@numba.njit(cache=True)
-def best_index(violation: np.ndarray, cost: np.ndarray) -> int:
-    """``np.lexsort((cost, violation))[0]``: the first of the least violation, then the least cost.
-
-    Compiled: a scan costs a fraction of the sort the engine would otherwise make every
-    generation.
-    """
-    best = 0
-    for i in range(1, len(cost)):
-        same = violation[i] == violation[best] or (violation[i] != violation[i]
-                                                   and violation[best] != violation[best])
-        if _ahead(violation[i], violation[best]) or (same and _ahead(cost[i], cost[best])):
-            best = i
-    return best
-
-
 class _Incumbent:
     """The best individual seen, its solution built only when it improves."""
 
@@ -162,7 +140,7 @@ class _Incumbent:
         self.solution: dict[str, Any] | None = None
 
     def offer(self, search: Any, candidates: np.ndarray, evaluated: Evaluated) -> bool:
-        index = best_index(evaluated.violation, evaluated.cost)
+        index = evaluated.best()
         violation, cost = float(evaluated.violation[index]), float(evaluated.cost[index])
         if (violation, cost) < (self.violation, self.cost):
             self.violation, self.cost = violation, cost
@@ -211,8 +189,7 @@ def run(search: Any, algorithm: Algorithm, options: Any, context: SolveContext) 
         evaluated = search.evaluate(candidates)
         context.n_evals += len(candidates)
         if options.local_search:
-            context.n_evals += local_search.polish(search, candidates, evaluated,
-                                                   best_index(evaluated.violation, evaluated.cost))
+            context.n_evals += local_search.polish(search, candidates, evaluated, evaluated.best())
         return evaluated
 
     def note(candidates: np.ndarray, evaluated: Evaluated, iteration: int) -> bool:

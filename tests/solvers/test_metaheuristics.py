@@ -23,11 +23,12 @@ from riimpii.solvers.metaheuristics.encodings import (
     RouteGraph,
     RouteSearch,
     TrajectorySearch,
+    best_index,
     end_taper,
     route_of,
     uniform_line,
 )
-from riimpii.solvers.metaheuristics.engine import PAPER, EngineOptions, best_index, comparable, no_worse
+from riimpii.solvers.metaheuristics.engine import PAPER, EngineOptions, comparable, no_worse
 from riimpii.solvers.metaheuristics.pso import ParticleSwarm, PSOOptions
 from riimpii.testing import (
     brute_force_route,
