@@ -28,6 +28,23 @@ def clamped_knots(n_points: int, degree: int) -> np.ndarray:
     return np.concatenate([np.zeros(degree), interior, np.ones(degree)])
 
 
+def greville_abscissae(n_points: int) -> np.ndarray:
+    """ξ_i, the mean of the knots u_{i+1} … u_{i+p} of the clamped uniform knot vector, for each point."""
+    degree = spline_degree(n_points)
+    knots = clamped_knots(n_points, degree)
+    return np.array([knots[i + 1:i + degree + 1].mean() for i in range(n_points)])
+
+
+def leg_spans(n_points: int) -> np.ndarray:
+    """u_{i+p+1} − u_{i+1} for each leg P_i → P_{i+1} of a clamped uniform B-spline's polygon.
+
+    The derivative control points are Q_i = p (P_{i+1} − P_i) / span_i (de Boor).
+    """
+    degree = spline_degree(n_points)
+    knots = clamped_knots(n_points, degree)
+    return knots[degree + 1:n_points + degree] - knots[1:n_points]
+
+
 @lru_cache(maxsize=64)
 def basis_matrix(n_points: int, n_samples: int) -> np.ndarray:
     """Dense (n_samples, n_points) basis at ``n_samples`` uniform parameters in [0, 1].

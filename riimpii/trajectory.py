@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from riimpii.errors import ProblemError, SolutionError
-from riimpii.models.bspline import clamped_knots, evaluate_curves, spline_degree
+from riimpii.models.bspline import evaluate_curves, leg_spans, spline_degree
 from riimpii.models.currents import CurrentField, StillWater, current_from_dict
 from riimpii.models.kinematics import ground_speed
 from riimpii.models.land import LandMask
@@ -551,16 +551,6 @@ class TrajectoryProblem(Problem):
             obstacles=ObstacleSet.from_list(obstacles, default_time=start_time),
             **values,
         )
-
-
-def leg_spans(n_points: int) -> np.ndarray:
-    """u_{i+p+1} − u_{i+1} for each leg P_i → P_{i+1} of a clamped uniform B-spline's polygon.
-
-    The derivative control points are Q_i = p (P_{i+1} − P_i) / span_i (de Boor).
-    """
-    degree = spline_degree(n_points)
-    knots = clamped_knots(n_points, degree)
-    return knots[degree + 1:n_points + degree] - knots[1:n_points]
 
 
 def _point(value: Any, field: str) -> np.ndarray:

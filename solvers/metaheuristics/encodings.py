@@ -33,9 +33,9 @@ import numpy as np
 from scipy.sparse.csgraph import csgraph_from_dense, dijkstra
 
 from riimpii.errors import SolutionError
-from riimpii.models.bspline import clamped_knots, spline_degree
+from riimpii.models.bspline import greville_abscissae, leg_spans
 from riimpii.route import BUDGET_TOLERANCE, RouteProblem
-from riimpii.trajectory import TrajectoryProblem, leg_spans
+from riimpii.trajectory import TrajectoryProblem
 
 PRIORITY_LOW, PRIORITY_HIGH = 0.0, 1.0
 """The box of a route priority (any real order works; the box keeps steps comparable)."""
@@ -404,13 +404,6 @@ class AntRouteSearch(RouteSearch):
         population[index] = -1
         population[index, : len(route)] = route
         self._replace_route(evaluated, index, route)
-
-
-def greville_abscissae(n_points: int) -> np.ndarray:
-    """ξ_i, the mean of the knots u_{i+1} … u_{i+p} of the clamped uniform knot vector, for each point."""
-    degree = spline_degree(n_points)
-    knots = clamped_knots(n_points, degree)
-    return np.array([knots[i + 1:i + degree + 1].mean() for i in range(n_points)])
 
 
 def uniform_line(problem: TrajectoryProblem) -> np.ndarray:
