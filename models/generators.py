@@ -6,6 +6,8 @@ scenario is reproduced by its seed.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from riimpii.errors import ProblemError
@@ -69,22 +71,85 @@ def lamb_vortices(
     n_vortices: int,
     radius: tuple[float, float] = (400.0, 1500.0),
     peak_speed: tuple[float, float] = (0.2, 0.8),
+    max_current: float | None = None,
 ) -> LambVortexField:
     """A field of ``n_vortices`` Lamb vortices (Eq. 8) with centres uniform in ``bounds``.
 
     Core radii are uniform in ``radius`` (m); each vortex's peak speed is uniform in
     ``peak_speed`` (m/s, below the vehicle's 2 m/s) and its sense of rotation random.
+
+    A Lamb vortex's speed falls off only as 1/r outside its core, so the tails of ten of
+    them add up: drawn as above, fields over the 10 km Whitsunday window reach 2 m/s,
+    the vehicle's own speed (docs/physics.md, "Generated currents"). Where the field's
+    largest speed in ``bounds`` exceeds ``max_current`` (m/s; ``None``: the upper end of
+    ``peak_speed``), every strength is scaled by one factor so that it equals
+    ``max_current``: the same vortices, streamlines and random draws, weaker.
+    ``math.inf`` keeps the raw superposition.
     """
+    limit = peak_speed[1] if max_current is None else max_current
+    if not limit > 0:
+        raise ProblemError(f"max_current: must be > 0, got {limit:g}")
     xmin, ymin, xmax, ymax = bounds
     centres = rng.uniform([xmin, ymin], [xmax, ymax], size=(n_vortices, 2))
     radii = rng.uniform(*radius, size=n_vortices)
     speeds = rng.uniform(*peak_speed, size=n_vortices)
     signs = rng.choice([-1.0, 1.0], size=n_vortices)
     strengths = signs * speeds * radii / LAMB_PEAK_FACTOR
-    return LambVortexField(tuple(
-        LambVortex(center=(float(c[0]), float(c[1])), strength=float(s), radius=float(r))
-        for c, s, r in zip(centres, strengths, radii, strict=True)
-    ))
+
+    def field(scale: float) -> LambVortexField:
+        return LambVortexField(tuple(
+            LambVortex(center=(float(c[0]), float(c[1])), strength=float(s * scale),
+                       radius=float(r))
+            for c, s, r in zip(centres, strengths, radii, strict=True)
+        ))
+
+    raw = field(1.0)
+    if math.isinf(limit) or n_vortices == 0:
+        return raw
+    peak = peak_field_speed(raw, bounds)
+    return raw if peak <= limit else field(limit / peak)
+
+
+PEAK_GRID_POINTS = 201
+"""Most grid points per axis :func:`peak_field_speed` searches before zooming in."""
+PEAK_ZOOMS = 10
+"""Zoom steps of :func:`peak_field_speed`, each 5 times finer (10 steps: 1e-7 of the grid)."""
+
+
+def peak_field_speed(field: LambVortexField, bounds: tuple[float, float, float, float]) -> float:
+    """The largest current speed of ``field`` in the box ``bounds``, m/s.
+
+    A grid no coarser than a quarter of the smallest core radius (at most
+    ``PEAK_GRID_POINTS`` per axis) brackets the maxima, which sit near the cores; around
+    each of its three highest local maxima an 11 × 11 grid spanning one grid step either
+    side is laid, re-centred on its best point and made 5 times finer, ``PEAK_ZOOMS``
+    times. The speed is smooth, so the error is of the order of the last step squared.
+    """
+    low, high = np.array(bounds[:2], float), np.array(bounds[2:], float)
+    step = min(v.radius for v in field.vortices) / 4.0
+    counts = [int(min(PEAK_GRID_POINTS, max(2, math.ceil(extent / step) + 1)))
+              for extent in high - low]
+    x, y = np.meshgrid(np.linspace(low[0], high[0], counts[0]),
+                       np.linspace(low[1], high[1], counts[1]))
+    grid = np.stack([x, y], axis=-1)
+    squared = np.sum(field.velocity(grid) ** 2, axis=-1)
+    neighbours = np.lib.stride_tricks.sliding_window_view(
+        np.pad(squared, 1, constant_values=-1.0), (3, 3))
+    peaks = np.flatnonzero(squared == neighbours.max(axis=(-2, -1)))
+    starts = grid.reshape(-1, 2)[peaks[np.argsort(squared.ravel()[peaks])[-3:]]]
+    best = float(squared.max())
+    offsets = np.stack(np.meshgrid(np.linspace(-1, 1, 11), np.linspace(-1, 1, 11)),
+                       axis=-1).reshape(-1, 2)
+    spans = (high - low) / (np.array(counts) - 1)
+    for centre in starts:
+        span = spans
+        for _ in range(PEAK_ZOOMS):
+            points = np.clip(centre + offsets * span, low, high)
+            local = np.sum(field.velocity(points) ** 2, axis=-1)
+            centre = points[int(np.argmax(local))]
+            best = max(best, float(local.max()))
+            span = span / 5.0
+    return math.sqrt(best)
 
 
 MAX_OBSTACLE_DRAWS = 10_000

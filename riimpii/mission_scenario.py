@@ -176,7 +176,12 @@ class MissionScenario:
 
 
 def default_mission_scenario() -> MissionScenario:
-    """The embedded default mission world (``generate_mission_scenario(seed=1)`` as shipped)."""
+    """The embedded default mission world, as shipped.
+
+    It is ``generate_mission_scenario(seed=1, max_current=math.inf)``: drawn before the
+    generator capped the fields' speed, and kept, since a shipped default does not
+    change under its users.
+    """
     from importlib.resources import files
 
     from riimpii.io import loads
@@ -193,6 +198,7 @@ def generate_mission_scenario(
     n_vortices: int | None = None,
     n_obstacles: int | None = None,
     update_time: float | None = None,
+    max_current: float | None = None,
 ) -> MissionScenario:
     """The paper's mission world (§4.3) on the real Whitsunday window, from one seed.
 
@@ -202,7 +208,9 @@ def generate_mission_scenario(
     drifting at up to 0.15 m/s, whose uncertainty grows by up to 0.01 m/s, none of which
     comes within 50 m of a waypoint during the mission (a waypoint inside a disc could
     not be reached without a collision). The start and end are the two waypoints farthest
-    apart among a random few, so the mission crosses the map.
+    apart among a random few, so the mission crosses the map. ``max_current`` caps each
+    field's speed in the window (m/s; ``None``: 0.8, ``math.inf``: uncapped, see
+    :func:`riimpii.models.generators.lamb_vortices`).
     """
     rng = np.random.default_rng(seed)
     window = WHITSUNDAY_WINDOW
@@ -213,7 +221,8 @@ def generate_mission_scenario(
     tasks = generators.task_edges(rng, waypoints, n_tasks)
     bounds = window.bounds
     fields = [generators.lamb_vortices(rng, bounds, int(rng.integers(5, 11)) if n_vortices is None
-                                       else n_vortices) for _ in range(2)]
+                                       else n_vortices, max_current=max_current)
+              for _ in range(2)]
     update = budget / 3 if update_time is None else update_time
     obstacles = generators.obstacles(
         rng, land, int(rng.integers(4, 9)) if n_obstacles is None else n_obstacles,

@@ -61,12 +61,15 @@ def paper_trajectory_problem(
     n_vortices: int | None = None,
     n_obstacles: int | None = None,
     distance: tuple[float, float] = (3000.0, 7000.0),
+    max_current: float | None = None,
 ) -> TrajectoryProblem:
     """The OPP problem of §2.3: a leg between two water points of the Whitsunday window.
 
     5–10 Lamb vortices (Eq. 8), 3–6 obstacles (half moving, uncertainty growing), the
     real coast as land; start and goal are at least 200 m from land and
-    ``distance`` metres apart.
+    ``distance`` metres apart. ``max_current`` caps the field's speed in the window
+    (m/s; ``None``: 0.8, ``math.inf``: uncapped, see
+    :func:`riimpii.models.generators.lamb_vortices`).
     """
     for name, count in (("n_vortices", n_vortices), ("n_obstacles", n_obstacles)):
         if count is not None and not 0 <= count <= MAX_GENERATED:
@@ -81,7 +84,8 @@ def paper_trajectory_problem(
     start, goal = np.column_stack([ends, depths])
     bounds = WHITSUNDAY_WINDOW.bounds
     current = generators.lamb_vortices(
-        rng, bounds, int(rng.integers(5, 11)) if n_vortices is None else n_vortices)
+        rng, bounds, int(rng.integers(5, 11)) if n_vortices is None else n_vortices,
+        max_current=max_current)
     obstacles = generators.obstacles(
         rng, land, int(rng.integers(3, 7)) if n_obstacles is None else n_obstacles,
         keep_clear=np.vstack([start, goal]))
@@ -105,5 +109,11 @@ def default_route_problem() -> RouteProblem:
 
 
 def default_trajectory_problem() -> TrajectoryProblem:
-    """The embedded default OPP problem (``paper_trajectory_problem(seed=1)`` as shipped)."""
+    """The embedded default OPP problem, as shipped.
+
+    It is ``paper_trajectory_problem(seed=1, max_current=math.inf)``: drawn before the
+    generator capped the field's speed, and kept, since a shipped default does not
+    change under its users (its cross-currents of 0.7–1.1 m/s exceed the sway limit
+    along the straight line, which the quickstart shows).
+    """
     return _embedded("default_trajectory.json")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import math
 
 import numpy as np
 import pytest
@@ -134,7 +135,8 @@ def test_waypoint_on_land_is_refused(scenario):
 def test_embedded_default_is_the_seed_1_world():
     from riimpii.mission_scenario import default_mission_scenario
 
-    assert default_mission_scenario().to_dict() == generate_mission_scenario(seed=1).to_dict()
+    assert (default_mission_scenario().to_dict()
+            == generate_mission_scenario(seed=1, max_current=math.inf).to_dict())
 
 
 @pytest.mark.parametrize(("value", "message"), [

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+import pytest
 
 from riimpii import scenarios
 from riimpii.models.land import LandMask
@@ -11,7 +14,17 @@ from riimpii.models.land import LandMask
 def test_embedded_default_is_the_seed_1_draw():
     assert scenarios.default_route_problem().to_dict() == scenarios.paper_route_problem(seed=1).to_dict()
     assert (scenarios.default_trajectory_problem().to_dict()
-            == scenarios.paper_trajectory_problem(seed=1).to_dict())
+            == scenarios.paper_trajectory_problem(seed=1, max_current=math.inf).to_dict())
+
+
+def test_the_current_cap_weakens_the_same_vortices():
+    raw = scenarios.paper_trajectory_problem(seed=1, max_current=math.inf)
+    capped = scenarios.paper_trajectory_problem(seed=1)
+    raw_vortices, capped_vortices = raw.current.vortices, capped.current.vortices
+    ratios = [c.strength / r.strength for r, c in zip(raw_vortices, capped_vortices, strict=True)]
+    assert 0 < min(ratios) < 1 and max(ratios) == pytest.approx(min(ratios), rel=1e-15)
+    assert [(v.center, v.radius) for v in raw_vortices] == [(v.center, v.radius) for v in capped_vortices]
+    assert (raw.to_dict() | {"current": None}) == (capped.to_dict() | {"current": None})
 
 
 def test_paper_route_problem_matches_section_4_1():

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
+from riimpii.errors import ProblemError
 from riimpii.models import generators
 from riimpii.models.land import LandMask
 
@@ -52,6 +55,51 @@ def test_vortex_peak_speeds_are_as_drawn():
     r = generators.LAMB_PEAK_RADIUS * vortex.radius
     point = np.array([[vortex.center[0] + r, vortex.center[1]]])
     assert np.linalg.norm(field.velocity(point)) == pytest.approx(0.5, rel=1e-4)
+
+
+def test_peak_field_speed_of_one_vortex_is_its_closed_form_peak():
+    field = generators.lamb_vortices(np.random.default_rng(5), (0, 0, 10_000, 10_000), 1,
+                                     peak_speed=(0.6, 0.6), max_current=math.inf)
+    vortex = field.vortices[0]
+    box = (vortex.center[0] - 5000, vortex.center[1] - 5000, vortex.center[0] + 5000,
+           vortex.center[1] + 5000)
+    assert generators.peak_field_speed(field, box) == pytest.approx(0.6, rel=1e-7)
+
+
+BOX = (0.0, 0.0, 10_000.0, 10_000.0)
+
+
+def fine_grid_peak(field, spacing: float = 20.0) -> float:
+    axis = np.arange(0.0, 10_000.0 + spacing, spacing)
+    x, y = np.meshgrid(axis, axis)
+    return float(np.linalg.norm(field.velocity(np.column_stack([x.ravel(), y.ravel()])),
+                                axis=1).max())
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_capped_field_peaks_at_the_cap(seed):
+    raw = generators.lamb_vortices(np.random.default_rng(seed), BOX, 10, max_current=math.inf)
+    capped = generators.lamb_vortices(np.random.default_rng(seed), BOX, 10)
+    assert fine_grid_peak(raw) > 0.9
+    peak = fine_grid_peak(capped)
+    assert 0.8 * (1 - 2e-3) <= peak <= 0.8 * (1 + 1e-9)
+    assert generators.peak_field_speed(capped, BOX) == pytest.approx(0.8, rel=1e-9)
+
+
+def test_a_field_within_the_cap_is_as_drawn():
+    def draw(max_current):
+        return generators.lamb_vortices(np.random.default_rng(7), BOX, 1, peak_speed=(0.2, 0.3),
+                                        max_current=max_current)
+
+    assert generators.peak_field_speed(draw(math.inf), BOX) < 0.3
+    assert draw(None) == draw(math.inf) == draw(0.31)
+    assert draw(0.1) != draw(math.inf)
+
+
+@pytest.mark.parametrize("value", [0.0, -1.0, math.nan])
+def test_max_current_must_be_positive(value):
+    with pytest.raises(ProblemError, match=r"^max_current: must be > 0"):
+        generators.lamb_vortices(np.random.default_rng(0), BOX, 3, max_current=value)
 
 
 def test_obstacles_keep_start_and_goal_clear(land):
