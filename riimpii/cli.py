@@ -63,6 +63,9 @@ def build_parser() -> argparse.ArgumentParser:
                           help="trajectory: number of Lamb vortices (default: 5-10 at random)")
     generate.add_argument("--obstacles", type=_count(0), default=None,
                           help="trajectory: number of obstacles (default: 3-6 at random)")
+    generate.add_argument("--max-current", type=float, default=None, metavar="M/S",
+                          help="trajectory, mission: cap on the vortex field's speed in the window "
+                               "(default 0.8; inf: the raw superposition)")
     generate.add_argument("-o", "--output", required=True, type=Path, help="problem file to write")
     generate.set_defaults(run=_generate)
 
@@ -240,7 +243,7 @@ def _generate(args: argparse.Namespace) -> int:
         scenario = generate_mission_scenario(
             seed=args.seed, n_waypoints=args.nodes, n_tasks=args.tasks,
             budget=MISSION_BUDGET if args.budget is None else args.budget,
-            n_vortices=args.vortices, n_obstacles=args.obstacles)
+            n_vortices=args.vortices, n_obstacles=args.obstacles, max_current=args.max_current)
         io.write_json(args.output, scenario.to_dict())
         print(f"wrote {args.output}")
         return 0
@@ -250,7 +253,8 @@ def _generate(args: argparse.Namespace) -> int:
             objective=args.objective)
     else:
         problem = scenarios.paper_trajectory_problem(
-            seed=args.seed, n_vortices=args.vortices, n_obstacles=args.obstacles)
+            seed=args.seed, n_vortices=args.vortices, n_obstacles=args.obstacles,
+            max_current=args.max_current)
     io.save_problem(problem, args.output)
     print(f"wrote {args.output}")
     return 0

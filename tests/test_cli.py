@@ -16,6 +16,9 @@ import numpy as np
 import pytest
 
 from riimpii.cli import main
+from riimpii.io import load_problem
+from riimpii.models.coastline import WHITSUNDAY_WINDOW
+from riimpii.models.generators import peak_field_speed
 from riimpii.models.land import LandMask
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -191,6 +194,18 @@ def test_generate_trajectory_writes_a_valid_problem_with_ends_in_water(generated
     assert not LandMask.whitsunday().is_land(ends[:, :2]).any()
     status, _, err = run(capsys, "evaluate", generated["trajectory"], generated["trajectory_result"])
     assert status == 0, err
+
+
+def test_generate_max_current_caps_the_field_and_is_checked(tmp_path, capsys):
+    for value in ("0.6", "inf"):
+        target = tmp_path / f"leg-{value}.json"
+        assert main(["generate", "trajectory", "--seed", "1", "--max-current", value,
+                     "-o", str(target)]) == 0
+        peak = peak_field_speed(load_problem(target).current, WHITSUNDAY_WINDOW.bounds)
+        assert peak == pytest.approx(0.6) if value == "0.6" else peak > 1.0
+    status, _, err = run(capsys, "generate", "mission", "--max-current", "-1", "-o",
+                         tmp_path / "m.json")
+    assert status == 2 and err.strip().splitlines()[-1].endswith("max_current: must be > 0, got -1")
 
 
 # -- solve ---------------------------------------------------------------------------------
