@@ -8,6 +8,10 @@ text says "one of this triplet is randomly selected as the donor"):
     donor  = Σ_j (λ_j / Σ λ) χ_rj                      (Eq. 20)
     mutant = donor + F (χ_r1 − χ_r2)                   (Eq. 19)
 
+With ``base="best"`` the best individual replaces the donor (DE/best/1, Storn & Price
+1997): not the paper's scheme, an option for landscapes where the only good region is
+near the best few (docs/backends/metaheuristics.md, *DE's base vector*).
+
 Binomial crossover takes each coordinate from the mutant with probability r_C, and the
 coordinate k from the mutant always (Eq. 21; k is drawn once per generation for the
 whole population, as the paper writes). Selection keeps the trial when it is no worse
@@ -19,13 +23,14 @@ individual per generation instead of one.
 from __future__ import annotations
 
 import dataclasses
+from typing import Literal
 
 import numba
 import numpy as np
 
 from riimpii.options import option
 from riimpii.registry import register_backend
-from riimpii.solvers.metaheuristics.encodings import Evaluated
+from riimpii.solvers.metaheuristics.encodings import Evaluated, best_index
 from riimpii.solvers.metaheuristics.engine import Algorithm, EngineOptions, MetaheuristicBackend, no_worse
 
 
@@ -35,6 +40,9 @@ class DEOptions(EngineOptions):
     crossover_rate: float | None = option(
         None, "r_C of Eq. 21, chance a coordinate comes from the mutant; None: 0.9 on routes, 0.5 "
         "on paths", low=0.0, high=1.0)
+    base: Literal["convex", "best"] = option(
+        "convex", "the base vector of Eq. 19: the random convex donor of Eq. 20, or the best "
+        "individual (DE/best/1, not the paper's)")
     evaluate_mutant: bool = option(False, "let the mutant compete too (Eq. 22 / Fig. 5: two "
                                    "evaluations per individual per generation)")
 
@@ -126,6 +134,9 @@ class DifferentialEvolution(Algorithm):
         n, d = self.population.shape
         triplets = distinct_triplets(self.rng, n)
         weights = self.rng.random((n, 3)) + 1e-12
+        if self.options.base == "best":  # χ_best + F (χ_r1 − χ_r2): weights (0, 0, 1) on r1, r2, best
+            triplets[:, 2] = best_index(self.violation, self.cost)
+            weights[:] = (0.0, 0.0, 1.0)
         mutant = self.clip(mutants(self.population, triplets, weights, self.options.scale))  # Eq. 19–20
         take = self.rng.random((n, d)) <= self.crossover_rate
         take[:, self.rng.integers(d)] = True  # Eq. 21

@@ -174,6 +174,28 @@ def test_de_crossover_default_depends_on_the_encoding_and_an_explicit_value_wins
     assert de.DifferentialEvolution(de.DEOptions(crossover_rate=0.3), path, rng).crossover_rate == 0.3
 
 
+@pytest.mark.parametrize("base", ["convex", "best"])
+def test_de_base_best_mutates_around_the_best_and_convex_around_the_donor(base):
+    search = TrajectorySearch(tiny_trajectory_problems()[0], 0.5)
+    algorithm = de.DifferentialEvolution(de.DEOptions(base=base, scale=0.0, crossover_rate=1.0),
+                                         search, np.random.default_rng(3))
+    n = 12
+    algorithm.population = search.low + (search.high - search.low) * np.random.default_rng(4).random(
+        (n, len(search.low)))
+    algorithm.violation = np.r_[np.ones(n - 1), 0.0]
+    algorithm.cost = np.arange(n, dtype=float)
+    trial = algorithm.propose()  # F = 0, r_C = 1: each trial is its base vector
+    if base == "best":
+        assert np.array_equal(trial, np.repeat(algorithm.population[-1:], n, axis=0))
+    else:
+        assert not np.allclose(trial, algorithm.population[-1])
+
+
+def test_de_base_is_validated():
+    with pytest.raises(OptionError, match=r"^base: must be one of convex, best"):
+        riimpii.solve(tiny_trajectory_problems()[0], "de", base="rand")
+
+
 def test_attraction_moves_the_dimmer_firefly_by_eq23():
     unit = np.array([[0.2, 0.2], [0.6, 1.0]])
     fa.attract(unit, np.array([0, 1]), 0.8, 2.0)  # firefly 0 is the brighter
