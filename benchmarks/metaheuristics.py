@@ -3,7 +3,8 @@
 Usage::
 
     python benchmarks/metaheuristics.py --out metaheuristics.md [--routes 20] [--paths 20] \
-        [--path-references lattice casadi] [--skip route path kernel engine]
+        [--path-references lattice casadi] [--current-caps 0.8 1.0 1.2 inf] \
+        [--skip route path currents kernel engine]
 
 Sections (each a markdown table in ``--out``, also printed):
 
@@ -17,9 +18,13 @@ Sections (each a markdown table in ``--out``, also printed):
    of violation-free paths, the median travel-time gap to the best reference (the
    ``lattice`` backend when registered, else the best path any backend found) and the
    median wall time.
-3. Cost kernel: the full OPP cost per individual in batches of 50 (10 vortices,
+3. Currents: the share of violation-free paths of every path backend on the same
+   scenarios with the vortex field capped at each of ``--current-caps`` m/s (``inf``:
+   the raw superposition of the vortices), which shows how the backends degrade as the
+   current outgrows the vehicle's sway limit (0.5 m/s).
+4. Cost kernel: the full OPP cost per individual in batches of 50 (10 vortices,
    10 obstacles, coast), median of repeats.
-4. Engine: the time per generation outside the cost function, riimpii's DE through
+5. Engine: the time per generation outside the cost function, riimpii's DE through
    :func:`riimpii.solvers.metaheuristics.engine.run` against a plain vectorised numpy
    DE loop, on the same cheap cost, as a ratio measured in this run
    (:func:`riimpii.bench.engine.engine_benchmark`, as ``riimpii bench engine`` runs it).
@@ -125,8 +130,14 @@ def route_section(n: int, cache_path: Path, time_limit: float) -> str:
                      "median CPU s"], rows))
 
 
+def path_problems(n: int, max_current: float | None = None) -> list[riimpii.TrajectoryProblem]:
+    """The trajectory section's scenarios: seeds 0 … n−1, 5–10 obstacles."""
+    return [paper_trajectory_problem(seed, n_obstacles=5 + seed % 6, max_current=max_current)
+            for seed in range(n)]
+
+
 def path_section(n: int, reference_names: list[str]) -> str:
-    problems = [paper_trajectory_problem(seed, n_obstacles=5 + seed % 6) for seed in range(n)]
+    problems = path_problems(n)
     results, cpus = {}, {}
     for name in PATH_BACKENDS:
         results[name], cpus[name] = [], []
@@ -166,6 +177,23 @@ def path_section(n: int, reference_names: list[str]) -> str:
                      "median CPU s", "infeasible seeds"], rows))
 
 
+def currents_section(n: int, caps: list[float]) -> str:
+    rows = []
+    for cap in caps:
+        problems = path_problems(n, cap)
+        feasible = {name: [seed for seed, problem in enumerate(problems)
+                           if riimpii.solve(problem, name, seed=seed).evaluation["feasible"]]
+                    for name in PATH_BACKENDS}
+        rows.append([f"{cap:g}", *(f"{len(feasible[name])}/{n}" for name in PATH_BACKENDS),
+                     " ".join(str(seed) for seed in range(n)
+                              if not all(seed in feasible[name] for name in PATH_BACKENDS)) or "-"])
+        print(rows[-1], flush=True)
+    return (f"## Trajectory against current strength: {n} OPP scenarios, violation-free paths\n\n"
+            "the trajectory section's scenarios with the vortex field's peak speed in the window "
+            "capped at each value (m/s; inf: the raw superposition); the sway limit is 0.5 m/s\n\n"
+            + table(["field peak m/s", *PATH_BACKENDS, "seeds some backend misses"], rows))
+
+
 def kernel_section(repeats: int = 200) -> str:
     """Issue 3's cost-kernel case as ``benchmarks/cost_kernel.py`` builds it: 200 samples exactly."""
     import cost_kernel  # this folder is on sys.path when the script runs
@@ -195,7 +223,10 @@ def main() -> None:
     parser.add_argument("--cpsat-time-limit", type=float, default=300.0)
     parser.add_argument("--path-references", nargs="*", default=["lattice"],
                         help="reference backends of the trajectory section (e.g. lattice casadi)")
-    parser.add_argument("--skip", nargs="*", default=[], choices=["route", "path", "kernel", "engine"])
+    parser.add_argument("--current-caps", nargs="*", type=float, default=[0.8, 1.0, 1.2, float("inf")],
+                        help="field peak speeds (m/s) of the currents section")
+    parser.add_argument("--skip", nargs="*", default=[],
+                        choices=["route", "path", "currents", "kernel", "engine"])
     args = parser.parse_args()
     sections = []
     if "engine" not in args.skip:
@@ -206,6 +237,8 @@ def main() -> None:
         sections.append(route_section(args.routes, args.cache, args.cpsat_time_limit))
     if "path" not in args.skip and args.paths:
         sections.append(path_section(args.paths, args.path_references))
+    if "currents" not in args.skip and args.paths and args.current_caps:
+        sections.append(currents_section(args.paths, args.current_caps))
     load = " / ".join(f"{v:.1f}" for v in os.getloadavg())
     text = (f"# Metaheuristic backends benchmark\n\n{time.strftime('%Y-%m-%d %H:%M')}, "
             f"{platform.node()}, {os.cpu_count()} CPUs, load average at the end {load} (1 / 5 / 15 min)\n\n"
