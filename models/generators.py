@@ -104,7 +104,7 @@ def lamb_vortices(
         ))
 
     raw = field(1.0)
-    if math.isinf(limit) or n_vortices == 0:
+    if math.isinf(limit):
         return raw
     peak = peak_field_speed(raw, bounds)
     return raw if peak <= limit else field(limit / peak)
@@ -124,7 +124,10 @@ def peak_field_speed(field: LambVortexField, bounds: tuple[float, float, float, 
     each of its three highest local maxima an 11 × 11 grid spanning one grid step either
     side is laid, re-centred on its best point and made 5 times finer, ``PEAK_ZOOMS``
     times. The speed is smooth, so the error is of the order of the last step squared.
+    A field without vortices is still water: 0.
     """
+    if not field.vortices:
+        return 0.0
     low, high = np.array(bounds[:2], float), np.array(bounds[2:], float)
     step = min(v.radius for v in field.vortices) / 4.0
     counts = [int(min(PEAK_GRID_POINTS, max(2, math.ceil(extent / step) + 1)))
