@@ -123,7 +123,7 @@ def issue_problem(seed: int):
 
     import numpy as np
 
-    from riimpii.scenarios import paper_trajectory_problem
+    from riimpii.problems.scenarios import paper_trajectory_problem
 
     problem = paper_trajectory_problem(seed, n_vortices=10, n_obstacles=10, distance=LEG)
     distance = float(np.linalg.norm(problem.goal - problem.start))
@@ -180,7 +180,7 @@ def simpler_cost(samples, problem):
 
 def fly_splines(problem, polygons):
     """The kernel on whole control polygons at the base sample count, without the wrapper."""
-    from riimpii import flight_kernel
+    from riimpii.problems import flight_kernel
 
     return flight_kernel.fly_splines(problem._flight_world(), polygons, SAMPLES, problem.sample_spacing, True)
 
@@ -204,7 +204,7 @@ def moving(problem) -> int:
 
 def active_terms(problem, population) -> str:
     """How many individuals violate each Eq. 10 term (every term is computed for all)."""
-    from riimpii.trajectory import VIOLATIONS
+    from riimpii.problems.trajectory import VIOLATIONS
 
     counts = dict.fromkeys(VIOLATIONS, 0)
     for points in population:

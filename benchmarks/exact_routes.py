@@ -29,8 +29,8 @@ import time
 from pathlib import Path
 
 import riimpii
-from riimpii.op_format import read_op_instance
-from riimpii.scenarios import paper_route_problem
+from riimpii.problems.op_format import read_op_instance
+from riimpii.problems.scenarios import paper_route_problem
 
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_DATA = REPO.parent / "shared" / "benchmarks" / "op"

@@ -50,8 +50,8 @@ import numpy as np
 import riimpii
 from riimpii.bench import engine
 from riimpii.bench.summary import markdown_table
+from riimpii.problems.scenarios import paper_route_problem, paper_trajectory_problem
 from riimpii.registry import backends
-from riimpii.scenarios import paper_route_problem, paper_trajectory_problem
 
 ROUTE_BACKENDS = ("ga", "pso", "aco", "bbo", "de", "fa")
 PATH_BACKENDS = ("pso", "bbo", "de", "fa")

@@ -104,8 +104,8 @@ def default_mission(repeats: int, cold: bool) -> None:
     """(a): the default mission, its first run (compile) apart, then the report and figures."""
     from riimpii import plotting
     from riimpii.io import dumps
-    from riimpii.mission import MissionSettings, run_mission
-    from riimpii.mission_scenario import default_mission_scenario
+    from riimpii.mission.loop import MissionSettings, run_mission
+    from riimpii.mission.scenario import default_mission_scenario
 
     world = default_mission_scenario()
     settings = MissionSettings()
@@ -165,7 +165,7 @@ def reap_children() -> None:
 
 def worker_speedup(runs: int) -> float:
     """(c): the same sweep with 1 and with 2 workers; returns the wall-time ratio."""
-    from riimpii import montecarlo
+    from riimpii.mission import sweep as montecarlo
 
     with montecarlo.process_pool(1) as pool:
         threads = pool.submit(worker_threads).result()
@@ -204,9 +204,9 @@ def key(row: dict[str, Any]) -> str:
 
 def projection(worlds: int, speedup: float | None) -> None:
     """(b): every default pairing on the first ``worlds`` worlds of the seed-0 sweep."""
-    from riimpii.mission import MissionSettings, run_mission
-    from riimpii.mission_scenario import generate_mission_scenario
-    from riimpii.montecarlo import SweepSpec, run_task
+    from riimpii.mission.loop import MissionSettings, run_mission
+    from riimpii.mission.scenario import generate_mission_scenario
+    from riimpii.mission.sweep import SweepSpec, run_task
 
     spec = SweepSpec(runs=worlds, tamp=SWEEP_TAMP, opp=SWEEP_OPP)
     print(f"\n(b) projection of the {SWEEP_RUNS} x {len(spec.pairings)} sweep "
@@ -249,8 +249,8 @@ def compare_replan_budgets(seeds: int, worlds: int) -> None:
     """The replan_iter study: prize and compute of the mission for several re-route budgets."""
     import numpy as np
 
-    from riimpii.mission import MissionSettings, run_mission
-    from riimpii.mission_scenario import default_mission_scenario, generate_mission_scenario
+    from riimpii.mission.loop import MissionSettings, run_mission
+    from riimpii.mission.scenario import default_mission_scenario, generate_mission_scenario
 
     scenarios = [("default", default_mission_scenario())]
     scenarios += [(f"world {w}", generate_mission_scenario(seed=w)) for w in range(2, 2 + worlds)]

@@ -5,7 +5,7 @@ Runs the reference backends (``lattice`` with 16 and 32 directions, ``casadi``,
 ``de`` by default) on
 
 - Zermelo legs with a known minimum time (uniform currents; linear shears u = k·y,
-  whose optimum is found by shooting in :mod:`riimpii.zermelo`) — the ``zermelo`` suite
+  whose optimum is found by shooting in :mod:`riimpii.bench.zermelo`) — the ``zermelo`` suite
   of ``riimpii bench path`` (:mod:`riimpii.bench.suites`);
 - generated paper OPP scenarios, the 20 of the trajectory section of
   ``benchmarks/metaheuristics.py``: ``paper_trajectory_problem(seed, n_obstacles=5 +
@@ -35,7 +35,7 @@ from typing import Any
 import riimpii
 from riimpii import TrajectoryProblem
 from riimpii.bench.suites import zermelo
-from riimpii.scenarios import paper_trajectory_problem
+from riimpii.problems.scenarios import paper_trajectory_problem
 
 CONFIGS: dict[str, tuple[str, dict[str, Any]]] = {
     "lattice-16": ("lattice", {"neighbours": 16}),

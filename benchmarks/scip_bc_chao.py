@@ -48,7 +48,7 @@ def main() -> None:
     args = parser.parse_args()
 
     import riimpii
-    from riimpii.op_format import read_benchmark
+    from riimpii.problems.op_format import read_benchmark
 
     best_known = read_best_known(args.data / "best_known.csv")
     done = read_done(args.out)

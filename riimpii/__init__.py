@@ -6,27 +6,46 @@ Define a problem once, solve it with any registered backend::
     problem = riimpii.load_problem("route.json")
     result = riimpii.solve(problem, backend="greedy", seed=1)
     print(result.summary())
+
+Every public name is imported on first use (PEP 562), so ``import riimpii.models``
+loads the world models without the solver API or the problems.
 """
 
-from riimpii.api import solve
-from riimpii.backend import Backend, Capabilities, Outcome, Snapshot, SolveContext
-from riimpii.errors import (
-    BackendError,
-    BackendNotInstalledError,
-    DataError,
-    OptionError,
-    ProblemError,
-    RiimpiiError,
-    SolutionError,
-)
-from riimpii.io import load_problem, problem_from_dict, save_problem
-from riimpii.problem import BatchEvaluation, Problem
-from riimpii.registry import backends, backends_for, register_backend
-from riimpii.result import STATUSES, STOP_REASONS, Result
-from riimpii.route import RouteProblem
-from riimpii.trajectory import TrajectoryProblem
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
+
+_EXPORTS = {
+    "solve": "riimpii.api",
+    "Backend": "riimpii.backend",
+    "Capabilities": "riimpii.backend",
+    "Outcome": "riimpii.backend",
+    "Snapshot": "riimpii.backend",
+    "SolveContext": "riimpii.backend",
+    "BackendError": "riimpii.errors",
+    "BackendNotInstalledError": "riimpii.errors",
+    "DataError": "riimpii.errors",
+    "OptionError": "riimpii.errors",
+    "ProblemError": "riimpii.errors",
+    "RiimpiiError": "riimpii.errors",
+    "SolutionError": "riimpii.errors",
+    "load_problem": "riimpii.problems.files",
+    "problem_from_dict": "riimpii.problems.files",
+    "save_problem": "riimpii.problems.files",
+    "BatchEvaluation": "riimpii.problems.base",
+    "Problem": "riimpii.problems.base",
+    "backends": "riimpii.registry",
+    "backends_for": "riimpii.registry",
+    "register_backend": "riimpii.registry",
+    "STATUSES": "riimpii.result",
+    "STOP_REASONS": "riimpii.result",
+    "Result": "riimpii.result",
+    "RouteProblem": "riimpii.problems.route",
+    "TrajectoryProblem": "riimpii.problems.trajectory",
+}
 
 __all__ = [
     "STATUSES",
@@ -56,3 +75,35 @@ __all__ = [
     "save_problem",
     "solve",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(_EXPORTS[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'riimpii' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_EXPORTS])
+
+
+if TYPE_CHECKING:
+    from riimpii.api import solve
+    from riimpii.backend import Backend, Capabilities, Outcome, Snapshot, SolveContext
+    from riimpii.errors import (
+        BackendError,
+        BackendNotInstalledError,
+        DataError,
+        OptionError,
+        ProblemError,
+        RiimpiiError,
+        SolutionError,
+    )
+    from riimpii.problems.base import BatchEvaluation, Problem
+    from riimpii.problems.files import load_problem, problem_from_dict, save_problem
+    from riimpii.problems.route import RouteProblem
+    from riimpii.problems.trajectory import TrajectoryProblem
+    from riimpii.registry import backends, backends_for, register_backend
+    from riimpii.result import STATUSES, STOP_REASONS, Result

@@ -13,7 +13,7 @@ import numpy as np
 from riimpii.backend import Backend, Outcome, Snapshot, SolveContext, StopSolve
 from riimpii.errors import OptionError, ProblemError
 from riimpii.options import resolve_options
-from riimpii.problem import Problem
+from riimpii.problems.base import Problem
 from riimpii.registry import get_backend
 from riimpii.result import Result
 

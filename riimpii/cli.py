@@ -16,6 +16,7 @@ from riimpii import io
 from riimpii.api import solve
 from riimpii.errors import DataError, RiimpiiError
 from riimpii.options import option_docs
+from riimpii.problems import files
 from riimpii.registry import backends, get_backend, is_installed
 from riimpii.result import json_safe
 
@@ -235,10 +236,10 @@ def _backends(args: argparse.Namespace) -> int:
 
 
 def _generate(args: argparse.Namespace) -> int:
-    from riimpii import scenarios
+    from riimpii.problems import scenarios
 
     if args.kind == "mission":
-        from riimpii.mission_scenario import MISSION_BUDGET, generate_mission_scenario
+        from riimpii.mission.scenario import MISSION_BUDGET, generate_mission_scenario
 
         scenario = generate_mission_scenario(
             seed=args.seed, n_waypoints=args.nodes, n_tasks=args.tasks,
@@ -255,7 +256,7 @@ def _generate(args: argparse.Namespace) -> int:
         problem = scenarios.paper_trajectory_problem(
             seed=args.seed, n_vortices=args.vortices, n_obstacles=args.obstacles,
             max_current=args.max_current)
-    io.save_problem(problem, args.output)
+    files.save_problem(problem, args.output)
     print(f"wrote {args.output}")
     return 0
 
@@ -271,7 +272,7 @@ def _parse_options(pairs: Sequence[str], flag: str = "--option") -> dict[str, st
 
 
 def _solve(args: argparse.Namespace) -> int:
-    problem = io.load_problem(args.problem)
+    problem = files.load_problem(args.problem)
     result = solve(problem, args.backend, seed=args.seed, time_limit=args.time_limit,
                    options_from_strings=True, **_parse_options(args.option))
     if args.output is not None:
@@ -295,7 +296,7 @@ def _read_solution(path: Path) -> Any:
 
 
 def _evaluate(args: argparse.Namespace) -> int:
-    problem = io.load_problem(args.problem)
+    problem = files.load_problem(args.problem)
     evaluation = problem.evaluate(_read_solution(args.solution))
     if args.json:
         print(io.dumps(evaluation))
@@ -310,7 +311,7 @@ def _plot(args: argparse.Namespace) -> int:
     from riimpii import plotting
     from riimpii.models.land import LandMask
 
-    problem = io.load_problem(args.problem)
+    problem = files.load_problem(args.problem)
     solution = None if args.result is None else _read_solution(args.result)
     land = None if args.land is None else LandMask.from_dict(args.land)
     plotting.save_figure(plotting.plot_problem(problem, solution, land=land), args.output)
@@ -322,8 +323,8 @@ def _mission(args: argparse.Namespace) -> int:
     import dataclasses
 
     from riimpii import plotting
-    from riimpii.mission import MissionSettings, run_mission
-    from riimpii.mission_scenario import (
+    from riimpii.mission.loop import MissionSettings, run_mission
+    from riimpii.mission.scenario import (
         MissionScenario,
         default_mission_scenario,
         generate_mission_scenario,
@@ -365,7 +366,8 @@ def _mission(args: argparse.Namespace) -> int:
 def _montecarlo(args: argparse.Namespace) -> int:
     import contextlib
 
-    from riimpii import montecarlo, plotting
+    from riimpii import plotting
+    from riimpii.mission import sweep as montecarlo
 
     spec = montecarlo.SweepSpec(
         runs=args.runs, tamp=tuple(_names(args.tamp, "--tamp")), opp=tuple(_names(args.opp, "--opp")),
@@ -518,15 +520,16 @@ def _bench_report(args: argparse.Namespace) -> int:
 
 
 def _demo(args: argparse.Namespace) -> int:
-    from riimpii import plotting, scenarios
+    from riimpii import plotting
     from riimpii.models.land import LandMask
+    from riimpii.problems import scenarios
 
     out: Path = args.out
     route, trajectory = scenarios.default_route_problem(), scenarios.default_trajectory_problem()
     figures = []
     for name, problem in (("route", route), ("trajectory", trajectory)):
         result = solve(problem, seed=args.seed)
-        io.save_problem(problem, out / f"{name}_problem.json")
+        files.save_problem(problem, out / f"{name}_problem.json")
         io.write_json(out / f"{name}_result.json", result.to_dict())
         print(f"== {name} ==\n{result.summary()}\n")
         figures.append((problem, result))

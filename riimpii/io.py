@@ -12,17 +12,11 @@ import json
 import math
 import os
 import tempfile
-from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from riimpii.errors import DataError, ProblemError
-from riimpii.problem import Problem
+from riimpii.errors import DataError
 from riimpii.result import json_safe
-from riimpii.route import RouteProblem
-from riimpii.trajectory import TrajectoryProblem
-
-PROBLEM_KINDS: dict[str, type[Problem]] = {"route": RouteProblem, "trajectory": TrajectoryProblem}
 
 
 def _reject_constant(name: str) -> Any:
@@ -104,22 +98,10 @@ def _umask() -> int:
     return mask
 
 
-def problem_from_dict(data: Any, base_dir: str | Path | None = None) -> Problem:
-    """Build a problem from its JSON form, dispatching on ``kind``."""
-    if not isinstance(data, Mapping):
-        raise ProblemError(f"problem: expected a JSON object, got {type(data).__name__}")
-    kind = data.get("kind")
-    if not isinstance(kind, str) or kind not in PROBLEM_KINDS:
-        raise ProblemError(f"kind: must be one of {', '.join(PROBLEM_KINDS)}, got {kind!r}")
-    return PROBLEM_KINDS[kind].from_dict(data, base_dir=base_dir)
+def __getattr__(name: str) -> Any:
+    # Problem files live in riimpii.problems.files; these names stay reachable here.
+    if name in ("load_problem", "save_problem", "problem_from_dict"):
+        from riimpii.problems import files
 
-
-def load_problem(path: str | Path) -> Problem:
-    """Read a problem file; relative paths inside it resolve against its folder."""
-    path = Path(path)
-    return problem_from_dict(read_json(path), base_dir=path.parent)
-
-
-def save_problem(problem: Problem, path: str | Path) -> Path:
-    """Write a problem file atomically."""
-    return write_json(path, problem.to_dict())
+        return getattr(files, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

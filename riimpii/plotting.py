@@ -19,12 +19,12 @@ from matplotlib.patches import Circle
 
 from riimpii.errors import DataError
 from riimpii.io import write_text
-from riimpii.mission_report import MissionReport
+from riimpii.mission.report import MissionReport
 from riimpii.models.land import LandMask
-from riimpii.problem import Problem
+from riimpii.problems.base import Problem
+from riimpii.problems.route import RouteProblem
+from riimpii.problems.trajectory import TrajectoryProblem
 from riimpii.result import Result
-from riimpii.route import RouteProblem
-from riimpii.trajectory import TrajectoryProblem
 
 LAND_COLOURS = ListedColormap(["#dcecf7", "#c8b88a"])
 """Water, land."""
@@ -154,7 +154,7 @@ def _draw_route(ax: Axes, problem: RouteProblem, solution: Any, land: LandMask |
 
 def plot_mission_map(report: MissionReport) -> Figure:
     """Fig. 7: the coast, the current before and after each update, obstacles, flown legs."""
-    from riimpii.mission_scenario import MissionScenario
+    from riimpii.mission.scenario import MissionScenario
 
     scenario = MissionScenario.from_dict(report.scenario)
     maps = scenario.currents

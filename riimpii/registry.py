@@ -1,7 +1,7 @@
 """The backend registry: built-ins, entry-point plug-ins, and ``register_backend``.
 
-Backends register under a short unique name; a collision is an error. Every module
-of ``riimpii.solvers`` is a built-in backend family, imported on first use of the
+Backends register under a short unique name; a collision is an error. Every public
+module below ``riimpii.solvers`` is a built-in backend family, imported on first use of the
 registry (so a module must not import its native solver at import time); third-party packages add backends
 through the entry-point group ``riimpii.backends`` (each entry point names a
 :class:`~riimpii.backend.Backend` subclass). Availability of optional solvers is
@@ -21,6 +21,8 @@ from riimpii.errors import BackendError, BackendNotInstalledError
 
 ENTRY_POINT_GROUP = "riimpii.backends"
 DEFAULT_BACKENDS = {"route": "greedy", "trajectory": "straight"}
+BASELINES = ("riimpii.solvers.route.greedy", "riimpii.solvers.trajectory.straight")
+"""Registered first, so listings start with the baselines every backend is measured against."""
 
 _registry: dict[str, Backend] = {}
 _loaded = False
@@ -47,7 +49,9 @@ def _load() -> None:
     _loaded = True
     from riimpii import solvers
 
-    for module in pkgutil.iter_modules(solvers.__path__, prefix="riimpii.solvers."):
+    for name in BASELINES:
+        importlib.import_module(name)
+    for module in pkgutil.walk_packages(solvers.__path__, prefix="riimpii.solvers."):
         if not module.name.rpartition(".")[2].startswith("_"):
             importlib.import_module(module.name)
     for entry in entry_points(group=ENTRY_POINT_GROUP):

@@ -48,11 +48,11 @@ from riimpii.io import dumps
 from riimpii.models.currents import CurrentField, LambVortex, LambVortexField, LinearCurrent
 from riimpii.models.land import LandMask
 from riimpii.models.obstacles import Obstacle, ObstacleSet
-from riimpii.problem import Problem
+from riimpii.problems.base import Problem
+from riimpii.problems.route import BUDGET_TOLERANCE, RouteProblem
+from riimpii.problems.trajectory import TrajectoryProblem
 from riimpii.registry import backends, is_installed
 from riimpii.result import SOLUTION_PRESENT, Result
-from riimpii.route import BUDGET_TOLERANCE, RouteProblem
-from riimpii.trajectory import TrajectoryProblem
 
 TIME_LIMIT_ALLOWANCE = 0.5
 """Seconds of start-up allowed beyond the 10 % tolerance on ``time_limit``."""

@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from riimpii import load_problem
 from riimpii.cli import main
-from riimpii.io import load_problem
 from riimpii.models.coastline import WHITSUNDAY_WINDOW
 from riimpii.models.generators import peak_field_speed
 from riimpii.models.land import LandMask

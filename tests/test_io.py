@@ -12,9 +12,9 @@ import pytest
 
 from riimpii import io
 from riimpii.errors import DataError, ProblemError
-from riimpii.route import RouteProblem
-from riimpii.scenarios import paper_route_problem, paper_trajectory_problem
-from riimpii.trajectory import TrajectoryProblem
+from riimpii.problems.route import RouteProblem
+from riimpii.problems.scenarios import paper_route_problem, paper_trajectory_problem
+from riimpii.problems.trajectory import TrajectoryProblem
 
 PACKAGE = Path(io.__file__).resolve().parents[1]  # the checkout: riimpii/, models/, solvers/
 

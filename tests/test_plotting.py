@@ -6,7 +6,8 @@ import numpy as np
 from matplotlib.collections import LineCollection
 
 import riimpii
-from riimpii import plotting, scenarios
+from riimpii import plotting
+from riimpii.problems import scenarios
 
 
 def test_trajectory_figure_draws_the_evaluated_path_and_obstacles():

@@ -17,7 +17,7 @@ process under the same conditions, so the ratios between backends mean something
   it takes a time limit) loads its solver and its compiled kernels, so the first
   timed run does not pay for imports or numba's cache.
 - **Store.** Each finished run is one line of ``DIR/runs.jsonl``
-  (:class:`riimpii.montecarlo.Store`), keyed by instance (name and content hash),
+  (:class:`riimpii.mission.sweep.Store`), keyed by instance (name and content hash),
   backend, run, root seed and time limit. Started again with the same arguments, a
   bench runs nothing; with more runs, backends or instances it runs only what is new.
 - **Failures.** A backend that raises records the error in its row; the bench goes on.
@@ -44,7 +44,7 @@ from riimpii.api import solve
 from riimpii.bench.suites import KINDS, Instance
 from riimpii.errors import OptionError
 from riimpii.io import dumps
-from riimpii.montecarlo import Store
+from riimpii.mission.sweep import Store
 from riimpii.registry import backends, get_backend, is_installed
 
 HISTORY_POINTS = 200

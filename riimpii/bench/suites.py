@@ -19,7 +19,7 @@ Route suites (``riimpii bench route``)
 
 Path suites (``riimpii bench path``)
     ``zermelo``
-        Four legs with a closed-form minimum time (:mod:`riimpii.zermelo`): two uniform
+        Four legs with a closed-form minimum time (:mod:`riimpii.bench.zermelo`): two uniform
         currents (the straight line is optimal) and two linear shears u = k·y (the
         optimum by shooting on the heading law).
     ``vortex``
@@ -48,16 +48,17 @@ from pathlib import Path
 
 import numpy as np
 
+from riimpii.bench.zermelo import shear_minimum_time, uniform_minimum_time
 from riimpii.errors import DataError, ProblemError
-from riimpii.io import load_problem, read_text
+from riimpii.io import read_text
 from riimpii.models import generators
 from riimpii.models.currents import LinearCurrent
 from riimpii.models.vehicle import Vehicle
-from riimpii.op_format import read_benchmark
-from riimpii.problem import Problem
-from riimpii.scenarios import paper_route_problem, paper_trajectory_problem
-from riimpii.trajectory import TrajectoryProblem
-from riimpii.zermelo import shear_minimum_time, uniform_minimum_time
+from riimpii.problems.base import Problem
+from riimpii.problems.files import load_problem
+from riimpii.problems.op_format import read_benchmark
+from riimpii.problems.scenarios import paper_route_problem, paper_trajectory_problem
+from riimpii.problems.trajectory import TrajectoryProblem
 
 KINDS = {"route": "route", "path": "trajectory"}
 """Bench command → the problem kind its suites hold."""

@@ -22,7 +22,7 @@ from typing import Any
 
 from riimpii.bench.suites import Instance
 from riimpii.io import write_json, write_text
-from riimpii.route import RouteProblem
+from riimpii.problems.route import RouteProblem
 
 CSV_COLUMNS = ("suite", "instance", "backend", "run", "seed", "status", "objective", "best_known", "gap",
                "time", "feasible", "wall_time", "cpu_time", "reference", "budget", "stop_reason",

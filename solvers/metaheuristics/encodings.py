@@ -34,8 +34,8 @@ from scipy.sparse.csgraph import csgraph_from_dense, dijkstra
 
 from riimpii.errors import SolutionError
 from riimpii.models.bspline import greville_abscissae, leg_spans
-from riimpii.route import BUDGET_TOLERANCE, RouteProblem
-from riimpii.trajectory import TrajectoryProblem
+from riimpii.problems.route import BUDGET_TOLERANCE, RouteProblem
+from riimpii.problems.trajectory import TrajectoryProblem
 
 PRIORITY_LOW, PRIORITY_HIGH = 0.0, 1.0
 """The box of a route priority (any real order works; the box keeps steps comparable)."""
@@ -413,7 +413,7 @@ def uniform_line(problem: TrajectoryProblem) -> np.ndarray:
     (Σ ξ_i N_i(u) = u) the curve is start + u (goal − start), so equal parameter steps
     are equal chords. Evenly spaced points give a curve that moves about 2.3 times
     faster near the ends than on average (cubic, 8 interior points), and the sampling
-    rule of :class:`~riimpii.trajectory.TrajectoryProblem` gives it twice the samples.
+    rule of :class:`~riimpii.problems.trajectory.TrajectoryProblem` gives it twice the samples.
     """
     fractions = greville_abscissae(problem.n_control + 2)[1:-1, None]
     return problem.start + fractions * (problem.goal - problem.start)

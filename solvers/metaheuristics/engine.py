@@ -26,7 +26,7 @@ import numpy as np
 from riimpii.backend import Backend, Capabilities, Outcome, SolveContext
 from riimpii.errors import OptionError
 from riimpii.options import option
-from riimpii.problem import Problem
+from riimpii.problems.base import Problem
 from riimpii.solvers.metaheuristics import local_search
 from riimpii.solvers.metaheuristics.encodings import Evaluated, RouteSearch, TrajectorySearch
 

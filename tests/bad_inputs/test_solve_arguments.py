@@ -116,7 +116,7 @@ def test_bad_command_argument(argv, message, cli, tmp_path):
 
 
 def test_sweep_spec_refuses_a_bad_budget_before_writing(tmp_path):
-    from riimpii.montecarlo import SweepSpec
+    from riimpii.mission.sweep import SweepSpec
 
     for budget in (0.0, -5.0, float("inf")):
         with pytest.raises(RiimpiiError, match=r"^budget: must be"):

@@ -16,7 +16,7 @@ import sys
 import time
 from pathlib import Path
 
-from riimpii.montecarlo import STORE, Store
+from riimpii.mission.sweep import STORE, Store
 
 RIIMPII = str(Path(sys.executable).parent / "riimpii")
 RUNS = 4

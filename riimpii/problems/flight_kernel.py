@@ -1,0 +1,781 @@
+"""Compiled flight of sampled paths: the fast twin of ``TrajectoryProblem``'s numpy evaluator.
+
+One numba kernel flies a whole batch of paths (a loop over individuals and samples),
+fusing what the numpy reference does in ~40 array passes: B-spline sampling (Eq. 9)
+with the chord-length check of the sampling ladder, chord tangents and headings,
+currents at chord midpoints (Eq. 8 and linear fields, sums and schedules of them),
+ground speed, times (fixed-point passes in unsteady currents), surge, sway, yaw rate,
+depth, land and obstacle clearance, and the Eq. 10 cost. The rule a path is flown by
+is the one ``riimpii.problems.trajectory`` documents; results agree with its numpy path to
+rounding (about 1e-15 relative; an excess such as sway, a difference of nearly equal
+numbers, to about 1e-11 of itself), for these reasons only:
+
+- sin ψ and cos ψ of a chord's heading are its horizontal tangent over its length, and
+  the turn between chords is ``atan2(cross, dot)`` of those unit vectors, where the
+  reference takes ``atan2``, ``sin``, ``cos`` and ``angle(exp(iΔψ))``;
+- ``expm1`` of Eq. 8 is evaluated in-line (Cody–Waite reduction, a degree-13 Taylor
+  polynomial whose truncation error is below 0.15 of half an ulp, see ``_expm1``; within
+  about an ulp of the C library's) so that the vortex loop vectorises;
+- the kernels let LLVM contract a·b + c into one fused multiply-add (numba's
+  ``fastmath={"contract"}``: one rounding instead of two, nothing else; no flag that
+  assumes away NaN, infinities or signed zeros);
+- a division by a quantity used more than once is one reciprocal and products (chord
+  tangents, headings, still-water times, land cell coordinates), and Eq. 8's
+  −Γ/(2π r²) is one division that does not wait on expm1;
+- sums are regrouped: nested sums inside schedules are flattened (w·a + w·b for
+  w·(a + b)), and a path's length is summed in four interleaved partial sums (numpy
+  sums pairwise); vortex contributions are summed in the field's order;
+- B-spline samples are summed over the few non-zero basis functions of each sample.
+
+Extremes are exact whatever the order (min and max of finite numbers), and the depth
+excess is taken from the shallowest and deepest sample (rounding is monotone, so
+max fl(d_min − z) is fl(d_min − min z)). Work that cannot change a result is skipped,
+exactly: a vortex farther from a path's bounding box than 6.4 core radii contributes
+with expm1 = −1 (which is what expm1 rounds to there); only penetrations (negative
+clearance) are computed, since the collision term is the largest penetration and
+starts at 0, so a sample is looked up in the land raster only where the smallest
+raster value of its block of cells is negative (bilinear weights are non-negative: a
+block without land cannot read a negative distance), an obstacle whose swept
+uncertainty disc misses the bounding box cannot be entered, and an obstacle's clearance
+(with its square root) is computed only when some sample's squared distance is within
+1e-9 relative of its squared radius; a turn's ``atan2`` only where ``|cross| / dot``
+(an upper bound of the turn angle) could raise the largest yaw-rate excess so far.
+
+Samples and per-chord quantities are rows of one scratch block, and each loop writes
+few rows, so that LLVM vectorises it: its runtime checks that rows do not overlap grow
+with the product of rows written and rows touched, and past a limit it keeps the loop
+scalar. Extremes and sums run in four interleaved chains, so that successive
+comparisons and additions do not wait on each other.
+
+Kernels compile on their first call (``cache=True`` keeps the machine code on disk
+for later processes); importing this module imports numba but compiles nothing, and
+``riimpii.problems.trajectory`` imports it only when a path is first evaluated. A current
+field the kernel does not cover (``GridCurrent``, or any user subclass) makes
+:func:`flight_world` return ``None``, and the caller keeps the numpy path.
+"""
+from __future__ import annotations
+
+import math
+import weakref
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numba
+import numpy as np
+from llvmlite import ir
+from numba import types
+from numba.extending import intrinsic
+
+from riimpii.models.bspline import MAX_DEGREE, basis_matrix
+from riimpii.models.currents import (
+    CurrentField,
+    LambVortexField,
+    LinearCurrent,
+    ScheduledCurrent,
+    StillWater,
+    SumCurrent,
+)
+from riimpii.models.land import LandMask
+from riimpii.models.obstacles import ObstacleSet
+from riimpii.models.vehicle import Vehicle
+
+__all__ = ["OUTPUT_COLUMNS", "FlightWorld", "flight_world", "fly_samples", "fly_splines"]
+
+OUTPUT_COLUMNS = ("depth", "surge", "sway", "yaw_rate", "collision", "current",
+                  "time", "length", "violation", "cost")
+"""Columns of the per-path output row: the six violations in ``VIOLATIONS`` order, travel
+time (s), length (m), weighted violation and Eq. 10 cost (s)."""
+
+_LINEAR, _LAMB = 0, 1
+"""Node kinds of a flattened current field."""
+
+_FAR_EXPONENT = -40.0
+"""expm1(q) rounds to exactly −1 for q ≤ −38: clamping Eq. 8's −r²/l² here is exact."""
+
+_FAR_CULL = -41.0
+"""A vortex is far from a whole path when −d²/l² of the path's bounding box is below
+this (a margin over ``_FAR_EXPONENT`` for the rounding of each sample's r²)."""
+
+_CULL_MARGIN = 1.0
+"""Metres added around an obstacle's swept box before it is culled (rounding margin)."""
+
+_REACH_MARGIN = 1.0 + 1e-9
+"""Relative margin on an obstacle's squared radius before its exact clearance is skipped
+(covers the rounding of its radius and square, a few ulps, whichever way they are contracted)."""
+
+_LAND_BLOCK = 16
+"""Raster cells per side of the blocks whose smallest signed distance culls land lookups."""
+
+_LN2_HI = 6.93147180369123816490e-01  # fdlibm's split of ln 2: k·_LN2_HI is exact for |k| < 2^20
+_LN2_LO = 1.90821492927058770002e-10
+_INV_LN2 = 1.44269504088896338700e00
+_ROUNDING_SHIFT = 6755399441055744.0  # 1.5·2^52: x + it − it is x rounded to an integer, |x| < 2^51
+_EXPM1_TAYLOR = tuple(1.0 / math.factorial(k) for k in range(2, 14))  # 1/2!, ..., 1/13!
+
+_CONTRACT = {"contract"}
+"""numba fastmath flags of every kernel: FMA contraction only (rounding-level)."""
+
+# settings: start time (s), speed (m/s), fixed-point passes, the vehicle's limits
+# (min and max depth m, max surge and sway m/s, max yaw rate rad/s), six Eq. 10 weights.
+_START, _SPEED_V, _PASSES, _MIN_DEPTH, _MAX_DEPTH, _MAX_SURGE, _MAX_SWAY, _MAX_YAW, _PENALTY = range(9)
+
+_SCRATCH_ROWS = 20
+(_PX, _PY, _PZ, _LENGTH, _TX, _TY, _TZ, _MX, _MY, _MT, _CU, _CV, _NU, _NV, _CHORD_TIME, _SPEED,
+ _HX, _HY, _TIMES, _DISTANCE2) = range(_SCRATCH_ROWS)
+
+
+@dataclass(frozen=True, eq=False)
+class FlightWorld:
+    """A problem's vehicle, weights and environment as the flat arrays the kernel reads.
+
+    ``settings`` holds the start time, speed, number of fixed-point passes, the
+    vehicle's limits and the Eq. 10 weights. The current field is flattened into nodes
+    Σ w(t)·f(x, y): each node is a linear field (``params`` row: u0, v0, du/dx, du/dy,
+    dv/dx, dv/dy) or a run of Lamb vortices (rows: x0, y0, −1/l², −Γ/2π), times the
+    product of the schedule weights along its chain of gates (−1: none). Land is the
+    signed-distance raster with (xmin, ymin, resolution, outside distance), NaN for
+    none, and ``land_block_min``: the smallest raster value a bilinear lookup in each
+    block of ``_LAND_BLOCK`` × ``_LAND_BLOCK`` cells can read; obstacles are the rows of
+    ``ObstacleSet.columns``.
+    """
+
+    settings: np.ndarray
+    node_kind: np.ndarray
+    node_first: np.ndarray
+    node_count: np.ndarray
+    node_gate: np.ndarray
+    params: np.ndarray
+    gate_schedule: np.ndarray
+    gate_position: np.ndarray
+    gate_parent: np.ndarray
+    schedule_times: np.ndarray
+    schedule_count: np.ndarray
+    schedule_linear: np.ndarray
+    land_distance: np.ndarray
+    land_frame: np.ndarray
+    land_block_min: np.ndarray
+    obstacles: np.ndarray
+
+    def arrays(self) -> tuple[np.ndarray, ...]:
+        """The fields in kernel argument order."""
+        return tuple(getattr(self, name) for name in self.__dataclass_fields__)
+
+
+def flight_world(current: CurrentField, land: LandMask | None, obstacles: ObstacleSet,
+                 vehicle: Vehicle, penalty: Sequence[float], start_time: float, passes: int,
+                 ) -> FlightWorld | None:
+    """Pack a problem for the kernel; ``None`` when its current field is not covered.
+
+    ``penalty`` are the six Eq. 10 weights in ``VIOLATIONS`` order; ``passes`` the
+    fixed-point passes of times → currents → times (1 in a steady current).
+    """
+    nodes: list[tuple[int, int, np.ndarray]] = []
+    gates: list[tuple[int, int, int]] = []
+    schedules: list[np.ndarray] = []
+    linear: list[bool] = []
+    if not _flatten(current, -1, nodes, gates, schedules, linear):
+        return None
+    integers = {"dtype": np.int64}
+    counts = [len(rows) for _, _, rows in nodes]
+    width = max(map(len, schedules), default=1)
+    schedule_times = np.full((len(schedules), width), np.inf)
+    for row, times in zip(schedule_times, schedules, strict=True):
+        row[:len(times)] = times
+    if land is None:
+        land_distance, land_frame = np.zeros((1, 1)), np.full(4, np.nan)
+    else:
+        land_distance = land.distance
+        land_frame = np.array([land.bounds[0], land.bounds[1], land.resolution, land.outside_distance])
+    settings = [start_time, vehicle.speed, passes, vehicle.min_depth, vehicle.max_depth,
+                vehicle.max_surge, vehicle.max_sway, vehicle.max_yaw_rate, *penalty]
+    return FlightWorld(
+        settings=np.array(settings, dtype=float),
+        node_kind=np.array([kind for kind, _, _ in nodes], **integers),
+        node_first=np.cumsum([0, *counts[:-1]], **integers)[:len(nodes)],
+        node_count=np.array(counts, **integers),
+        node_gate=np.array([gate for _, gate, _ in nodes], **integers),
+        params=np.vstack([np.zeros((0, 6)), *(rows for _, _, rows in nodes)]),
+        gate_schedule=np.array([g[0] for g in gates], **integers),
+        gate_position=np.array([g[1] for g in gates], **integers),
+        gate_parent=np.array([g[2] for g in gates], **integers),
+        schedule_times=schedule_times,
+        schedule_count=np.array([len(times) for times in schedules], **integers),
+        schedule_linear=np.array(linear, dtype=np.bool_),
+        land_distance=land_distance, land_frame=land_frame,
+        land_block_min=np.zeros((1, 1)) if land is None else _land_blocks(land),
+        obstacles=np.ascontiguousarray(obstacles.columns()),
+    )
+
+
+_LAND_BLOCKS: weakref.WeakKeyDictionary[LandMask, np.ndarray] = weakref.WeakKeyDictionary()
+
+
+def _land_blocks(land: LandMask) -> np.ndarray:
+    """:func:`_block_minima` of a land mask's raster, computed once per (immutable) mask.
+
+    Legs of a mission share one mask; its 1000 × 1000 raster takes ~10 ms to reduce.
+    """
+    blocks = _LAND_BLOCKS.get(land)
+    if blocks is None:
+        blocks = _LAND_BLOCKS[land] = _block_minima(land.distance, _LAND_BLOCK)
+    return blocks
+
+
+def _block_minima(distance: np.ndarray, block: int) -> np.ndarray:
+    """Per block of ``block`` × ``block`` cells, the smallest value a bilinear lookup there reads.
+
+    A lookup whose clamped lower cell is (r0, c0) reads rows r0 and min(r0 + 1, ny − 1)
+    and the same for columns, so block (i, j) covers rows i·block … i·block + block
+    and columns j·block … j·block + block, clamped to the raster.
+    """
+    ny, nx = distance.shape
+    row_starts, col_starts = np.arange(0, ny, block), np.arange(0, nx, block)
+    rows = np.minimum(np.minimum.reduceat(distance, row_starts, axis=0),
+                      distance[np.minimum(row_starts + block, ny - 1)])
+    return np.ascontiguousarray(np.minimum(np.minimum.reduceat(rows, col_starts, axis=1),
+                                           rows[:, np.minimum(col_starts + block, nx - 1)]))
+
+
+def _flatten(field: CurrentField, gate: int, nodes: list, gates: list, schedules: list,
+             linear: list) -> bool:
+    """Append the nodes of ``field`` under ``gate``; False if some part is not covered.
+
+    Exact types only: a subclass may redefine ``velocity``.
+    """
+    kind = type(field)
+    if kind is StillWater:
+        return True
+    if kind is LinearCurrent:
+        nodes.append((_LINEAR, gate, np.array([[*field.offset, *field.gradient[0], *field.gradient[1]]])))
+        return True
+    if kind is LambVortexField:
+        center, neg_inv_l2, neg_coef = field.coefficients()
+        if len(center):
+            rows = np.column_stack([center, neg_inv_l2, neg_coef, np.zeros((len(center), 2))])
+            nodes.append((_LAMB, gate, rows))
+        return True
+    if kind is SumCurrent:
+        return all(_flatten(sub, gate, nodes, gates, schedules, linear) for sub in field.fields)
+    if kind is ScheduledCurrent:
+        schedule = len(schedules)
+        schedules.append(np.array(field.times))
+        linear.append(field.interpolation == "linear")
+        for position, sub in enumerate(field.fields):
+            gates.append((schedule, position, gate))
+            if not _flatten(sub, len(gates) - 1, nodes, gates, schedules, linear):
+                return False
+        return True
+    return False
+
+
+def fly_samples(world: FlightWorld, samples: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Fly given sampled paths (pop, n, 3).
+
+    Returns
+    -------
+    rows : ndarray (pop, len(OUTPUT_COLUMNS))
+        Per path, the ``OUTPUT_COLUMNS``.
+    times : ndarray (pop, n)
+        Clock time at each sample, seconds.
+    """
+    samples = np.require(samples, float, ("C", "W"))  # the kernel's type for them; only read
+    pop, n = samples.shape[:2]
+    rows, done, times = np.empty((pop, len(OUTPUT_COLUMNS))), np.empty(pop, np.bool_), np.empty((pop, n))
+    _fly_batch(np.zeros((0, 0, 3)), np.zeros((0, n)), np.zeros(0, np.int64), np.zeros(1, np.int64),
+               n, np.inf, True, False, True, *world.arrays(), rows, done, samples, times)
+    return rows, times
+
+
+def fly_splines(world: FlightWorld, polygons: np.ndarray, n_samples: int, spacing: float,
+                final: bool, keep: bool = False,
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Sample the clamped B-splines of control polygons (pop, k, 3) and fly them.
+
+    A path whose longest chord exceeds ``spacing`` (metres) is not flown unless ``final``:
+    ``done`` is False for it, and the caller samples it again, finer.
+
+    Returns
+    -------
+    rows : ndarray (pop, len(OUTPUT_COLUMNS))
+        Per flown path, the ``OUTPUT_COLUMNS``.
+    done : ndarray (pop,) of bool
+        Which paths were flown.
+    samples, times : ndarray (pop, n_samples, 3), (pop, n_samples)
+        The samples and their clock times, when ``keep`` (else empty).
+    """
+    polygons = np.ascontiguousarray(polygons, dtype=float)
+    pop, k = polygons.shape[:2]
+    band, span_first, span_start = _banded_basis(k, n_samples)
+    kept = n_samples if keep else 0
+    rows, done = np.empty((pop, len(OUTPUT_COLUMNS))), np.empty(pop, np.bool_)
+    samples, times = np.empty((pop, kept, 3)), np.empty((pop, kept))
+    _fly_batch(polygons, band, span_first, span_start, n_samples, float(spacing), bool(final), True,
+               keep, *world.arrays(), rows, done, samples, times)
+    return rows, done, samples, times
+
+
+@lru_cache(maxsize=64)
+def _banded_basis(n_points: int, n_samples: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The B-spline basis as its band and spans.
+
+    Returns ``band`` (width, n_samples): row i holds each sample's weight of control
+    point first + i, with width = min(4, n_points) non-zero basis functions per sample;
+    ``span_first``: the first control point of each run of samples sharing it, and
+    ``span_start``: where each run starts (one more entry: n_samples).
+    """
+    basis = basis_matrix(n_points, n_samples)
+    width = min(MAX_DEGREE + 1, n_points)
+    first = np.minimum(np.argmax(basis != 0.0, axis=1), n_points - width)
+    band = np.ascontiguousarray(basis[np.arange(n_samples)[:, None], first[:, None] + np.arange(width)].T)
+    starts = np.flatnonzero(np.diff(first, prepend=-1))
+    return band, first[starts].astype(np.int64), np.append(starts, n_samples).astype(np.int64)
+
+
+# ------------------------------------------------------------------------ kernels
+
+
+@numba.njit(cache=True, fastmath=_CONTRACT)
+def _fly_batch(polygons, band, span_first, span_start, n, spacing, final, from_splines, keep, settings,
+               node_kind, node_first, node_count, node_gate, params,
+               gate_schedule, gate_position, gate_parent, schedule_times, schedule_count,
+               schedule_linear, land_distance, land_frame, land_block_min, obstacles,
+               rows, done, samples, times):
+    """The batch: one path after another, each in one scratch block (samples as rows x, y, z).
+
+    ``samples`` are read (given samples, not ``from_splines``) or written (spline samples
+    when ``keep``); ``times`` are written when ``keep``.
+    """
+    pop, m = rows.shape[0], n - 1
+    scratch = np.empty((_SCRATCH_ROWS, n))
+    path_times = scratch[_TIMES]
+    start_time = settings[_START]
+    for p in range(pop):
+        if from_splines:
+            _spline_samples(polygons[p], band, span_first, span_start, scratch)
+        else:
+            for s in range(n):
+                scratch[_PX, s], scratch[_PY, s] = samples[p, s, 0], samples[p, s, 1]
+                scratch[_PZ, s] = samples[p, s, 2]
+        longest, xmin, xmax, ymin, ymax, zmin, zmax = _chords(settings[_SPEED_V], scratch, n)
+        done[p] = final or longest <= spacing
+        if not done[p]:
+            continue
+        for _ in range(int(settings[_PASSES])):
+            if len(gate_schedule):
+                _midpoint_times(start_time, scratch, m)
+            _currents(node_kind, node_first, node_count, node_gate, params, gate_schedule,
+                      gate_position, gate_parent, schedule_times, schedule_count, schedule_linear,
+                      scratch, m, xmin, xmax, ymin, ymax)
+            _ground_speed(settings[_SPEED_V], scratch, m)
+        _sample_times(start_time, scratch, n)
+        if keep:
+            times[p] = path_times
+            if from_splines:
+                for d in range(3):
+                    samples[p, :, d] = scratch[_PX + d]
+        out = rows[p]
+        # max over samples of min_depth − z and z − max_depth: rounding is monotone
+        out[0] = max(settings[_MIN_DEPTH] - zmin, zmax - settings[_MAX_DEPTH])
+        _chord_violations(settings, scratch, m, out)
+        _sample_violations(land_distance, land_frame, land_block_min, obstacles,
+                           scratch, n, xmin, xmax, ymin, ymax, out)
+        out[6] = path_times[m] - start_time
+        out[7] = _total(scratch[_LENGTH], m)
+        violation = 0.0
+        for k in range(6):
+            worst = out[k] if out[k] > 1e-9 else 0.0  # VIOLATION_TOLERANCE
+            out[k] = worst
+            violation += settings[_PENALTY + k] * worst
+        out[8] = violation
+        out[9] = out[6] + violation  # Eq. 10
+
+
+@numba.njit(cache=True, fastmath=_CONTRACT)
+def _spline_samples(polygon, band, span_first, span_start, scratch):
+    """Samples of a clamped B-spline (Eq. 9): band of the basis × control polygon, span by span."""
+    width = band.shape[0]
+    px, py, pz = scratch[_PX], scratch[_PY], scratch[_PZ]
+    for span in range(len(span_first)):
+        f, s0, s1 = span_first[span], span_start[span], span_start[span + 1]
+        if width == 4:  # cubic: the four terms written out
+            x0, x1, x2, x3 = polygon[f, 0], polygon[f + 1, 0], polygon[f + 2, 0], polygon[f + 3, 0]
+            y0, y1, y2, y3 = polygon[f, 1], polygon[f + 1, 1], polygon[f + 2, 1], polygon[f + 3, 1]
+            z0, z1, z2, z3 = polygon[f, 2], polygon[f + 1, 2], polygon[f + 2, 2], polygon[f + 3, 2]
+            for s in range(s0, s1):
+                b0, b1, b2, b3 = band[0, s], band[1, s], band[2, s], band[3, s]
+                px[s] = b0 * x0 + b1 * x1 + b2 * x2 + b3 * x3
+                py[s] = b0 * y0 + b1 * y1 + b2 * y2 + b3 * y3
+                pz[s] = b0 * z0 + b1 * z1 + b2 * z2 + b3 * z3
+        else:
+            for d in range(3):
+                out = scratch[_PX + d]
+                out[s0:s1] = 0.0
+                for i in range(width):
+                    point = polygon[f + i, d]
+                    for s in range(s0, s1):
+                        out[s] += band[i, s] * point
+
+
+@numba.njit(cache=True, fastmath=_CONTRACT)
+def _chords(speed, scratch, n):
+    """Chord lengths, unit tangents (0 on zero-length chords), headings, midpoints, still-water times.
+
+    Returns the longest chord and the samples' bounding box (x, y and depth). A tangent
+    is its chord times one reciprocal of the length, which cannot overflow: the length
+    is the square root of 0 or of at least 2^−1074, so it is 0 or at least 2^−537.
+    """
+    m = n - 1
+    px, py, pz = scratch[_PX], scratch[_PY], scratch[_PZ]
+    length_row, tx, ty, tz = scratch[_LENGTH], scratch[_TX], scratch[_TY], scratch[_TZ]
+    hx, hy, mx, my, chord_time = scratch[_HX], scratch[_HY], scratch[_MX], scratch[_MY], scratch[_CHORD_TIME]
+    inverse_speed = 1.0 / speed
+    for j in range(m):
+        dx, dy, dz = px[j + 1] - px[j], py[j + 1] - py[j], pz[j + 1] - pz[j]
+        length = math.sqrt(dx * dx + dy * dy + dz * dz)
+        length_row[j] = length
+        chord_time[j] = length * inverse_speed
+    for j in range(m):
+        inverse = 1.0 / length_row[j] if length_row[j] > 0.0 else 0.0
+        tx[j] = (px[j + 1] - px[j]) * inverse
+        ty[j] = (py[j + 1] - py[j]) * inverse
+        tz[j] = (pz[j + 1] - pz[j]) * inverse
+    for j in range(m):
+        mx[j] = 0.5 * (px[j + 1] + px[j])
+        my[j] = 0.5 * (py[j + 1] + py[j])
+    undefined = 0
+    for j in range(m):
+        horizontal = math.sqrt(tx[j] * tx[j] + ty[j] * ty[j])
+        defined = horizontal > 1e-12
+        inverse = 1.0 / horizontal if defined else 0.0
+        hx[j] = tx[j] * inverse
+        hy[j] = ty[j] * inverse
+        undefined += 0 if defined else 1
+    if undefined:
+        _fill_headings(scratch, m)
+    (xmin, xmax), (ymin, ymax), (zmin, zmax) = _extremes(px, n), _extremes(py, n), _extremes(pz, n)
+    longest = _extremes(length_row, m)[1] if m else 0.0
+    return longest, xmin, xmax, ymin, ymax, zmin, zmax
+
+
+@numba.njit(cache=True, fastmath=_CONTRACT)
+def _extremes(row, count):
+    """(min, max) of row[:count] (count ≥ 1) in four interleaved chains, which run in parallel.
+
+    Exactly the sequential result: min and max of finite numbers do not depend on order.
+    """
+    low0 = low1 = low2 = low3 = high0 = high1 = high2 = high3 = row[0]
+    for j in range(0, count - 3, 4):
+        low0, high0 = min(low0, row[j]), max(high0, row[j])
+        low1, high1 = min(low1, row[j + 1]), max(high1, row[j + 1])
+        low2, high2 = min(low2, row[j + 2]), max(high2, row[j + 2])
+        low3, high3 = min(low3, row[j + 3]), max(high3, row[j + 3])
+    for j in range(count - count % 4, count):
+        low0, high0 = min(low0, row[j]), max(high0, row[j])
+    return min(min(low0, low1), min(low2, low3)), max(max(high0, high1), max(high2, high3))
+
+
+@numba.njit(cache=True, fastmath=_CONTRACT)
+def _total(row, count):
+    """Σ row[:count] in four interleaved partial sums (rounding-level, like numpy's pairwise sum)."""
+    sum0 = sum1 = sum2 = sum3 = 0.0
+    for j in range(0, count - 3, 4):
+        sum0 += row[j]
+        sum1 += row[j + 1]
+        sum2 += row[j + 2]
+        sum3 += row[j + 3]
+    for j in range(count - count % 4, count):
+        sum0 += row[j]
+    return (sum0 + sum1) + (sum2 + sum3)
+
+
+@numba.njit(cache=True, fastmath=_CONTRACT)
+def _fill_headings(scratch, m):
+    """Unit horizontal heading (cos ψ, sin ψ) per chord; a chord without horizontal extent
+    keeps the previous chord's ψ (leading ones the first defined one's)."""
+    tx, ty = scratch[_TX], scratch[_TY]
+    first = 0
+    while first < m and not math.sqrt(tx[first] ** 2 + ty[first] ** 2) > 1e-12:
+        first += 1
+    if first == m:  # no chord has a heading: the reference's ψ = atan2 of the first chord
+        psi = math.atan2(ty[0], tx[0])
+        scratch[_HX, :m] = math.cos(psi)
+        scratch[_HY, :m] = math.sin(psi)
+        return
+    source = first
+    horizontal = math.sqrt(tx[first] ** 2 + ty[first] ** 2)
+    for j in range(m):
+        here = math.sqrt(tx[j] * tx[j] + ty[j] * ty[j])
+        if here > 1e-12:
+            source, horizontal = j, here
+        scratch[_HX, j] = tx[source] / horizontal
+        scratch[_HY, j] = ty[source] / horizontal
+
+
+@numba.njit(cache=True, fastmath=_CONTRACT)
+def _midpoint_times(start_time, scratch, m):
+    """Clock time at each chord's midpoint from the current chord times."""
+    elapsed = 0.0
+    for j in range(m):
+        chord_time = scratch[_CHORD_TIME, j]
+        elapsed += chord_time
+        scratch[_MT, j] = start_time + elapsed - 0.5 * chord_time
+
+
+@intrinsic
+def _power_of_two(typingctx, k):
+    """2.0**k for an int64 k in the normal range, built from its IEEE bits (vectorises)."""
+    def codegen(context, builder, signature, args):
+        biased = builder.add(args[0], ir.Constant(ir.IntType(64), 1023))
+        return builder.bitcast(builder.shl(biased, ir.Constant(ir.IntType(64), 52)), ir.DoubleType())
+    return types.float64(types.int64), codegen
+
+
+@numba.njit(cache=True, fastmath=_CONTRACT, inline="always")
+def _expm1(q):
+    """exp(q) − 1 for q ≤ 0, branch-free (below ``_FAR_EXPONENT`` what it is there, −1).
+
+    Cody–Waite: q = k ln2 + r with k the integer nearest q/ln2 (the 1.5·2^52 shift) and
+    |r| ≤ ln2/2 (plus rounding), expm1(q) = 2^k·expm1(r) + (2^k − 1). expm1(r) is its
+    Taylor polynomial of degree N = 13: the remainder Σ_{i>N} r^i/i! is at most
+    |r|^(N+1)/(N+1)!/(1 − |r|/(N+2)), and |expm1(r)| ≥ |r|(1 − e^(−ln2/2))/(ln2/2), so the
+    relative truncation error is at most 1.45e-17, 0.13 of half an ulp (degree 12 would
+    allow 5.9e-16). The polynomial is evaluated by Estrin's scheme (depth 4 instead of
+    Horner's 11), which shortens the dependency chain the vortex loop waits on.
+    """
+    q = max(q, _FAR_EXPONENT)
+    k = (q * _INV_LN2 + _ROUNDING_SHIFT) - _ROUNDING_SHIFT
+    r = (q - k * _LN2_HI) - k * _LN2_LO
+    c = _EXPM1_TAYLOR
+    r2 = r * r
+    r4 = r2 * r2
+    low = (c[0] + c[1] * r) + (c[2] + c[3] * r) * r2
+    middle = (c[4] + c[5] * r) + (c[6] + c[7] * r) * r2
+    high = (c[8] + c[9] * r) + (c[10] + c[11] * r) * r2
+    polynomial = (low + middle * r4) + high * (r4 * r4)  # Σ r^i/(i+2)!, i = 0..11
+    reduced = r + r2 * polynomial  # expm1(r)
+    scale = _power_of_two(int(k))
+    return reduced * scale + (scale - 1.0)  # 2^k·expm1(r) + (2^k − 1), both terms exact
+
+
+@numba.njit(cache=True, fastmath=_CONTRACT, inline="always")
+def _vortex(params, vortex, xmin, xmax, ymin, ymax):
+    """A vortex's x0, y0, −1/l², −Γ/2π and whether it is far from the whole bounding box."""
+    x0, y0, neg_inv_l2, neg_coef = params[vortex, 0], params[vortex, 1], params[vortex, 2], params[vortex, 3]
+    gap_x = max(xmin - x0, x0 - xmax, 0.0)
+    gap_y = max(ymin - y0, y0 - ymax, 0.0)
+    return x0, y0, neg_inv_l2, neg_coef, (gap_x * gap_x + gap_y * gap_y) * neg_inv_l2 < _FAR_CULL
+
+
+@numba.njit(cache=True, fastmath=_CONTRACT, inline="always")
+def _lamb_factor(dx, dy, neg_inv_l2, neg_coef, far):
+    """q of Eq. 8, u = −dy·q, v = dx·q: −Γ/(2π r²)·(1 − exp(−r²/l²)), as neg_coef/r²·expm1(−r²/l²).
+
+    The division does not wait on expm1; r = 0 gives Eq. 8's limit, 0.
+    """
+    r2 = dx * dx + dy * dy
+    coefficient = neg_coef / r2 if r2 > 0.0 else 0.0
+    return -coefficient if far else _expm1(r2 * neg_inv_l2) * coefficient
+
+
+@numba.njit(cache=True, fastmath=_CONTRACT)
+def _currents(node_kind, node_first, node_count, node_gate, params, gate_schedule, gate_position,
+              gate_parent, schedule_times, schedule_count, schedule_linear, scratch, m,
+              xmin, xmax, ymin, ymax):
+    """Current (u, v) at every chord midpoint and its time: Σ nodes w(t)·f(x, y)."""
+    mx, my = scratch[_MX], scratch[_MY]
+    cu, cv, nu, nv = scratch[_CU], scratch[_CV], scratch[_NU], scratch[_NV]
+    cu[:m] = 0.0
+    cv[:m] = 0.0
+    for node in range(len(node_kind)):
+        first = node_first[node]
+        if node_kind[node] == _LINEAR:
+            u0, v0 = params[first, 0], params[first, 1]
+            gxx, gxy, gyx, gyy = params[first, 2], params[first, 3], params[first, 4], params[first, 5]
+            for j in range(m):
+                nu[j] = mx[j] * gxx + my[j] * gxy + u0
+                nv[j] = mx[j] * gyx + my[j] * gyy + v0
+        else:
+            nu[:m] = 0.0
+            nv[:m] = 0.0
+            for vortex in range(first, first + node_count[node]):
+                x0, y0, neg_inv_l2, neg_coef, far = _vortex(params, vortex, xmin, xmax, ymin, ymax)
+                for j in range(m):
+                    dx, dy = mx[j] - x0, my[j] - y0
+                    q = _lamb_factor(dx, dy, neg_inv_l2, neg_coef, far)
+                    nu[j] -= dy * q
+                    nv[j] += dx * q
+        gate = node_gate[node]
+        if gate < 0:
+            for j in range(m):
+                cu[j] += nu[j]
+                cv[j] += nv[j]
+        else:
+            for j in range(m):
+                weight = _gate_weight(gate, scratch[_MT, j], gate_schedule, gate_position,
+                                      gate_parent, schedule_times, schedule_count, schedule_linear)
+                cu[j] += weight * nu[j]
+                cv[j] += weight * nv[j]
+
+
+@numba.njit(cache=True, fastmath=_CONTRACT)
+def _gate_weight(gate, t, gate_schedule, gate_position, gate_parent, schedule_times,
+                 schedule_count, schedule_linear):
+    """Product of the ``ScheduledCurrent`` weights along a chain of gates at time t."""
+    weight = 1.0
+    while gate >= 0:
+        schedule = gate_schedule[gate]
+        times, count, position = schedule_times[schedule], schedule_count[schedule], gate_position[gate]
+        active = 0  # the last switch time ≤ t (the first field before times[0])
+        while active + 1 < count and times[active + 1] <= t:
+            active += 1
+        if not schedule_linear[schedule] or t <= times[0] or active == count - 1:
+            weight *= 1.0 if position == active else 0.0
+        else:  # np.interp of the indicator of ``position`` between two switch times
+            low = 1.0 if position == active else 0.0
+            high = 1.0 if position == active + 1 else 0.0
+            slope = (high - low) / (times[active + 1] - times[active])
+            weight *= slope * (t - times[active]) + low
+        gate = gate_parent[gate]
+    return weight
+
+
+@numba.njit(cache=True, fastmath=_CONTRACT)
+def _ground_speed(speed, scratch, m):
+    """Ground speed s = c·t̂ + sqrt(V² − |c|² + (c·t̂)²) per chord, and chord times.
+
+    Where the current cannot be held the chord is flown at the stalled speed, stored
+    negated (the sign is the "held" flag). Two loops of few rows each, so that both
+    vectorise.
+    """
+    cu, cv, tx, ty = scratch[_CU], scratch[_CV], scratch[_TX], scratch[_TY]
+    ground, length, chord_time = scratch[_SPEED], scratch[_LENGTH], scratch[_CHORD_TIME]
+    stalled = -0.05 * speed  # STALLED_SPEED_FRACTION
+    for j in range(m):
+        along = cu[j] * tx[j] + cv[j] * ty[j]
+        discriminant = speed * speed - (cu[j] * cu[j] + cv[j] * cv[j]) + along * along
+        s = along + math.sqrt(max(discriminant, 0.0))
+        ground[j] = s if discriminant >= 0.0 and s > 0.0 else stalled
+    for j in range(m):
+        chord_time[j] = length[j] / abs(ground[j]) if length[j] > 0.0 else 0.0
+
+
+@numba.njit(cache=True, fastmath=_CONTRACT)
+def _sample_times(start_time, scratch, n):
+    times = scratch[_TIMES]
+    times[0] = start_time
+    elapsed = 0.0
+    for j in range(n - 1):
+        elapsed += scratch[_CHORD_TIME, j]
+        times[j + 1] = start_time + elapsed
+
+
+@numba.njit(cache=True, fastmath=_CONTRACT)
+def _chord_violations(settings, scratch, m, out):
+    """Largest surge, sway, yaw-rate and current excess over the chords (out[1:4], out[5])."""
+    speed = settings[_SPEED_V]
+    max_surge, max_sway, max_yaw = settings[_MAX_SURGE], settings[_MAX_SWAY], settings[_MAX_YAW]
+    surge = sway = yaw = current = 0.0
+    for j in range(m):
+        cu, cv = scratch[_CU, j], scratch[_CV, j]
+        along = cu * scratch[_TX, j] + cv * scratch[_TY, j]
+        moving = scratch[_LENGTH, j] > 0.0
+        held = scratch[_SPEED, j] > 0.0 or not moving
+        if held and moving:
+            surge = max(surge, scratch[_SPEED, j] - along - max_surge)
+        if moving:
+            sway = max(sway, abs(cu * scratch[_HY, j] - cv * scratch[_HX, j]) - max_sway)
+        if not held:
+            speed2 = cu * cu + cv * cv
+            needed = math.sqrt(max(speed2 - along * along, 0.0)) if along > 0 else math.sqrt(speed2)
+            current = max(current, needed - speed, 2e-9)  # 2 × VIOLATION_TOLERANCE
+        if j + 1 < m:
+            turn_time = 0.5 * (scratch[_CHORD_TIME, j + 1] + scratch[_CHORD_TIME, j])
+            hx, hy = scratch[_HX, j], scratch[_HY, j]
+            hx1, hy1 = scratch[_HX, j + 1], scratch[_HY, j + 1]
+            cross = hx * hy1 - hy * hx1
+            dot = hx * hx1 + hy * hy1
+            # atan2(|cross|, dot) ≤ |cross|/dot for dot > 0: skip the turns whose excess
+            # surely stays under the largest so far (which starts at 0).
+            if turn_time > 0.0 and not (dot > 0.0 and abs(cross) < (1.0 - 1e-12) * (max_yaw + yaw)
+                                        * turn_time * dot):
+                yaw = max(yaw, abs(math.atan2(cross, dot)) / turn_time - max_yaw)
+    out[1] = surge
+    out[2] = sway
+    out[3] = yaw
+    out[5] = current
+
+
+@numba.njit(cache=True, fastmath=_CONTRACT)
+def _sample_violations(land_distance, land_frame, land_block_min, obstacles, scratch, n,
+                       xmin, xmax, ymin, ymax, out):
+    """Largest collision penetration into land or an obstacle over the samples (out[4])."""
+    px, py, pz, times = scratch[_PX], scratch[_PY], scratch[_PZ], scratch[_TIMES]
+    distance2 = scratch[_DISTANCE2]
+    collision = 0.0
+    if not math.isnan(land_frame[0]):
+        collision = _land_penetration(px, py, n, land_distance, land_frame, land_block_min)
+    t0, t1 = times[0], times[n - 1]
+    for k in range(obstacles.shape[0]):
+        cx, cy, cz = obstacles[k, 0], obstacles[k, 1], obstacles[k, 2]
+        vx, vy, vz = obstacles[k, 3], obstacles[k, 4], obstacles[k, 5]
+        radius, growth, time, sphere = obstacles[k, 6], obstacles[k, 7], obstacles[k, 8], obstacles[k, 9]
+        reach = radius + growth * max(t1 - time, 0.0) + _CULL_MARGIN
+        x0, x1 = cx + vx * (t0 - time), cx + vx * (t1 - time)
+        y0, y1 = cy + vy * (t0 - time), cy + vy * (t1 - time)
+        if (min(x0, x1) - reach > xmax or max(x0, x1) + reach < xmin
+                or min(y0, y1) - reach > ymax or max(y0, y1) + reach < ymin):
+            continue  # its uncertainty disc never reaches the path's bounding box
+        spherical = sphere > 0.0
+        near = 0
+        for j in range(n):  # reach − sqrt(d²) > 0 needs d² < reach²
+            elapsed = times[j] - time
+            ox, oy = px[j] - vx * elapsed - cx, py[j] - vy * elapsed - cy
+            oz = pz[j] - vz * elapsed - cz if spherical else 0.0
+            distance2[j] = ox * ox + oy * oy + oz * oz
+            reach_now = radius + growth * max(elapsed, 0.0)
+            near += 1 if distance2[j] < _REACH_MARGIN * (reach_now * reach_now) else 0
+        if near:
+            for j in range(n):
+                reach_now = radius + growth * max(times[j] - time, 0.0)
+                collision = max(collision, reach_now - math.sqrt(distance2[j]))
+    out[4] = collision
+
+
+@numba.njit(cache=True, fastmath=_CONTRACT)
+def _land_penetration(px, py, n, distance, frame, block_min):
+    """Largest −``LandMask.signed_distance`` over the samples, or 0 when all are in water.
+
+    Bilinear, edge-clamped, ``frame[3]`` outside the raster; a sample whose block has
+    no negative value reads a distance ≥ 0 and is skipped. Cell coordinates are taken
+    with the reciprocal of the resolution (the bilinear value is continuous in them),
+    except within 1e-9 cells of the raster's edge, where inside or outside is decided by
+    the reference's division.
+    """
+    ny, nx = distance.shape
+    x0, y0, resolution, outside = frame[0], frame[1], frame[2], frame[3]
+    inverse = 1.0 / resolution
+    low, top, right = -0.5 + 1e-9, ny - 0.5 - 1e-9, nx - 0.5 - 1e-9
+    worst = 0.0
+    for j in range(n):
+        rows = (py[j] - y0) * inverse - 0.5
+        cols = (px[j] - x0) * inverse - 0.5
+        if not (rows > low and rows < top and cols > low and cols < right):
+            rows = (py[j] - y0) / resolution - 0.5
+            cols = (px[j] - x0) / resolution - 0.5
+            if not (rows >= -0.5 and rows <= ny - 0.5 and cols >= -0.5 and cols <= nx - 0.5):
+                worst = max(worst, -outside)
+                continue
+        rows = min(max(rows, 0.0), ny - 1.0)
+        cols = min(max(cols, 0.0), nx - 1.0)
+        r0, c0 = int(rows), int(cols)  # floor: both are ≥ 0
+        if block_min[r0 // _LAND_BLOCK, c0 // _LAND_BLOCK] >= 0.0:
+            continue
+        wr, wc = rows - r0, cols - c0
+        r1, c1 = min(r0 + 1, ny - 1), min(c0 + 1, nx - 1)
+        value = distance[r0, c0] * (1.0 - wr) * (1.0 - wc)
+        value += distance[r0, c1] * (1.0 - wr) * wc
+        value += distance[r1, c0] * wr * (1.0 - wc)
+        value += distance[r1, c1] * wr * wc
+        worst = max(worst, -value)
+    return worst

@@ -1,0 +1,586 @@
+"""The trajectory problem of the online path planner (OPP, paper §2.3, Eq. 8–10).
+
+Fly from ``start`` to ``goal`` through a current field, past land and moving
+obstacles, under the vehicle's limits, in the least time. The decision is the set of
+interior B-spline control points (Eq. 9); a polyline of waypoints, as reference
+planners produce, is evaluated by the same rule.
+
+How a path is flown (the reading of Eq. 9–10 used here, see ``docs/physics.md``):
+the path is sampled at points at most ``sample_spacing`` metres apart and flown chord
+by chord. On each chord with unit tangent t̂ the ground speed s solves
+|s t̂ − c| = V with c the current at the chord's midpoint at the time the vehicle is
+there (``riimpii.models.kinematics.ground_speed``). Surge, sway and yaw rate are
+taken in the body frame aligned with the path (Eq. 1); depth, land and obstacles are
+checked at every sample at its time. Each violation is the largest excess over the
+path, in its own unit (m, m/s, rad/s); the Eq. 10 cost is
+C = T + Σ ε_k · violation_k with the weights ``penalty``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from riimpii.errors import ProblemError, SolutionError
+from riimpii.models.bspline import evaluate_curves, leg_spans, spline_degree
+from riimpii.models.currents import CurrentField, StillWater, current_from_dict
+from riimpii.models.kinematics import ground_speed
+from riimpii.models.land import LandMask
+from riimpii.models.obstacles import ObstacleSet
+from riimpii.models.vehicle import Vehicle
+from riimpii.problems.base import BatchEvaluation, Problem
+from riimpii.validation import check_keys, finite_array, finite_number, integer, mapping, positive
+
+VIOLATIONS = ("depth", "surge", "sway", "yaw_rate", "collision", "current")
+"""Violation names: depth band (m), surge and |sway| excess (m/s), |yaw rate| excess
+(rad/s), collision penetration into land or an obstacle's uncertainty disc (m), and
+``current``: how much faster than the vehicle's speed the current would have to be
+beaten to hold the path (m/s), where the cross-current exceeds the speed."""
+
+DEFAULT_PENALTY = {
+    "depth": 100.0,
+    "surge": 1000.0,
+    "sway": 1000.0,
+    "yaw_rate": 10000.0,
+    "collision": 1000.0,
+    "current": 1000.0,
+}
+"""Eq. 10 weights ε, seconds of cost per unit of violation."""
+
+VIOLATION_TOLERANCE = 1e-9
+"""Excesses below this (rounding, in each violation's unit) count as respected."""
+
+UNSTEADY_ITERATIONS = 3
+"""Fixed-point passes of (times → currents → times) in a time-varying current."""
+
+LEVELS_PER_DOUBLING = 4
+"""Refined sampling levels per doubling of the chords (consecutive counts differ by 2^(1/4))."""
+MAX_REFINEMENTS = 32
+"""Refined levels above the first: at most 2⁸ times its chords."""
+MAX_CONTROL_POINTS = 1000
+"""Most interior control points (more is a memory error, not a path)."""
+MAX_SAMPLES = 100_000
+"""Most samples of a leg's first sampling level (its length over ``sample_spacing``)."""
+STALLED_SPEED_FRACTION = 0.05
+"""Where the current cannot be beaten, the chord's time is charged at this fraction
+of the vehicle's speed (the path is infeasible anyway; the time stays finite)."""
+
+_FIELDS = ("kind", "start", "goal", "start_time", "vehicle", "current", "land", "obstacles",
+           "bounds", "n_control", "penalty", "sample_spacing", "name")
+_REQUIRED = ("start", "goal")
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class TrajectoryProblem(Problem):
+    """A constrained B-spline trajectory problem.
+
+    Parameters
+    ----------
+    start, goal
+        [x, y, z] in metres (z depth ≥ 0; [x, y] means z = 0).
+    vehicle
+        The vehicle's speed and limits.
+    current
+        A current field (``None``: still water).
+    land
+        A land mask (``None``: open water).
+    obstacles
+        Static and moving obstacles with growing uncertainty.
+    bounds
+        ``{"low": [x, y, z], "high": [x, y, z]}``: the box control points live in.
+        ``None`` takes the box around start and goal widened by half their distance
+        (at least 500 m) and the vehicle's depth band.
+    n_control
+        Number of interior control points a search optimises (≥ 1).
+    start_time
+        Clock time at the start, seconds: the time of currents and obstacles.
+    penalty
+        Eq. 10 weights ε per violation (see ``DEFAULT_PENALTY``).
+    sample_spacing
+        Largest distance between evaluated samples, metres.
+    """
+
+    start: np.ndarray
+    goal: np.ndarray
+    vehicle: Vehicle = dataclasses.field(default_factory=Vehicle)
+    current: CurrentField = dataclasses.field(default_factory=StillWater)
+    land: LandMask | None = None
+    obstacles: ObstacleSet = dataclasses.field(default_factory=lambda: ObstacleSet(()))
+    bounds: Mapping[str, Any] | None = None
+    n_control: int = 8
+    start_time: float = 0.0
+    penalty: Mapping[str, float] | None = None
+    sample_spacing: float = 25.0
+    name: str | None = None
+
+    kind = "trajectory"
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        set_(self, "start", _point(self.start, "start"))
+        set_(self, "goal", _point(self.goal, "goal"))
+        if not isinstance(self.vehicle, Vehicle):
+            raise ProblemError("vehicle: expected a Vehicle")
+        if self.current is None:
+            set_(self, "current", StillWater())
+        if not isinstance(self.current, CurrentField):
+            raise ProblemError("current: expected a current field")
+        if self.land is not None and not isinstance(self.land, LandMask):
+            raise ProblemError("land: expected a LandMask or None")
+        if not isinstance(self.obstacles, ObstacleSet):
+            raise ProblemError("obstacles: expected an ObstacleSet")
+        set_(self, "n_control", integer(self.n_control, "n_control"))
+        if self.n_control < 1:
+            raise ProblemError(f"n_control: must be >= 1, got {self.n_control}")
+        if self.n_control > MAX_CONTROL_POINTS:
+            raise ProblemError(f"n_control: must be <= {MAX_CONTROL_POINTS}, got {self.n_control}")
+        set_(self, "start_time", finite_number(self.start_time, "start_time"))
+        set_(self, "sample_spacing", positive(self.sample_spacing, "sample_spacing"))
+        distance = float(np.linalg.norm(self.goal - self.start))
+        set_(self, "_base_count", max(16, math.ceil(1.5 * distance / self.sample_spacing)) + 1)
+        if self._base_samples() > MAX_SAMPLES:
+            raise ProblemError(
+                f"sample_spacing: {self.sample_spacing:g} m gives {self._base_samples()} samples from "
+                f"start to goal, more than {MAX_SAMPLES}")
+        set_(self, "penalty", _penalty(self.penalty))
+        if self.name is not None and not isinstance(self.name, str):
+            raise ProblemError("name: expected a string")
+        vehicle = self.vehicle
+        if vehicle.speed > vehicle.max_surge:
+            raise ProblemError(
+                f"vehicle.speed: {vehicle.speed:g} m/s exceeds max_surge {vehicle.max_surge:g} m/s"
+            )
+        low, high = self._bounds()
+        set_(self, "bounds", {"low": low.tolist(), "high": high.tolist()})
+        set_(self, "_low", low)
+        set_(self, "_high", high)
+        slack = 1e-9 * (1.0 + np.abs(high - low))  # points within rounding of the box count as inside
+        set_(self, "_inside_low", low - slack)
+        set_(self, "_inside_high", high + slack)
+        for field in ("start", "goal"):
+            self._check_endpoint(field, getattr(self, field))
+
+    def _bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        if self.bounds is None:
+            pad = max(0.5 * float(np.linalg.norm(self.goal[:2] - self.start[:2])), 500.0)
+            low = np.minimum(self.start, self.goal) - pad
+            high = np.maximum(self.start, self.goal) + pad
+            low[2], high[2] = self.vehicle.min_depth, self.vehicle.max_depth
+        else:
+            mapping(self.bounds, "bounds")
+            check_keys(self.bounds, "bounds", allowed=("low", "high"), required=("low", "high"))
+            low = finite_array(self.bounds["low"], "bounds.low", shape=(3,))
+            high = finite_array(self.bounds["high"], "bounds.high", shape=(3,))
+            for axis, name in enumerate("xyz"):
+                if not low[axis] < high[axis] and not (axis == 2 and low[axis] == high[axis]):
+                    raise ProblemError(
+                        f"bounds.high: {name} must exceed bounds.low ({low[axis]:g}), got {high[axis]:g}"
+                    )
+        low.flags.writeable = high.flags.writeable = False
+        return low, high
+
+    def _check_endpoint(self, field: str, point: np.ndarray) -> None:
+        where = f"({point[0]:g}, {point[1]:g}, {point[2]:g})"
+        if np.any(point < self._low) or np.any(point > self._high):
+            raise ProblemError(f"{field}: {where} lies outside bounds")
+        if not self.vehicle.min_depth <= point[2] <= self.vehicle.max_depth:
+            raise ProblemError(
+                f"{field}: depth {point[2]:g} m outside the vehicle's band "
+                f"[{self.vehicle.min_depth:g}, {self.vehicle.max_depth:g}]"
+            )
+        if self.land is not None and bool(self.land.is_land(point[None, :2])[0]):
+            raise ProblemError(f"{field}: {where} is on land")
+        if len(self.obstacles):
+            clearance = self.obstacles.clearance(point[None, :], self.start_time)[0]
+            if clearance < 0:
+                raise ProblemError(f"{field}: {where} is inside an obstacle at start_time")
+
+    # -- solutions -------------------------------------------------------------------
+
+    @property
+    def bounds_low(self) -> np.ndarray:
+        return self._low
+
+    @property
+    def bounds_high(self) -> np.ndarray:
+        return self._high
+
+    def straight_control_points(self, n: int | None = None) -> np.ndarray:
+        """``n`` (default ``n_control``) interior control points evenly on the straight line.
+
+        Their clamped B-spline is the straight segment from start to goal.
+        """
+        n = self.n_control if n is None else n
+        fractions = np.linspace(0.0, 1.0, n + 2)[1:-1, None]
+        return self.start + fractions * (self.goal - self.start)
+
+    def _points(self, value: Any, field: str) -> np.ndarray:
+        points = finite_array(value, field, error=SolutionError)
+        if points.size == 0:
+            return np.zeros((0, 3))
+        if points.ndim != 2 or points.shape[1] != 3:
+            raise SolutionError(f"{field}: expected points [x, y, z], got shape {points.shape}")
+        self._check_inside(points, field)
+        return points
+
+    def _check_inside(self, points: np.ndarray, field: str) -> None:
+        if (points >= self._inside_low).all() and (points <= self._inside_high).all():
+            return  # the common case, in two passes; the per-point test below names the first outside
+        outside = np.any((points < self._inside_low) | (points > self._inside_high), axis=-1)
+        if np.any(outside):
+            index = np.unravel_index(int(np.argmax(outside)), outside.shape)
+            where = "][".join(str(int(i)) for i in index)
+            raise SolutionError(f"{field}[{where}]: point lies outside bounds")
+
+    def parse_solution(self, solution: Any) -> tuple[str, np.ndarray]:
+        """``("control_points" | "waypoints", (m, 3) array)`` from a solution object."""
+        if isinstance(solution, Mapping):
+            keys = [key for key in ("control_points", "waypoints") if key in solution]
+            check_keys(solution, "solution", allowed=("control_points", "waypoints"),
+                       error=SolutionError)
+            if len(keys) != 1:
+                raise SolutionError("solution: give exactly one of control_points or waypoints")
+            return keys[0], self._points(solution[keys[0]], keys[0])
+        if isinstance(solution, (np.ndarray, Sequence)) and not isinstance(solution, (str, bytes)):
+            return "control_points", self._points(solution, "control_points")
+        raise SolutionError(f"solution: expected control points, got {type(solution).__name__}")
+
+    # -- evaluation -------------------------------------------------------------------
+
+    def evaluate(self, solution: Any) -> dict[str, Any]:
+        """Travel time, length, Eq. 10 cost, every violation and the flown samples."""
+        form, points = self.parse_solution(solution)
+        if form == "control_points":
+            flight, samples = self._fly_splines(points[None], keep_samples=True)
+            samples = samples[0]
+        else:
+            samples = self._polyline_samples(points)
+            flight = self._fly(samples[None])
+        violations = {name: float(flight[name][0]) for name in VIOLATIONS}
+        times = flight["times"][0]
+        return {
+            "feasible": bool(flight["feasible"][0]),
+            "cost": float(flight["cost"][0]),
+            "objective": float(flight["time"][0]),
+            "time": float(flight["time"][0]),
+            "length": float(flight["length"][0]),
+            "violations": violations,
+            "violation": float(flight["violation"][0]),
+            "samples": np.column_stack([samples, times]).tolist(),
+        }
+
+    def evaluate_batch(self, population: Any) -> BatchEvaluation:
+        """Evaluate control points of a population, array (pop, m, 3), in one pass.
+
+        Agrees exactly with :meth:`evaluate` of each individual's control points.
+        """
+        points = finite_array(population, "population", error=SolutionError)
+        if points.ndim != 3 or points.shape[2] != 3:
+            raise SolutionError(f"population: expected shape (pop, m, 3), got {points.shape}")
+        self._check_inside(points, "population")
+        result, _ = self._fly_splines(points)
+        return BatchEvaluation(result["cost"], result["violation"], result["feasible"],
+                               result["time"].copy(), result["time"])
+
+    def _base_samples(self) -> int:
+        """n₀ = max(16, ⌈1.5 d / sample_spacing⌉) + 1 for the start-to-goal distance d (set once)."""
+        return self._base_count
+
+    def _polygons(self, interior: np.ndarray) -> np.ndarray:
+        """Whole control polygons (pop, m + 2, 3): start, the interior points, goal."""
+        polygons = np.empty((len(interior), interior.shape[1] + 2, 3))
+        polygons[:, 0] = self.start
+        polygons[:, 1:-1] = interior
+        polygons[:, -1] = self.goal
+        return polygons
+
+    def _fly_splines(self, interior: np.ndarray, keep_samples: bool = False,
+                     ) -> tuple[dict[str, np.ndarray], list[np.ndarray] | None]:
+        """Fly the B-splines of interior control points (pop, m, 3), sampled as :meth:`_spline_groups` says.
+
+        Returns the per-individual ``cost``, ``violation``, ``time``, ``length``,
+        ``feasible``, every violation and per-sample ``times`` (the latter, and the
+        samples, only with ``keep_samples``: one array per individual).
+        """
+        from riimpii.problems.flight_kernel import OUTPUT_COLUMNS
+
+        pop = len(interior)
+        world = self._flight_world()
+        groups = (self._numpy_groups(interior) if world is None
+                  else self._kernel_groups(world, interior, keep_samples))
+        table = np.empty((pop, len(OUTPUT_COLUMNS)))
+        samples: list[np.ndarray] = [np.empty((0, 3))] * pop
+        times: list[np.ndarray] = [np.empty(0)] * pop
+        for indices, rows, shaped, flown_times in groups:
+            if indices is None:  # one group of everyone, in order
+                table, indices = rows, range(pop)
+            else:
+                table[indices] = rows
+            if keep_samples:
+                for row, i in enumerate(indices):
+                    samples[i], times[i] = shaped[row], flown_times[row]
+        result = dict(zip(OUTPUT_COLUMNS, np.ascontiguousarray(table.T), strict=True))
+        result["feasible"] = result["violation"] == 0
+        result["times"] = times
+        return result, (samples if keep_samples else None)
+
+    def _kernel_groups(self, world, interior: np.ndarray, keep_samples: bool):
+        """Like :meth:`_spline_groups`, flown by the kernel: (indices, rows, samples, times).
+
+        ``rows`` (k, len(OUTPUT_COLUMNS)) are the kernel's per-path outputs; ``indices``
+        is ``None`` when every individual fits the base sampling (one group, in order).
+        """
+        from riimpii.problems import flight_kernel
+
+        polygons = self._polygons(interior)
+        rows, done, samples, times = flight_kernel.fly_splines(
+            world, polygons, self._base_samples(), self.sample_spacing, False, keep_samples)
+        if done.all():
+            yield None, rows, samples, times
+            return
+        flown = np.flatnonzero(done)
+        if len(flown):
+            yield flown, rows[flown], samples[flown], times[flown]
+        for indices, n in self._refined_groups(polygons, np.flatnonzero(~done)):
+            rows, _, samples, times = flight_kernel.fly_splines(
+                world, polygons[indices], n, self.sample_spacing, True, keep_samples)
+            yield indices, rows, samples, times
+
+    def _numpy_groups(self, interior: np.ndarray):
+        """Like :meth:`_kernel_groups` (never one ``None`` group), flown by :meth:`_fly_numpy`."""
+        from riimpii.problems.flight_kernel import OUTPUT_COLUMNS
+
+        for indices, shaped in self._spline_groups(interior):
+            flight = self._fly_numpy(shaped)
+            yield indices, np.column_stack([flight[key] for key in OUTPUT_COLUMNS]), shaped, flight["times"]
+
+    def _spline_groups(self, interior: np.ndarray):
+        """Yield (indices, samples) so that every individual's chords are ≤ sample_spacing.
+
+        Each individual is sampled at n₀ uniform parameters when all its chords there
+        are short enough, else at the first refined level (:meth:`_refined_groups`)
+        whose chords provably are; this depends on the individual only, so a batch and
+        a single evaluation sample it identically.
+        """
+        polygons = self._polygons(interior)
+        samples = evaluate_curves(polygons, self._base_samples())
+        fits = np.linalg.norm(np.diff(samples, axis=1), axis=-1).max(axis=1) <= self.sample_spacing
+        if fits.any():
+            yield np.flatnonzero(fits), samples[fits]
+        for indices, n in self._refined_groups(polygons, np.flatnonzero(~fits)):
+            yield indices, evaluate_curves(polygons[indices], n)
+
+    def _refined_groups(self, polygons: np.ndarray, indices: np.ndarray):
+        """Yield (indices, n): the individuals among ``indices`` that share a refined count n.
+
+        A clamped B-spline's velocity C′(u) is the B-spline of the derivative control
+        points Q_i = p (P_{i+1} − P_i) / (u_{i+p+1} − u_{i+1}), a convex combination of
+        them at every u, so a chord between samples Δu apart is at most Δu · max |Q_i|.
+        The refined levels n_j = ⌈(n₀ − 1) 2^(j/4)⌉ + 1 (j = 1 … ``MAX_REFINEMENTS``)
+        are tried in order and the first whose (n_j − 1) · ``sample_spacing`` reaches
+        max |Q_i| is taken, so its chords are all short enough without sampling the
+        coarser levels first (the last level is taken when none does).
+        """
+        if len(indices) == 0:
+            return
+        degree = spline_degree(polygons.shape[1])
+        legs = np.linalg.norm(np.diff(polygons[indices], axis=1), axis=-1)
+        speed = (degree * legs / leg_spans(polygons.shape[1])).max(axis=1)  # m per unit u, ≥ max |C′(u)|
+        first = self._base_samples() - 1
+        counts = np.array([math.ceil(first * 2.0 ** (j / LEVELS_PER_DOUBLING)) + 1
+                           for j in range(1, MAX_REFINEMENTS + 1)])
+        level = np.minimum(np.searchsorted(counts - 1, speed / self.sample_spacing), MAX_REFINEMENTS - 1)
+        for j in np.unique(level):
+            yield indices[level == j], int(counts[j])
+
+    def _polyline_samples(self, waypoints: np.ndarray) -> np.ndarray:
+        vertices = np.vstack([self.start, waypoints, self.goal])
+        pieces = [vertices[:1]]
+        for a, b in itertools.pairwise(vertices):
+            count = max(1, math.ceil(float(np.linalg.norm(b - a)) / self.sample_spacing))
+            fractions = np.arange(1, count + 1)[:, None] / count
+            pieces.append(a + fractions * (b - a))
+        return np.vstack(pieces)
+
+    def _currents(self, points: np.ndarray, times: np.ndarray) -> np.ndarray:
+        horizontal = self.current.velocity(points[..., :2], times)
+        return np.concatenate([horizontal, np.zeros((*horizontal.shape[:-1], 1))], axis=-1)
+
+    def _fly(self, samples: np.ndarray) -> dict[str, np.ndarray]:
+        """Fly sampled paths (pop, n, 3): times, violations and cost per path.
+
+        The compiled kernel of ``riimpii.problems.flight_kernel`` where it covers the current
+        field, else the numpy reference :meth:`_fly_numpy`; both follow the rule in
+        this module's docstring and agree to rounding.
+        """
+        world = self._flight_world()
+        if world is None:
+            return self._fly_numpy(samples)
+        from riimpii.problems import flight_kernel
+
+        rows, times = flight_kernel.fly_samples(world, samples)
+        out = dict(zip(flight_kernel.OUTPUT_COLUMNS, rows.T, strict=True))
+        out["feasible"] = out["violation"] == 0
+        out["times"] = times
+        return out
+
+    def _flight_world(self) -> Any:
+        """The ``flight_kernel.FlightWorld`` of this problem (built on first use; ``None``: not covered)."""
+        if "_world" not in self.__dict__:
+            from riimpii.problems import flight_kernel
+
+            passes = 1 if self.current.is_steady else UNSTEADY_ITERATIONS
+            world = flight_kernel.flight_world(
+                self.current, self.land, self.obstacles, self.vehicle,
+                [self.penalty[name] for name in VIOLATIONS], self.start_time, passes)
+            object.__setattr__(self, "_world", world)
+        return self.__dict__["_world"]
+
+    def _fly_numpy(self, samples: np.ndarray) -> dict[str, np.ndarray]:
+        """The numpy reference of :meth:`_fly`, for every current field."""
+        vehicle = self.vehicle
+        speed = vehicle.speed
+        delta = np.diff(samples, axis=1)
+        lengths = np.linalg.norm(delta, axis=-1)
+        moving = lengths > 0
+        tangent = np.divide(delta, lengths[..., None], out=np.zeros_like(delta),
+                            where=moving[..., None])
+        midpoints = 0.5 * (samples[:, 1:] + samples[:, :-1])
+
+        chord_time = lengths / speed
+        passes = 1 if self.current.is_steady else UNSTEADY_ITERATIONS
+        for _ in range(passes):
+            elapsed = np.cumsum(chord_time, axis=1)
+            mid_times = self.start_time + elapsed - 0.5 * chord_time
+            current = self._currents(midpoints, mid_times)
+            s = ground_speed(tangent, current, speed)
+            held = np.isfinite(s) | ~moving
+            s_used = np.where(np.isfinite(s), s, STALLED_SPEED_FRACTION * speed)
+            chord_time = np.where(moving, lengths / s_used, 0.0)
+        times = self.start_time + np.concatenate(
+            [np.zeros((len(samples), 1)), np.cumsum(chord_time, axis=1)], axis=1)
+
+        along = np.einsum("pnk,pnk->pn", current, tangent)
+        heading = _filled_heading(tangent)
+        sway = current[..., 0] * np.sin(heading) - current[..., 1] * np.cos(heading)
+        surge = np.where(held & moving, s_used - along, 0.0)
+        cross = np.sqrt(np.maximum(np.einsum("pnk,pnk->pn", current, current) - along**2, 0.0))
+        needed = np.where(along > 0, cross, np.linalg.norm(current, axis=-1))
+        current_excess = np.where(held, 0.0, np.maximum(needed - speed, 2 * VIOLATION_TOLERANCE))
+
+        turn = np.abs(np.angle(np.exp(1j * np.diff(heading, axis=1))))
+        turn_time = 0.5 * (chord_time[:, 1:] + chord_time[:, :-1])
+        yaw_rate = np.divide(turn, turn_time, out=np.zeros_like(turn), where=turn_time > 0)
+
+        depth = samples[..., 2]
+        excess = {
+            "depth": np.maximum(vehicle.min_depth - depth, depth - vehicle.max_depth),
+            "surge": surge - vehicle.max_surge,
+            "sway": np.where(moving, np.abs(sway), 0.0) - vehicle.max_sway,
+            "yaw_rate": yaw_rate - vehicle.max_yaw_rate,
+            "collision": -self._clearance(samples, times),
+            "current": current_excess,
+        }
+        out: dict[str, np.ndarray] = {}
+        violation = np.zeros(len(samples))
+        for name in VIOLATIONS:
+            worst = np.max(excess[name], axis=1, initial=0.0)
+            worst = np.where(worst > VIOLATION_TOLERANCE, worst, 0.0)
+            out[name] = worst
+            violation += self.penalty[name] * worst
+        out["time"] = times[:, -1] - self.start_time
+        out["length"] = lengths.sum(axis=1)
+        out["violation"] = violation
+        out["cost"] = out["time"] + violation  # Eq. 10
+        out["feasible"] = violation == 0
+        out["times"] = times
+        return out
+
+    def _clearance(self, samples: np.ndarray, times: np.ndarray) -> np.ndarray:
+        clearance = np.full(samples.shape[:-1], np.inf)
+        if self.land is not None:
+            clearance = self.land.signed_distance(samples[..., :2])
+        if len(self.obstacles):
+            clearance = np.minimum(clearance, self.obstacles.clearance(samples, times))
+        return clearance
+
+    # -- files ------------------------------------------------------------------------
+
+    def to_dict(self) -> dict[str, Any]:
+        data = {
+            "kind": "trajectory",
+            "start": self.start.tolist(),
+            "goal": self.goal.tolist(),
+            "start_time": self.start_time,
+            "vehicle": self.vehicle.to_dict(),
+            "current": self.current.to_dict(),
+            "land": None if self.land is None else self.land.to_dict(),
+            "obstacles": self.obstacles.to_list(),
+            "bounds": {"low": list(self.bounds["low"]), "high": list(self.bounds["high"])},
+            "n_control": self.n_control,
+            "penalty": dict(self.penalty),
+            "sample_spacing": self.sample_spacing,
+        }
+        if self.name is not None:
+            data["name"] = self.name
+        return data
+
+    @classmethod
+    def from_dict(
+        cls, data: Mapping[str, Any], base_dir: str | Path | None = None
+    ) -> TrajectoryProblem:
+        mapping(data, "problem")
+        check_keys(data, "", allowed=_FIELDS, required=_REQUIRED)
+        if data.get("kind", "trajectory") != "trajectory":
+            raise ProblemError(f"kind: expected 'trajectory', got {data.get('kind')!r}")
+        start_time = finite_number(data.get("start_time", 0.0), "start_time")
+        values = {key: value for key, value in data.items()
+                  if key not in ("kind", "vehicle", "current", "land", "obstacles")}
+        values = {key: value for key, value in values.items() if value is not None or key == "bounds"}
+        obstacles = data.get("obstacles") or []
+        return cls(
+            vehicle=Vehicle.from_dict(data.get("vehicle")),
+            current=current_from_dict(data.get("current"), base_dir=base_dir),
+            land=LandMask.from_dict(data.get("land"), base_dir=base_dir),
+            obstacles=ObstacleSet.from_list(obstacles, default_time=start_time),
+            **values,
+        )
+
+
+def _point(value: Any, field: str) -> np.ndarray:
+    point = finite_array(value, field)
+    if point.shape == (2,):
+        point = np.append(point, 0.0)
+    if point.shape != (3,):
+        raise ProblemError(f"{field}: expected [x, y, z], got shape {point.shape}")
+    point.flags.writeable = False
+    return point
+
+
+def _penalty(value: Mapping[str, float] | None) -> dict[str, float]:
+    if value is None:
+        return dict(DEFAULT_PENALTY)
+    mapping(value, "penalty")
+    check_keys(value, "penalty", allowed=VIOLATIONS)
+    merged = dict(DEFAULT_PENALTY)
+    for name, weight in value.items():
+        merged[name] = positive(weight, f"penalty.{name}")
+    return merged
+
+
+def _filled_heading(tangent: np.ndarray) -> np.ndarray:
+    """Yaw ψ of each chord (Eq. 9); chords with no horizontal extent keep the previous ψ."""
+    horizontal = np.hypot(tangent[..., 0], tangent[..., 1])
+    heading = np.arctan2(tangent[..., 1], tangent[..., 0])
+    defined = horizontal > 1e-12
+    index = np.where(defined, np.arange(heading.shape[1]), -1)
+    last = np.maximum.accumulate(index, axis=1)
+    first_defined = np.argmax(defined, axis=1)
+    last = np.where(last < 0, first_defined[:, None], last)
+    return np.take_along_axis(heading, last, axis=1)

@@ -1,0 +1,156 @@
+"""``routing``: a strong route heuristic, OR-Tools routing with guided local search.
+
+One vehicle from the start depot to the end depot (the same node for a closed tour);
+every other node sits in its own disjunction, so the search may drop it for a penalty;
+the budget is the capacity of a time dimension over the integer arc times of
+:mod:`riimpii.solvers.route._arc_model` (rounded up, so a returned route meets the true
+budget); non-edges are removed from the successor domains.
+
+Prizes become costs exactly: with M the largest scaled edge prize, an arc i→j costs
+M − w_ij and dropping node v costs p_v + M. A route visiting m of the N optional nodes
+passes m + 1 arcs, so its cost is M·(N + 1) + Σ_dropped p − Σ_edges w, which is a
+constant minus the route's prize (Eq. 6): minimising the cost maximises the prize.
+
+``"paper"`` objectives are searched by prize as well (the first criterion of the
+lexicographic problem ``cpsat`` solves). A tour start → v → start passes one edge twice
+and is no route (criterion 4); when the search ends on one, the backend returns the
+start alone. Heuristic: no bound and no proof (status ``feasible`` or ``unknown``). The
+search runs ``search_time`` seconds (or ``solve(time_limit=)``, whichever is smaller);
+runs reproduce only as far as a wall-clock limit does.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, ClassVar, Literal
+
+import numpy as np
+
+from riimpii.backend import Backend, Capabilities, Outcome, SolveContext
+from riimpii.options import option
+from riimpii.problems.route import RouteProblem
+from riimpii.registry import register_backend
+from riimpii.solvers.route._arc_model import ArcModel, build_arc_model
+
+GUIDE_STEPS = 1000
+"""Arc costs add the arc's time in thousandths of the budget, below one prize unit, to
+guide the local search (among routes of equal prize it prefers the faster)."""
+SEARCH_STARTUP = 0.05
+LNS_OPERATORS = ("use_inactive_lns", "use_path_lns", "use_extended_swap_active",
+                 "use_relocate_and_make_active")
+"""Neighbourhoods off by default that insert several dropped nodes at once (which a
+sparse graph needs: a lone node often has no edge to both neighbours)."""
+"""Seconds kept back from the limit for building the model and reading the route."""
+
+
+@dataclasses.dataclass(frozen=True)
+class RoutingOptions:
+    search_time: float = option(2.0, "guided local search time, seconds", low=0.01)
+    max_budget_ticks: int = option(10**9, "the budget is at most this many integer time ticks",
+                                   low=10**3, high=10**12)
+    prize_digits: int = option(6, "decimals kept of fractional prizes", low=0, high=9)
+    first_solution: Literal["PARALLEL_CHEAPEST_INSERTION", "PATH_CHEAPEST_ARC", "ALL_UNPERFORMED"] = option(
+        "PARALLEL_CHEAPEST_INSERTION", "OR-Tools first-solution strategy")
+
+
+@register_backend
+class Routing(Backend):
+    """Prize-collecting OR-Tools routing (disjunctions, time dimension, guided local search)."""
+
+    name = "routing"
+    summary = "heuristic: OR-Tools routing, prizes as drop penalties, guided local search"
+    capabilities = Capabilities(
+        problem_kinds=frozenset({"route"}),
+        supports_time_limit=True,
+        supports_warm_start=True,
+        requires=("ortools",),
+        extra="ortools",
+    )
+    Options = RoutingOptions
+    conformance_options: ClassVar[dict[str, Any]] = {"search_time": 0.2}
+    """The conformance suite's tiny graphs need no 2 s of guided local search."""
+
+    def solve(self, problem: RouteProblem, options: RoutingOptions, context: SolveContext) -> Outcome:
+        from ortools.constraint_solver import pywrapcp, routing_enums_pb2
+        from ortools.util.optional_boolean_pb2 import BOOL_TRUE
+
+        arcs = build_arc_model(problem, options.max_budget_ticks, options.prize_digits)
+        seconds = options.search_time
+        if context.time_limit is not None:
+            seconds = min(seconds, context.time_limit - context.elapsed() - SEARCH_STARTUP)
+        if seconds <= 0:
+            return Outcome(status="unknown", stop_reason="time_limit", solution=None)
+        manager = pywrapcp.RoutingIndexManager(problem.n_nodes, 1, [problem.start], [problem.end])
+        routing = pywrapcp.RoutingModel(manager)
+        _add_costs_and_budget(routing, manager, problem, arcs)
+
+        parameters = pywrapcp.DefaultRoutingSearchParameters()
+        strategies = routing_enums_pb2.FirstSolutionStrategy
+        parameters.first_solution_strategy = getattr(strategies, options.first_solution)
+        parameters.local_search_metaheuristic = (
+            routing_enums_pb2.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH)
+        operators = parameters.local_search_operators
+        for name in LNS_OPERATORS:
+            setattr(operators, name, BOOL_TRUE)
+        parameters.time_limit.FromMilliseconds(max(1, round(1000 * seconds)))
+        assignment = None
+        if context.warm_start is not None:
+            inner = problem.route_array(context.warm_start).tolist()[1:-1]
+            initial = routing.ReadAssignmentFromRoutes([[manager.NodeToIndex(v) for v in inner]], True)
+            if initial is not None:
+                assignment = routing.SolveFromAssignmentWithParameters(initial, parameters)
+        if assignment is None:
+            assignment = routing.SolveWithParameters(parameters)
+        raw = {"n_arcs": arcs.n_arcs, "routing_status": int(routing.status())}
+        if assignment is None:
+            return Outcome(status="unknown", stop_reason="time_limit", solution=None, raw=raw)
+
+        route = [manager.IndexToNode(index) for index in _indices(routing, assignment)]
+        if problem.is_tour and len(route) == 3:  # start -> v -> start passes an edge twice
+            route = [problem.start]
+        evaluation = problem.evaluate(route)
+        context.n_evals += 1
+        context.record({"route": route}, evaluation["cost"], evaluation["violation"])
+        return Outcome(status="feasible", stop_reason="time_limit", solution={"route": route}, raw=raw)
+
+
+def _add_costs_and_budget(routing: Any, manager: Any, problem: RouteProblem, arcs: ArcModel) -> None:
+    """Arc costs M − w_ij, drop penalties p_v + M, the budget dimension, non-edges removed."""
+    k = problem.n_nodes
+    ticks = np.zeros((k, k), dtype=np.int64)
+    prize = np.zeros((k, k), dtype=np.int64)
+    usable = np.zeros((k, k), dtype=bool)
+    ticks[arcs.tails, arcs.heads] = arcs.time_ticks
+    prize[arcs.tails, arcs.heads] = arcs.arc_prize
+    usable[arcs.tails, arcs.heads] = True
+    top = int(prize.max(initial=0))
+    guide = np.ceil(ticks * GUIDE_STEPS / max(arcs.capacity, 1)).astype(np.int64)
+    weight = GUIDE_STEPS * (problem.n_nodes + 1) + 1  # one prize unit outweighs any route's guide
+    cost = (weight * (top - prize) + guide).tolist()
+    times = ticks.tolist()
+
+    def arc_cost(i: int, j: int) -> int:
+        return cost[manager.IndexToNode(i)][manager.IndexToNode(j)]
+
+    def arc_time(i: int, j: int) -> int:
+        return times[manager.IndexToNode(i)][manager.IndexToNode(j)]
+
+    routing.SetArcCostEvaluatorOfAllVehicles(routing.RegisterTransitCallback(arc_cost))
+    routing.AddDimension(routing.RegisterTransitCallback(arc_time), 0, arcs.capacity, True, "time")
+    for node in range(k):
+        if node not in (problem.start, problem.end):
+            routing.AddDisjunction([manager.NodeToIndex(node)], weight * (int(arcs.node_prize[node]) + top))
+    for index in range(routing.Size()):
+        node = manager.IndexToNode(index)
+        successors = routing.NextVar(index)
+        for other in range(routing.Size() + routing.vehicles()):
+            if other != index and not usable[node, manager.IndexToNode(other)]:
+                successors.RemoveValue(other)
+
+
+def _indices(routing: Any, assignment: Any) -> list[int]:
+    index, found = routing.Start(0), []
+    while not routing.IsEnd(index):
+        found.append(index)
+        index = assignment.Value(routing.NextVar(index))
+    return [*found, index]

@@ -1,0 +1,313 @@
+"""The compiled flight kernel agrees with the numpy reference evaluator, and its edge cases."""
+
+from __future__ import annotations
+
+import copy
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from riimpii import TrajectoryProblem
+from riimpii.models.bspline import evaluate_curves
+from riimpii.models.currents import (
+    GridCurrent,
+    LambVortex,
+    LambVortexField,
+    LinearCurrent,
+    ScheduledCurrent,
+    StillWater,
+    SumCurrent,
+)
+from riimpii.models.land import LandMask
+from riimpii.models.obstacles import Obstacle, ObstacleSet
+from riimpii.models.vehicle import Vehicle
+from riimpii.problems.trajectory import VIOLATIONS
+
+BOUNDS = {"low": [-1000, -3000, 0], "high": [7000, 3000, 100]}
+RASTER = (-1000.0, -3000.0, 7000.0, 3000.0)
+CURRENTS = ("still", "linear", "lamb", "sum", "step", "blend", "nested")
+COMPARED = ("cost", "time", "violation", *VIOLATIONS)
+
+
+def numpy_twin(problem: TrajectoryProblem) -> TrajectoryProblem:
+    """The same problem, evaluated by the numpy reference path."""
+    twin = copy.copy(problem)
+    object.__setattr__(twin, "_world", None)
+    return twin
+
+
+def vortices(rng: np.random.Generator, count: int) -> LambVortexField:
+    """Vortices of both signs, some near the leg and some far from it."""
+    return LambVortexField(tuple(
+        LambVortex(center=(rng.uniform(-4000, 10000), rng.uniform(-6000, 6000)),
+                   strength=rng.choice([-1.0, 1.0]) * rng.uniform(200.0, 3000.0),
+                   radius=rng.uniform(150.0, 2000.0))
+        for _ in range(count)))
+
+
+def current_field(kind: str, rng: np.random.Generator):
+    linear = LinearCurrent(offset=tuple(rng.uniform(-0.6, 0.6, 2)),
+                           gradient=tuple(map(tuple, rng.uniform(-5e-5, 5e-5, (2, 2)))))
+    if kind == "still":
+        return StillWater()
+    if kind == "linear":
+        return linear
+    if kind == "lamb":
+        return vortices(rng, 6)
+    if kind == "sum":
+        return SumCurrent((linear, vortices(rng, 3)))
+    switches = tuple(np.sort(rng.uniform(0.0, 3500.0, 2)))
+    if kind == "step":
+        return ScheduledCurrent((vortices(rng, 3), linear), switches, "step")
+    if kind == "blend":
+        return ScheduledCurrent((linear, StillWater(), vortices(rng, 3)), (0.0, *switches), "linear")
+    inner = ScheduledCurrent((linear, vortices(rng, 2)), switches, "linear")
+    return SumCurrent((ScheduledCurrent((inner, SumCurrent((linear, vortices(rng, 2)))), (1000.0, 2500.0)),
+                       LinearCurrent(offset=(0.1, 0.0))))
+
+
+def obstacles(rng: np.random.Generator, count: int, start: np.ndarray, goal: np.ndarray,
+              start_time: float) -> ObstacleSet:
+    """Discs and spheres, static or moving, some growing fast from off the path's box."""
+    found = []
+    while len(found) < count:
+        obstacle = Obstacle(center=(rng.uniform(0, 6000), rng.uniform(-2500, 2500), rng.uniform(0, 100)),
+                            radius=rng.uniform(50.0, 400.0),
+                            velocity=(*rng.uniform(-1.0, 1.0, 2), rng.uniform(-0.01, 0.01)),
+                            growth=rng.choice([0.0, rng.uniform(0.0, 0.05), rng.uniform(0.1, 0.4)]),
+                            time=rng.uniform(-500.0, 500.0), shape=str(rng.choice(["disc", "sphere"])))
+        if ObstacleSet((obstacle,)).clearance(np.array([start, goal]), start_time).min() > 0:
+            found.append(obstacle)
+    return ObstacleSet(tuple(found))
+
+
+def island(rng: np.random.Generator) -> LandMask:
+    land = np.zeros((120, 160), dtype=bool)
+    row, col = rng.integers(20, 90), rng.integers(40, 100)
+    land[row:row + rng.integers(5, 30), col:col + rng.integers(5, 30)] = True
+    return LandMask(land, RASTER, 50.0)
+
+
+def random_problem(seed: int, kind: str) -> TrajectoryProblem:
+    rng = np.random.default_rng(seed)
+    start = np.array([0.0, 0.0, 20.0])
+    goal = np.array([6000.0, rng.uniform(-1000, 1000), rng.uniform(10, 90)])
+    start_time = float(rng.uniform(-200.0, 200.0))
+    return TrajectoryProblem(
+        start=start, goal=goal, bounds=BOUNDS, n_control=int(rng.integers(1, 6)),
+        current=current_field(kind, rng), land=island(rng) if rng.random() < 0.7 else None,
+        obstacles=obstacles(rng, int(rng.integers(0, 6)), start, goal, start_time),
+        vehicle=Vehicle(max_sway=float(rng.uniform(0.2, 1.0)), max_yaw_rate=float(rng.uniform(0.01, 0.3))),
+        start_time=start_time, sample_spacing=60.0)
+
+
+def population(problem: TrajectoryProblem, rng: np.random.Generator, size: int = 4) -> np.ndarray:
+    """Straight, gently bent and wild (refined, out-of-band depth) control points."""
+    straight = problem.straight_control_points()
+    bent = straight + rng.normal(0.0, 1.0, (size - 2, *straight.shape)) * [300.0, 600.0, 30.0]
+    wild = rng.uniform(problem.bounds_low, problem.bounds_high, straight.shape)
+    return np.clip(np.concatenate([straight[None], bent, wild[None]]), problem.bounds_low,
+                   problem.bounds_high)
+
+
+def assert_agrees(kernel: dict, reference: dict) -> None:
+    for key in COMPARED:
+        np.testing.assert_allclose(kernel[key], reference[key], rtol=1e-9, atol=0, err_msg=key)
+    np.testing.assert_array_equal(kernel["feasible"], reference["feasible"])
+
+
+@given(st.integers(0, 2**32 - 1), st.sampled_from(CURRENTS))
+def test_kernel_agrees_with_numpy_reference(seed, kind):
+    problem = random_problem(seed, kind)
+    assert problem._flight_world() is not None  # the kernel, not the fallback, is under test
+    points = population(problem, np.random.default_rng(seed))
+    kernel, kernel_samples = problem._fly_splines(points, keep_samples=True)
+    reference, reference_samples = numpy_twin(problem)._fly_splines(points, keep_samples=True)
+    assert_agrees(kernel, reference)
+    for i in range(len(points)):
+        np.testing.assert_allclose(kernel_samples[i], reference_samples[i], rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(kernel["times"][i], reference["times"][i], rtol=1e-9, atol=0)
+
+
+@given(st.integers(0, 2**32 - 1), st.sampled_from(CURRENTS))
+def test_evaluate_and_batch_agree_exactly(seed, kind):
+    problem = random_problem(seed, kind)
+    points = population(problem, np.random.default_rng(seed), size=3)
+    batch = problem.evaluate_batch(points)
+    for i, individual in enumerate(points):
+        single = problem.evaluate(individual)
+        assert batch.cost[i] == single["cost"]
+        assert batch.time[i] == single["time"]
+        assert batch.violation[i] == single["violation"]
+        assert bool(batch.feasible[i]) == single["feasible"]
+
+
+def fly_both(problem: TrajectoryProblem, solution) -> tuple[dict, dict]:
+    kernel = problem.evaluate(solution)
+    reference = numpy_twin(problem).evaluate(solution)
+    flat = [{key: np.array([e[key]]) for key in ("cost", "time", "violation", "feasible")}
+            | {name: np.array([e["violations"][name]]) for name in VIOLATIONS}
+            for e in (kernel, reference)]
+    assert_agrees(*flat)
+    np.testing.assert_allclose(np.array(kernel["samples"]), np.array(reference["samples"]), rtol=1e-9)
+    return kernel, reference
+
+
+def test_zero_length_chords_from_repeated_waypoints():
+    problem = TrajectoryProblem(start=[0, 0, 20], goal=[6000, 0, 20], bounds=BOUNDS,
+                                current=vortices(np.random.default_rng(1), 4))
+    kernel, _ = fly_both(problem, {"waypoints": [[3000, 500, 20], [3000, 500, 20], [3000, 500, 20]]})
+    samples = np.array(kernel["samples"])
+    assert np.any(np.all(np.diff(samples[:, :3], axis=0) == 0, axis=1))  # the case is there
+    assert math.isfinite(kernel["time"])
+
+
+def test_vertical_chords_keep_the_previous_heading():
+    problem = TrajectoryProblem(start=[0, 0, 10], goal=[6000, 0, 10], bounds=BOUNDS,
+                                current=LinearCurrent(offset=(0.0, 0.3)))
+    # 3000 m, then straight down 80 m, then on: the vertical chords have no heading of their own
+    kernel, _ = fly_both(problem, {"waypoints": [[3000, 0, 10], [3000, 0, 90], [3000, 0, 10]]})
+    assert kernel["violations"]["yaw_rate"] == 0  # the heading never turns
+    assert kernel["violations"]["sway"] == 0      # 0.3 m/s cross-current, under max_sway
+    # a dive with no horizontal extent at all: every chord takes the first chord's ψ
+    dive = TrajectoryProblem(start=[0, 0, 10], goal=[0, 0, 90], bounds=BOUNDS,
+                             current=LinearCurrent(offset=(0.0, 0.3)))
+    evaluation, _ = fly_both(dive, {"control_points": dive.straight_control_points().tolist()})
+    assert evaluation["time"] == pytest.approx(80.0 / math.sqrt(4.0 - 0.09))
+
+
+def test_current_stronger_than_the_vehicle_is_flagged_with_a_finite_time():
+    problem = TrajectoryProblem(start=[0, 0, 20], goal=[6000, 0, 20], bounds=BOUNDS,
+                                current=LinearCurrent(offset=(0.0, 2.5)), vehicle=Vehicle(max_sway=3.0))
+    kernel, _ = fly_both(problem, {"control_points": problem.straight_control_points().tolist()})
+    assert not kernel["feasible"]
+    assert kernel["violations"]["current"] == pytest.approx(0.5)  # |c| − V across the path
+    assert kernel["time"] == pytest.approx(6000.0 / (0.05 * 2.0))  # charged at the stalled speed
+
+
+def test_open_water_without_obstacles_has_no_collision():
+    problem = TrajectoryProblem(start=[0, 0, 20], goal=[6000, 0, 20], bounds=BOUNDS,
+                                current=vortices(np.random.default_rng(2), 5))
+    assert problem.land is None and len(problem.obstacles) == 0
+    rng = np.random.default_rng(3)
+    points = population(problem, rng)
+    kernel, _ = problem._fly_splines(points)
+    assert_agrees(kernel, numpy_twin(problem)._fly_splines(points)[0])
+    assert np.all(kernel["collision"] == 0)
+
+
+def test_far_vortices_are_culled_exactly():
+    """expm1 rounds to −1 where the kernel skips it, so a far vortex changes nothing."""
+    from riimpii.problems.flight_kernel import _FAR_EXPONENT, _expm1
+
+    q = np.concatenate([-np.logspace(-12, np.log10(60.0), 4000), [0.0, -37.9, -38.0, -40.0, -700.0]])
+    ours = np.array([_expm1(value) for value in q])
+    np.testing.assert_allclose(ours, np.expm1(np.maximum(q, _FAR_EXPONENT)), rtol=4e-16, atol=0)
+    assert np.all(ours[q <= -38.0] == -1.0) and np.all(np.expm1(q[q <= -38.0]) == -1.0)
+    near = vortices(np.random.default_rng(4), 1)
+    far = LambVortex(center=(3000.0, 40000.0), strength=500.0, radius=300.0)
+    problem = TrajectoryProblem(start=[0, 0, 20], goal=[6000, 0, 20], bounds=BOUNDS,
+                                current=LambVortexField((*near.vortices, far)))
+    kernel, reference = fly_both(problem, {"control_points": problem.straight_control_points().tolist()})
+    assert kernel["time"] == reference["time"]
+
+
+def test_kernel_samples_are_the_b_spline():
+    problem = TrajectoryProblem(start=[0, 0, 20], goal=[6000, 0, 20], bounds=BOUNDS, n_control=7)
+    points = population(problem, np.random.default_rng(5))
+    _, samples = problem._fly_splines(points, keep_samples=True)
+    for individual, flown in zip(problem._polygons(points), samples, strict=True):
+        np.testing.assert_allclose(flown, evaluate_curves(individual[None], len(flown))[0], rtol=1e-13)
+
+
+def test_gridded_current_keeps_the_numpy_path():
+    x, y = np.linspace(-1000, 7000, 5), np.linspace(-3000, 3000, 4)
+    grid = GridCurrent(x=x, y=y, u=np.full((4, 5), 0.3), v=np.zeros((4, 5)))
+    problem = TrajectoryProblem(start=[0, 0, 20], goal=[6000, 0, 20], bounds=BOUNDS, current=grid)
+    assert problem._flight_world() is None
+    time = problem.evaluate(problem.straight_control_points())["time"]
+    assert time == pytest.approx(6000.0 / 2.3)
+
+
+def test_import_does_not_import_numba():
+    code = "import sys, riimpii; print('numba' in sys.modules)"
+    output = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert output.stdout.strip() == "False"
+
+
+def test_expm1_matches_numpy_over_the_whole_range():
+    """Degree 13 suffices on |r| ≤ ln2/2: dense q in [−40, 0] and the reduction's switch points."""
+    import numba
+
+    from riimpii.problems.flight_kernel import _FAR_EXPONENT, _expm1
+
+    @numba.njit
+    def ours(q):
+        out = np.empty_like(q)
+        for i in range(len(q)):
+            out[i] = _expm1(q[i])
+        return out
+
+    switches = -(np.arange(58) + 0.5) * math.log(2.0)  # where the nearest k changes
+    q = np.concatenate([np.linspace(_FAR_EXPONENT, 0.0, 200_001),
+                        *(switches * (1.0 + ulps * 2.0**-52) for ulps in (-4, -1, 0, 1, 4)),
+                        [-1e-300, -5e-324, -1e-20, -1e-8]])
+    np.testing.assert_allclose(ours(q), np.expm1(q), rtol=4e-16, atol=0)
+
+
+def test_land_blocks_bound_every_lookup_tightly():
+    from riimpii.problems.flight_kernel import _block_minima
+
+    rng = np.random.default_rng(6)
+    distance = rng.normal(0.0, 10.0, (37, 50))
+    block = 4
+    minima = _block_minima(distance, block)
+    ny, nx = distance.shape
+    read = np.full(minima.shape, np.inf)  # the smallest value a lookup of each block reads
+    for r0 in range(ny):
+        for c0 in range(nx):
+            r1, c1 = min(r0 + 1, ny - 1), min(c0 + 1, nx - 1)
+            cell = (r0 // block, c0 // block)
+            read[cell] = min(read[cell], distance[[r0, r0, r1, r1], [c0, c1, c0, c1]].min())
+    np.testing.assert_array_equal(minima, read)
+
+
+def test_land_at_the_raster_edge_is_read_like_the_reference():
+    """Samples on, just inside and just outside the western edge, where land starts."""
+    land = np.zeros((120, 160), dtype=bool)
+    land[:, :3] = True
+    problem = TrajectoryProblem(start=[0, 0, 20], goal=[6000, 0, 20], bounds=BOUNDS,
+                                land=LandMask(land, RASTER, 50.0))
+    edge = RASTER[0]
+    offsets = [-1e-6, -4e-8, -1e-12, 0.0, 1e-12, 4e-8, 1e-6]
+    xs = [edge + offset for offset in offsets] + [np.nextafter(edge, -np.inf), np.nextafter(edge, np.inf)]
+    y = np.linspace(-100.0, 100.0, 11)
+    samples = np.array([np.column_stack([np.full_like(y, x), y, np.full_like(y, 20.0)]) for x in xs])
+    kernel, reference = problem._fly(samples), numpy_twin(problem)._fly(samples)
+    np.testing.assert_allclose(kernel["collision"], reference["collision"], rtol=1e-9, atol=0)
+    assert np.any(reference["collision"] > 0) and np.any(reference["collision"] == 0)  # both sides
+
+
+@pytest.mark.parametrize("offset", [-1e-3, 1e-3])
+def test_grazed_obstacle_is_found_and_a_near_miss_is_not(offset):
+    """A sample 1 mm inside or outside a disc's edge: the clearance prefilter keeps the first."""
+    disc = Obstacle(center=(3000.0, 100.0 + offset, 20.0), radius=100.0)
+    problem = TrajectoryProblem(start=[0, 0, 20], goal=[6000, 0, 20], bounds=BOUNDS,
+                                obstacles=ObstacleSet((disc,)))
+    kernel, _ = fly_both(problem, {"waypoints": [[3000, 0, 20]]})
+    expected = -offset if offset < 0 else 0.0
+    assert kernel["violations"]["collision"] == pytest.approx(expected, rel=1e-9)
+
+
+@pytest.mark.parametrize("count", range(1, 10))
+def test_interleaved_extremes_and_sums(count):
+    from riimpii.problems.flight_kernel import _extremes, _total
+
+    row = np.random.default_rng(count).normal(0.0, 1e3, count + 3)  # entries past count are ignored
+    assert _extremes(row, count) == (row[:count].min(), row[:count].max())
+    assert _total(row, count) == pytest.approx(math.fsum(row[:count]), rel=1e-15, abs=1e-12)
