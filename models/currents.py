@@ -8,22 +8,32 @@ evaluation (population x samples, ~10^5 points a call).
 
 The JSON form of each field (``to_dict`` / :func:`current_from_dict`) is the
 ``current`` entry of the trajectory problem in ``FORMATS.md``; ``None`` is still water.
+
+One class is the whole description of a current type: defining a subclass with a
+``type_name`` (``class Drift(CurrentField, type_name="drift")``) registers it for
+:func:`current_from_dict`, and its :meth:`CurrentField.kernel_terms` tells the compiled
+flight kernel (``riimpii.problems.flight_kernel``) how to evaluate it, as the plain
+arrays of :class:`KernelTerms`. This module defines that description and does not
+import the problem layer, which reads it.
 """
 
 from __future__ import annotations
 
 import math
 import re
+import warnings
+import weakref
 from abc import ABC, abstractmethod
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass, field, fields
+from dataclasses import MISSING, dataclass, field, fields
 from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
 
-from riimpii.errors import DataError, ProblemError
+from riimpii.errors import DataError, PerformanceWarning, ProblemError
+from riimpii.io import check_input_file
 from riimpii.validation import (
     check_keys,
     finite_array,
@@ -36,12 +46,16 @@ from riimpii.validation import (
 __all__ = [
     "CurrentField",
     "GridCurrent",
+    "KernelTerms",
     "LambVortex",
     "LambVortexField",
     "LinearCurrent",
+    "LinearTerm",
+    "ScheduleTerm",
     "ScheduledCurrent",
     "StillWater",
     "SumCurrent",
+    "VortexTerm",
     "current_from_dict",
     "speed_bounds",
 ]
@@ -53,9 +67,24 @@ class CurrentField(ABC):
     Subclasses are frozen dataclasses whose init fields fully describe them; derived
     arrays are rebuilt on unpickling (``__reduce__`` re-runs the constructor), so they
     stay read-only and validated.
+
+    A subclass defined with a class keyword ``type_name`` is registered under it: its
+    JSON form ``{"type": type_name, ...}`` is built by its :meth:`from_dict` through
+    :func:`current_from_dict`, so a problem file can name it. The name is the class's
+    ``type_name`` attribute. A name already taken by another class is an error;
+    redefining the same class (same module and qualified name, as a re-run notebook
+    cell does) replaces it.
     """
 
     type_name: ClassVar[str]  # the JSON "type" that current_from_dict dispatches on
+
+    def __init_subclass__(cls, type_name: str | None = None, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if "velocity" in cls.__dict__ and "kernel_terms" not in cls.__dict__:
+            # The inherited terms describe the parent's velocity, not this one.
+            cls.kernel_terms = CurrentField.kernel_terms  # type: ignore[method-assign]
+        if type_name is not None:
+            _register(cls, type_name)
 
     @abstractmethod
     def velocity(self, xy: np.ndarray, t: float | np.ndarray = 0.0) -> np.ndarray:
@@ -79,12 +108,197 @@ class CurrentField(ABC):
     def is_steady(self) -> bool:
         """True when the field does not depend on time."""
 
-    @abstractmethod
+    def kernel_terms(self) -> KernelTerms | None:
+        """This field as the terms the compiled flight kernel evaluates, or ``None``.
+
+        :class:`KernelTerms` are plain arrays of the few forms the kernel compiles
+        (linear fields, Lamb vortices, schedules of terms), summed in order; they must
+        give the same velocity as :meth:`velocity` (to rounding). ``None`` means no
+        compiled form: paths in this field are flown by the numpy reference evaluator,
+        the same numbers several times slower per path (about ten times for the
+        vortex case of ``benchmarks/cost_kernel.py``).
+
+        A subclass that does not define this method (or redefines :meth:`velocity`
+        without it) has no compiled form, and its first use warns once per class with
+        :class:`~riimpii.errors.PerformanceWarning`: a slowdown that nobody chose
+        should be seen, while a class that defines this method and returns
+        ``None`` (as :class:`GridCurrent` does) has made that choice and says why in
+        its own docstring. The warning is not an error because the numbers are right.
+        """
+        if type(self) not in _WARNED:
+            _WARNED.add(type(self))
+            warnings.warn(
+                f"current {type(self).__qualname__}: no compiled form (it does not define "
+                "kernel_terms), so paths are flown by the numpy reference, several times slower; "
+                "define kernel_terms() returning KernelTerms, or None to say it has none",
+                PerformanceWarning, stacklevel=2)
+        return None
+
     def to_dict(self) -> dict | None:
-        """The ``FORMATS.md`` form; :func:`current_from_dict` rebuilds the same field."""
+        """The ``FORMATS.md`` form; :func:`current_from_dict` rebuilds the same field.
+
+        By default ``{"type": type_name}`` plus each init field under its name (tuples
+        and arrays as lists), the form the default :meth:`from_dict` reads. A field
+        whose values are not plain numbers, strings or lists of them overrides both.
+        """
+        kind = getattr(type(self), "type_name", None)
+        if kind is None:
+            raise ProblemError(f"current: {type(self).__qualname__} has no JSON form; give it "
+                               "one with a type_name (class ...(CurrentField, type_name=...))")
+        return {"type": kind, **{f.name: _plain(getattr(self, f.name)) for f in fields(self) if f.init}}
+
+    @classmethod
+    def from_dict(cls, value: Mapping, base_dir: str | Path | None = None,
+                  field: str = "current") -> CurrentField:
+        """Build the field from its JSON form (see :func:`current_from_dict`).
+
+        By default the keys are ``"type"`` and the init fields of the dataclass (those
+        without a default are required), passed to the constructor, which validates
+        them; an error names the field path, e.g. ``current.speed``.
+        """
+        init = [f for f in fields(cls) if f.init]
+        required = [f.name for f in init if f.default is MISSING and f.default_factory is MISSING]
+        check_keys(value, field, ("type", *(f.name for f in init)), required=required)
+        with _within(field):
+            return cls(**{key: item for key, item in value.items() if key != "type"})
 
     def __reduce__(self) -> tuple:
         return (type(self), tuple(getattr(self, f.name) for f in fields(self) if f.init))
+
+
+_REGISTRY: dict[str, type[CurrentField]] = {}
+"""Current types by JSON ``"type"``, filled by ``CurrentField.__init_subclass__``."""
+
+_WARNED: weakref.WeakSet[type] = weakref.WeakSet()
+"""Classes whose missing compiled form has been warned about (once each)."""
+
+
+def _register(cls: type[CurrentField], type_name: str) -> None:
+    if not isinstance(type_name, str) or not type_name:
+        raise ProblemError(f"type_name: expected a non-empty string, got {type_name!r}")
+    known = _REGISTRY.get(type_name)
+    if known is not None and (known.__module__, known.__qualname__) != (cls.__module__, cls.__qualname__):
+        raise ProblemError(f"type_name: current type {type_name!r} is already registered by "
+                           f"{known.__module__}.{known.__qualname__}")
+    _REGISTRY[type_name] = cls
+    cls.type_name = type_name
+
+
+# ---------------------------------------------------------------- compiled terms
+
+
+@dataclass(frozen=True, eq=False)
+class LinearTerm:
+    """c(x, y) = offset + gradient · [x, y], a term of :class:`KernelTerms`.
+
+    Parameters
+    ----------
+    offset : array_like (2,)
+        (u0, v0) at the origin, m/s.
+    gradient : array_like (2, 2)
+        ((du/dx, du/dy), (dv/dx, dv/dy)), 1/s.
+    """
+
+    offset: np.ndarray
+    gradient: np.ndarray
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "offset", _readonly(finite_array(self.offset, "offset", shape=(2,))))
+        object.__setattr__(self, "gradient",
+                           _readonly(finite_array(self.gradient, "gradient", shape=(2, 2))))
+
+
+@dataclass(frozen=True, eq=False)
+class VortexTerm:
+    """Lamb vortices (paper Eq. 8) in the coefficients the kernel evaluates, a term of
+    :class:`KernelTerms`; :meth:`LambVortexField.coefficients` gives them.
+
+    Parameters
+    ----------
+    center : array_like (k, 2)
+        Vortex centres (x0, y0), metres.
+    neg_inv_l2 : array_like (k,)
+        −1/l² of each core radius l, 1/m² (negative).
+    neg_coef : array_like (k,)
+        −Γ/(2π) of each circulation Γ, m²/s.
+    """
+
+    center: np.ndarray
+    neg_inv_l2: np.ndarray
+    neg_coef: np.ndarray
+
+    def __post_init__(self) -> None:
+        center = finite_array(self.center, "center", shape=(None, 2))
+        shape = (len(center),)
+        neg_inv_l2 = finite_array(self.neg_inv_l2, "neg_inv_l2", shape=shape)
+        if np.any(neg_inv_l2 >= 0.0):
+            raise ProblemError("neg_inv_l2: must be < 0 (it is −1/l² of a core radius l)")
+        object.__setattr__(self, "center", _readonly(center))
+        object.__setattr__(self, "neg_inv_l2", _readonly(neg_inv_l2))
+        object.__setattr__(self, "neg_coef", _readonly(finite_array(self.neg_coef, "neg_coef", shape=shape)))
+
+
+@dataclass(frozen=True, eq=False)
+class ScheduleTerm:
+    """Σ_i w_i(t)·parts[i], with the weights of :class:`ScheduledCurrent`, a term of
+    :class:`KernelTerms`.
+
+    Parameters
+    ----------
+    times : array_like (n,)
+        Strictly increasing switch times, seconds; part i is in effect from times[i].
+    linear : bool
+        Blend linearly between switch times (else switch instantaneously).
+    parts : tuple of KernelTerms, length n
+    """
+
+    times: np.ndarray
+    linear: bool
+    parts: tuple[KernelTerms, ...]
+
+    def __post_init__(self) -> None:
+        parts = tuple(self.parts)
+        times = finite_array(self.times, "times", shape=(len(parts),))
+        if not parts or np.any(np.diff(times) <= 0):
+            raise ProblemError("times: must be strictly increasing, one per part (at least one)")
+        for i, part in enumerate(parts):
+            if not isinstance(part, KernelTerms):
+                raise ProblemError(f"parts[{i}]: expected KernelTerms, got {type(part).__name__}")
+        object.__setattr__(self, "times", _readonly(times))
+        object.__setattr__(self, "linear", bool(self.linear))
+        object.__setattr__(self, "parts", parts)
+
+
+@dataclass(frozen=True, eq=False)
+class KernelTerms:
+    """A current field as the compiled flight kernel evaluates it: the sum of ``terms``.
+
+    The terms are added in their order (the kernel's sums round as the field's own do),
+    each a :class:`LinearTerm`, :class:`VortexTerm` or :class:`ScheduleTerm`. No terms:
+    still water. ``a + b`` is the sum of two fields' terms.
+    """
+
+    terms: tuple[LinearTerm | VortexTerm | ScheduleTerm, ...] = ()
+
+    def __post_init__(self) -> None:
+        terms = tuple(self.terms)
+        for i, term in enumerate(terms):
+            if not isinstance(term, (LinearTerm, VortexTerm, ScheduleTerm)):
+                raise ProblemError(f"terms[{i}]: expected a LinearTerm, VortexTerm or ScheduleTerm, "
+                                   f"got {type(term).__name__}")
+        object.__setattr__(self, "terms", terms)
+
+    def __add__(self, other: KernelTerms) -> KernelTerms:
+        if not isinstance(other, KernelTerms):
+            return NotImplemented
+        return KernelTerms(self.terms + other.terms)
+
+    @staticmethod
+    def total(parts: Sequence[KernelTerms | None]) -> KernelTerms | None:
+        """The sum of the parts' terms in order, or ``None`` when some part has no compiled form."""
+        if any(part is None for part in parts):
+            return None
+        return KernelTerms(tuple(term for part in parts for term in part.terms))
 
 
 # --------------------------------------------------------------------------- helpers
@@ -128,10 +342,39 @@ def _sequence(value: Any, field: str) -> Sequence:
     return value
 
 
+def _plain(value: Any) -> Any:
+    """``value`` with tuples and arrays as (nested) lists, for JSON."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (tuple, list)):
+        return [_plain(item) for item in value]
+    return value
+
+
 def _text(value: Any, field: str) -> str:
     if not isinstance(value, str) or not value:
         raise ProblemError(f"{field}: expected a non-empty string, got {value!r}")
     return value
+
+
+MAX_CURRENT_SPEED = 20.0
+"""Fastest current a field may hold, m/s: far above any ocean current (western
+boundary currents reach about 2.5 m/s, the strongest tidal races about 8 m/s), so a
+larger value is a unit or typing error, not water."""
+MIN_VORTEX_RADIUS = 1.0
+"""Smallest Lamb vortex core radius, metres: far below any ocean eddy (the smallest,
+submesoscale ones are hundreds of metres across), and −1/l² stays finite."""
+LAMB_PEAK_RADIUS = 1.12091
+"""A Lamb vortex's speed Γ/(2πr)·(1 − exp(−r²/l²)) peaks at r ≈ 1.12091 l (Eq. 8)."""
+LAMB_PEAK_FACTOR = (1.0 - math.exp(-(LAMB_PEAK_RADIUS**2))) / (2.0 * math.pi * LAMB_PEAK_RADIUS)
+"""The peak speed is this × Γ / l."""
+
+
+def _check_speed(speed: np.ndarray, field: str, error: type[Exception] = ProblemError) -> None:
+    """Refuse speeds (m/s) above ``MAX_CURRENT_SPEED``."""
+    fastest = float(np.max(speed, initial=0.0))
+    if fastest > MAX_CURRENT_SPEED:
+        raise error(f"{field}: current speed must be <= {MAX_CURRENT_SPEED:g} m/s, got {fastest:g}")
 
 
 # ------------------------------------------------------------------ analytic fields
@@ -151,9 +394,12 @@ class StillWater(CurrentField):
     def to_dict(self) -> None:
         return None
 
+    def kernel_terms(self) -> KernelTerms:
+        return KernelTerms()
+
 
 @dataclass(frozen=True)
-class LinearCurrent(CurrentField):
+class LinearCurrent(CurrentField, type_name="linear"):
     """c(x, y) = offset + gradient · [x, y]: uniform (zero gradient) or linear shear.
 
     Parameters
@@ -169,10 +415,10 @@ class LinearCurrent(CurrentField):
     _offset: np.ndarray = field(init=False, repr=False, compare=False)
     _gradient_t: np.ndarray = field(init=False, repr=False, compare=False)
 
-    type_name: ClassVar[str] = "linear"
 
     def __post_init__(self) -> None:
         offset = finite_array(self.offset, "offset", shape=(2,))
+        _check_speed(np.hypot(*offset), "offset")
         gradient = finite_array(self.gradient, "gradient", shape=(2, 2))
         object.__setattr__(self, "offset", tuple(offset.tolist()))
         object.__setattr__(self, "gradient", tuple(map(tuple, gradient.tolist())))
@@ -187,6 +433,9 @@ class LinearCurrent(CurrentField):
     @property
     def is_steady(self) -> bool:
         return True
+
+    def kernel_terms(self) -> KernelTerms:
+        return KernelTerms((LinearTerm(self._offset, self._gradient_t.T),))
 
     def to_dict(self) -> dict:
         return {"type": "linear", "offset": list(self.offset),
@@ -223,13 +472,16 @@ class LambVortex:
         object.__setattr__(self, "center", tuple(center.tolist()))
         object.__setattr__(self, "strength", finite_number(self.strength, "strength"))
         object.__setattr__(self, "radius", positive(self.radius, "radius"))
+        if self.radius < MIN_VORTEX_RADIUS:
+            raise ProblemError(f"radius: must be >= {MIN_VORTEX_RADIUS:g} m, got {self.radius:g}")
+        _check_speed(np.float64(abs(self.strength) * LAMB_PEAK_FACTOR / self.radius), "strength")
 
     def to_dict(self) -> dict:
         return {"center": list(self.center), "strength": self.strength, "radius": self.radius}
 
 
 @dataclass(frozen=True)
-class LambVortexField(CurrentField):
+class LambVortexField(CurrentField, type_name="lamb"):
     """Superposition of Lamb vortices (paper Eq. 8, after Garau et al. 2006).
 
     For each vortex, with r² = (x−x0)² + (y−y0)²::
@@ -245,7 +497,6 @@ class LambVortexField(CurrentField):
     _neg_inv_l2: np.ndarray = field(init=False, repr=False, compare=False)
     _neg_coef: np.ndarray = field(init=False, repr=False, compare=False)
 
-    type_name: ClassVar[str] = "lamb"
 
     def __post_init__(self) -> None:
         vortices = tuple(self.vortices)
@@ -299,6 +550,9 @@ class LambVortexField(CurrentField):
             −Γ/(2π), m²/s.
         """
         return self._center, self._neg_inv_l2, self._neg_coef
+
+    def kernel_terms(self) -> KernelTerms:
+        return KernelTerms((VortexTerm(*self.coefficients()),) if self.vortices else ())
 
     @property
     def is_steady(self) -> bool:
@@ -404,7 +658,7 @@ def _check_length_units(units: str, field: str) -> None:
 
 
 @dataclass(frozen=True, eq=False)
-class GridCurrent(CurrentField):
+class GridCurrent(CurrentField, type_name="grid"):
     """A gridded current, bilinear in x/y and linear in time.
 
     Built from arrays, or from a NetCDF file with :meth:`from_dict` (the ``"grid"``
@@ -433,7 +687,6 @@ class GridCurrent(CurrentField):
     _axes: tuple[_Axis, ...] = field(init=False, repr=False)
     _flat: np.ndarray = field(init=False, repr=False)
 
-    type_name: ClassVar[str] = "grid"
     _KEYS: ClassVar[tuple[str, ...]] = ("u", "v", "x", "y")
 
     def __post_init__(self) -> None:
@@ -509,6 +762,16 @@ class GridCurrent(CurrentField):
     def is_steady(self) -> bool:
         return self.time is None
 
+    def kernel_terms(self) -> None:
+        """None: no compiled form; paths are flown by the numpy reference evaluator.
+
+        The kernel compiles the analytic forms only. A gridded field's lookup (cell
+        search on possibly non-uniform axes, bilinear in space, linear in time) stays
+        with :meth:`velocity`, so a path flown in it has exactly the numbers of the
+        reference evaluator, at its speed (several times slower per path).
+        """
+        return None
+
     def to_dict(self) -> dict:
         if self.source is None:
             raise ProblemError("current: a GridCurrent built from arrays has no JSON form; "
@@ -540,6 +803,7 @@ class GridCurrent(CurrentField):
         if fill is not None:
             for key in ("u", "v"):
                 arrays[key][np.isnan(arrays[key])] = fill
+        _check_speed(np.hypot(arrays["u"], arrays["v"]), f"{field}.u", DataError)
         with _within(field):
             return cls(**arrays, source=tuple(value.items()))
 
@@ -552,8 +816,9 @@ def _read_netcdf(path: Path, shown: str, names: dict[str, str], time_name: str |
     except ImportError:
         raise DataError(f"{field}.path: reading NetCDF needs xarray; "
                         "pip install 'riimpii[netcdf]'") from None
-    if not path.is_file():
+    if not path.exists():
         raise DataError(f"{field}.path: file {shown!r} not found (looked for {str(path)!r})")
+    check_input_file(path, f"{field}.path: cannot read {shown!r}")
     try:
         dataset = xarray.open_dataset(path, decode_times=False, decode_timedelta=False)
     except Exception as error:  # any backend failure is one user-facing line
@@ -604,7 +869,7 @@ def _variable(dataset: Any, name: str, field: str, shown: str) -> Any:
 
 
 @dataclass(frozen=True)
-class ScheduledCurrent(CurrentField):
+class ScheduledCurrent(CurrentField, type_name="schedule"):
     """Current maps taking effect at given times (the paper's current-map updates).
 
     Field i is in effect from ``times[i]`` (seconds); the first also applies before
@@ -618,7 +883,6 @@ class ScheduledCurrent(CurrentField):
     interpolation: str = "step"
     _times: np.ndarray = field(init=False, repr=False, compare=False)
 
-    type_name: ClassVar[str] = "schedule"
     _MODES: ClassVar[tuple[str, ...]] = ("step", "linear")
 
     def __post_init__(self) -> None:
@@ -660,6 +924,13 @@ class ScheduledCurrent(CurrentField):
     def is_steady(self) -> bool:
         return len(self.fields) == 1 and self.fields[0].is_steady
 
+    def kernel_terms(self) -> KernelTerms | None:
+        """One :class:`ScheduleTerm` of the fields' terms; ``None`` if some field has none."""
+        parts = [sub.kernel_terms() for sub in self.fields]
+        if any(part is None for part in parts):
+            return None
+        return KernelTerms((ScheduleTerm(self._times, self.interpolation == "linear", tuple(parts)),))
+
     def to_dict(self) -> dict:
         return {"type": "schedule", "fields": [f.to_dict() for f in self.fields],
                 "times": list(self.times), "interpolation": self.interpolation}
@@ -674,12 +945,11 @@ class ScheduledCurrent(CurrentField):
 
 
 @dataclass(frozen=True)
-class SumCurrent(CurrentField):
+class SumCurrent(CurrentField, type_name="sum"):
     """The sum of several current fields (e.g. a uniform drift plus vortices)."""
 
     fields: tuple[CurrentField, ...]
 
-    type_name: ClassVar[str] = "sum"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "fields", _field_tuple(self.fields))
@@ -694,6 +964,10 @@ class SumCurrent(CurrentField):
     @property
     def is_steady(self) -> bool:
         return all(sub.is_steady for sub in self.fields)
+
+    def kernel_terms(self) -> KernelTerms | None:
+        """The fields' terms in order; ``None`` if some field has none."""
+        return KernelTerms.total([sub.kernel_terms() for sub in self.fields])
 
     def to_dict(self) -> dict:
         return {"type": "sum", "fields": [f.to_dict() for f in self.fields]}
@@ -722,12 +996,6 @@ def _fields_from_list(value: Any, base_dir: str | Path | None, field: str,
 
 # ------------------------------------------------------------------------ public API
 
-_TYPES: dict[str, type[CurrentField]] = {
-    cls.type_name: cls
-    for cls in (LinearCurrent, LambVortexField, GridCurrent, ScheduledCurrent, SumCurrent)
-}
-
-
 def current_from_dict(
     value: Mapping | None, base_dir: str | Path | None = None, field: str = "current"
 ) -> CurrentField:
@@ -737,7 +1005,8 @@ def current_from_dict(
     ----------
     value : dict or None
         ``None`` is still water; otherwise ``{"type": "linear" | "lamb" | "grid" |
-        "schedule" | "sum", ...}``.
+        "schedule" | "sum", ...}``, or the ``type_name`` of a registered subclass
+        of :class:`CurrentField`.
     base_dir : path, optional
         Directory that relative ``"grid"`` paths are resolved against (the problem
         file's directory); the working directory by default.
@@ -755,10 +1024,10 @@ def current_from_dict(
         return StillWater()
     mapping(value, field)
     kind = value.get("type")
-    if kind not in _TYPES:
+    if not isinstance(kind, str) or kind not in _REGISTRY:
         raise ProblemError(f"{field}.type: unknown current type {kind!r} "
-                           f"(known: {', '.join(sorted(_TYPES))})")
-    return _TYPES[kind].from_dict(value, base_dir, field)
+                           f"(known: {', '.join(sorted(_REGISTRY))})")
+    return _REGISTRY[kind].from_dict(value, base_dir, field)
 
 
 def speed_bounds(

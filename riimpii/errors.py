@@ -1,4 +1,4 @@
-"""The error classes of riimpii.
+"""The error and warning classes of riimpii.
 
 Misuse raises; outcomes are statuses. Every error shares :class:`RiimpiiError` and
 also inherits the builtin it matches, so ``except ValueError`` keeps working. Messages
@@ -34,3 +34,20 @@ class BackendError(RiimpiiError, LookupError):
 
 class BackendNotInstalledError(RiimpiiError, ImportError):
     """A backend's optional solver package is not installed (names the extra)."""
+
+
+class SolverError(RiimpiiError, RuntimeError):
+    """A native solver failed or answered something its backend cannot read.
+
+    A fault of the backend or of the solver, not of the user's input: the backend
+    turns it into the stop reason ``error`` (with the message in ``raw["error"]``)
+    rather than letting it reach the caller.
+    """
+
+
+class PerformanceWarning(UserWarning):
+    """Work takes a slow path that nobody chose (the message says how to avoid it).
+
+    The results are right, so it warns instead of raising: e.g. a current field whose
+    class gives no compiled form for the flight kernel.
+    """

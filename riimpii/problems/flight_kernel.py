@@ -50,8 +50,10 @@ comparisons and additions do not wait on each other.
 Kernels compile on their first call (``cache=True`` keeps the machine code on disk
 for later processes); importing this module imports numba but compiles nothing, and
 ``riimpii.problems.trajectory`` imports it only when a path is first evaluated. A current
-field the kernel does not cover (``GridCurrent``, or any user subclass) makes
-:func:`flight_world` return ``None``, and the caller keeps the numpy path.
+field describes itself to the kernel through ``CurrentField.kernel_terms`` (the plain
+arrays of ``riimpii.models.currents.KernelTerms``); one without a compiled form
+(``GridCurrent``, or a subclass that defines none) makes :func:`flight_world` return
+``None``, and the caller keeps the numpy path.
 """
 from __future__ import annotations
 
@@ -67,15 +69,10 @@ from llvmlite import ir
 from numba import types
 from numba.extending import intrinsic
 
+from riimpii import _numba_cache  # noqa: F401  (numba's cache folder: set before any @njit(cache=True))
+from riimpii.errors import ProblemError
 from riimpii.models.bspline import MAX_DEGREE, basis_matrix
-from riimpii.models.currents import (
-    CurrentField,
-    LambVortexField,
-    LinearCurrent,
-    ScheduledCurrent,
-    StillWater,
-    SumCurrent,
-)
+from riimpii.models.currents import CurrentField, KernelTerms, LinearTerm, ScheduleTerm, VortexTerm
 from riimpii.models.land import LandMask
 from riimpii.models.obstacles import ObstacleSet
 from riimpii.models.vehicle import Vehicle
@@ -165,17 +162,22 @@ class FlightWorld:
 def flight_world(current: CurrentField, land: LandMask | None, obstacles: ObstacleSet,
                  vehicle: Vehicle, penalty: Sequence[float], start_time: float, passes: int,
                  ) -> FlightWorld | None:
-    """Pack a problem for the kernel; ``None`` when its current field is not covered.
+    """Pack a problem for the kernel; ``None`` when its current field has no compiled form.
 
     ``penalty`` are the six Eq. 10 weights in ``VIOLATIONS`` order; ``passes`` the
     fixed-point passes of times → currents → times (1 in a steady current).
     """
+    terms = current.kernel_terms()
+    if terms is None:
+        return None
+    if not isinstance(terms, KernelTerms):
+        raise ProblemError(f"current: {type(current).__qualname__}.kernel_terms() must return "
+                           f"KernelTerms or None, got {type(terms).__name__}")
     nodes: list[tuple[int, int, np.ndarray]] = []
     gates: list[tuple[int, int, int]] = []
     schedules: list[np.ndarray] = []
     linear: list[bool] = []
-    if not _flatten(current, -1, nodes, gates, schedules, linear):
-        return None
+    _flatten(terms, -1, nodes, gates, schedules, linear)
     integers = {"dtype": np.int64}
     counts = [len(rows) for _, _, rows in nodes]
     width = max(map(len, schedules), default=1)
@@ -237,36 +239,30 @@ def _block_minima(distance: np.ndarray, block: int) -> np.ndarray:
                                            rows[:, np.minimum(col_starts + block, nx - 1)]))
 
 
-def _flatten(field: CurrentField, gate: int, nodes: list, gates: list, schedules: list,
-             linear: list) -> bool:
-    """Append the nodes of ``field`` under ``gate``; False if some part is not covered.
+def _flatten(terms: KernelTerms, gate: int, nodes: list, gates: list, schedules: list,
+             linear: list) -> None:
+    """Append the nodes of ``terms`` under ``gate``, in the terms' order (the order of the sum)."""
+    for term in terms.terms:
+        if isinstance(term, LinearTerm):
+            nodes.append((_LINEAR, gate, np.concatenate([term.offset, term.gradient.ravel()])[None]))
+        elif isinstance(term, VortexTerm):
+            if len(term.center):
+                rows = np.column_stack([term.center, term.neg_inv_l2, term.neg_coef,
+                                        np.zeros((len(term.center), 2))])
+                nodes.append((_LAMB, gate, rows))
+        else:
+            _flatten_schedule(term, gate, nodes, gates, schedules, linear)
 
-    Exact types only: a subclass may redefine ``velocity``.
-    """
-    kind = type(field)
-    if kind is StillWater:
-        return True
-    if kind is LinearCurrent:
-        nodes.append((_LINEAR, gate, np.array([[*field.offset, *field.gradient[0], *field.gradient[1]]])))
-        return True
-    if kind is LambVortexField:
-        center, neg_inv_l2, neg_coef = field.coefficients()
-        if len(center):
-            rows = np.column_stack([center, neg_inv_l2, neg_coef, np.zeros((len(center), 2))])
-            nodes.append((_LAMB, gate, rows))
-        return True
-    if kind is SumCurrent:
-        return all(_flatten(sub, gate, nodes, gates, schedules, linear) for sub in field.fields)
-    if kind is ScheduledCurrent:
-        schedule = len(schedules)
-        schedules.append(np.array(field.times))
-        linear.append(field.interpolation == "linear")
-        for position, sub in enumerate(field.fields):
-            gates.append((schedule, position, gate))
-            if not _flatten(sub, len(gates) - 1, nodes, gates, schedules, linear):
-                return False
-        return True
-    return False
+
+def _flatten_schedule(term: ScheduleTerm, gate: int, nodes: list, gates: list, schedules: list,
+                      linear: list) -> None:
+    """Append a schedule, one gate per part, and each part's nodes under its gate."""
+    schedule = len(schedules)
+    schedules.append(term.times)
+    linear.append(term.linear)
+    for position, part in enumerate(term.parts):
+        gates.append((schedule, position, gate))
+        _flatten(part, len(gates) - 1, nodes, gates, schedules, linear)
 
 
 def fly_samples(world: FlightWorld, samples: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -368,7 +364,7 @@ def _fly_batch(polygons, band, span_first, span_start, n, spacing, final, from_s
                       gate_position, gate_parent, schedule_times, schedule_count, schedule_linear,
                       scratch, m, xmin, xmax, ymin, ymax)
             _ground_speed(settings[_SPEED_V], scratch, m)
-        _sample_times(start_time, scratch, n)
+        travel_time = _sample_times(start_time, scratch, n)
         if keep:
             times[p] = path_times
             if from_splines:
@@ -380,7 +376,7 @@ def _fly_batch(polygons, band, span_first, span_start, n, spacing, final, from_s
         _chord_violations(settings, scratch, m, out)
         _sample_violations(land_distance, land_frame, land_block_min, obstacles,
                            scratch, n, xmin, xmax, ymin, ymax, out)
-        out[6] = path_times[m] - start_time
+        out[6] = travel_time
         out[7] = _total(scratch[_LENGTH], m)
         violation = 0.0
         for k in range(6):
@@ -662,12 +658,14 @@ def _ground_speed(speed, scratch, m):
 
 @numba.njit(cache=True, fastmath=_CONTRACT)
 def _sample_times(start_time, scratch, n):
+    """Clock time at each sample; returns the travel time, summed from the leg's start."""
     times = scratch[_TIMES]
     times[0] = start_time
     elapsed = 0.0
     for j in range(n - 1):
         elapsed += scratch[_CHORD_TIME, j]
         times[j + 1] = start_time + elapsed
+    return elapsed
 
 
 @numba.njit(cache=True, fastmath=_CONTRACT)

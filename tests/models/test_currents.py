@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import math
 import pickle
 
@@ -13,15 +15,20 @@ from riimpii.errors import DataError, ProblemError
 from riimpii.models.currents import (
     CurrentField,
     GridCurrent,
+    KernelTerms,
     LambVortex,
     LambVortexField,
     LinearCurrent,
+    LinearTerm,
     ScheduledCurrent,
+    ScheduleTerm,
     StillWater,
     SumCurrent,
+    VortexTerm,
     current_from_dict,
     speed_bounds,
 )
+from riimpii.validation import finite_array, finite_number
 
 SHEAR = LinearCurrent((0.1, -0.2), ((0.0, 2e-4), (-1e-4, 0.0)))
 
@@ -373,6 +380,90 @@ def test_fields_pickle_and_are_read_only(tmp_path) -> None:
 def test_bad_dicts_name_the_field(value, message) -> None:
     with pytest.raises(ProblemError, match=message):
         current_from_dict(value)
+
+
+# ------------------------------------------------------------------ types of one's own
+
+
+@dataclasses.dataclass(frozen=True)
+class Eddy(CurrentField, type_name="test-models-eddy"):
+    """Solid-body rotation at ``omega`` rad/s about ``center`` (m), with the default JSON form."""
+
+    omega: float
+    center: tuple[float, float] = (0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "omega", finite_number(self.omega, "omega"))
+        object.__setattr__(self, "center", tuple(finite_array(self.center, "center", shape=(2,)).tolist()))
+
+    def velocity(self, xy, t=0.0):
+        d = np.asarray(xy, dtype=float) - self.center
+        return self.omega * np.stack([-d[..., 1], d[..., 0]], axis=-1)
+
+    @property
+    def is_steady(self) -> bool:
+        return True
+
+
+def test_a_subclass_registers_by_its_type_name_with_the_default_json_form() -> None:
+    field = Eddy(0.01, (10.0, 20.0))
+    assert Eddy.type_name == "test-models-eddy"
+    assert field.to_dict() == {"type": "test-models-eddy", "omega": 0.01, "center": [10.0, 20.0]}
+    assert current_from_dict(json.loads(json.dumps(field.to_dict()))) == field
+    assert current_from_dict({"type": "test-models-eddy", "omega": 0.5}) == Eddy(0.5)
+    with pytest.raises(ProblemError, match=r"^current\.type: unknown .*test-models-eddy"):
+        current_from_dict({"type": "swirl"})  # the known types listed include it
+
+
+@pytest.mark.parametrize(
+    ("value", "message"),
+    [
+        ({"type": "test-models-eddy"}, r"^current\.omega: required field is missing$"),
+        ({"type": "test-models-eddy", "omega": 1, "spin": 2}, r"^current\.spin: unknown field"),
+        ({"type": "test-models-eddy", "omega": "fast"}, r"^current\.omega: expected numbers, got str$"),
+    ],
+)
+def test_the_default_from_dict_names_the_field(value, message) -> None:
+    with pytest.raises(ProblemError, match=message):
+        current_from_dict(value)
+
+
+def test_a_type_name_belongs_to_one_class() -> None:
+    with pytest.raises(ProblemError, match=r"^type_name: current type 'linear' is already registered "
+                                           r"by riimpii\.models\.currents\.LinearCurrent$"):
+        type("Impostor", (LinearCurrent,), {}, type_name="linear")
+
+    def define() -> type[CurrentField]:  # the same class defined again, as by a re-run notebook cell
+        class Rerun(Eddy, type_name="test-models-rerun"):
+            pass
+        return Rerun
+
+    first, second = define(), define()
+    assert first is not second
+    assert type(current_from_dict({"type": "test-models-rerun", "omega": 1.0})) is second
+
+
+def test_kernel_terms_are_validated_and_summed_in_order() -> None:
+    shear, lamb = SHEAR.kernel_terms(), LambVortexField((LambVortex((0.0, 0.0), 10.0, 5.0),)).kernel_terms()
+    assert [type(t) for t in (shear + lamb).terms] == [LinearTerm, VortexTerm]
+    assert KernelTerms.total([lamb, shear]).terms == lamb.terms + shear.terms
+    assert KernelTerms.total([shear, None]) is None
+    doubled = SumCurrent((SHEAR, StillWater(), SHEAR)).kernel_terms().terms
+    assert [(t.offset.tolist(), t.gradient.tolist()) for t in doubled] == [
+        ([0.1, -0.2], [[0.0, 2e-4], [-1e-4, 0.0]])] * 2
+    with pytest.raises(ProblemError, match=r"^terms\[1\]: expected a LinearTerm, VortexTerm or "
+                                           r"ScheduleTerm, got str$"):
+        KernelTerms((*shear.terms, "vortex"))
+    with pytest.raises(ProblemError, match=r"^gradient: expected shape \(2, 2\), got \(2,\)$"):
+        LinearTerm((0.0, 0.0), (1.0, 0.0))
+    with pytest.raises(ProblemError, match=r"^neg_coef: expected shape \(1\), got \(2,\)$"):
+        VortexTerm([[0.0, 0.0]], [-1.0], [1.0, 2.0])
+    with pytest.raises(ProblemError, match=r"^neg_inv_l2: must be < 0"):
+        VortexTerm([[0.0, 0.0]], [1.0], [1.0])
+    with pytest.raises(ProblemError, match=r"^times: must be strictly increasing"):
+        ScheduleTerm([5.0, 5.0], False, (shear, lamb))
+    with pytest.raises(ProblemError, match=r"^parts\[0\]: expected KernelTerms, got LinearCurrent$"):
+        ScheduleTerm([0.0], False, (SHEAR,))
 
 
 # --------------------------------------------------------------------- speed bounds

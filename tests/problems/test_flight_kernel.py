@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 import subprocess
 import sys
+import warnings
 
 import numpy as np
 import pytest
@@ -13,15 +15,19 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from riimpii import TrajectoryProblem
+from riimpii.errors import PerformanceWarning, ProblemError
 from riimpii.models.bspline import evaluate_curves
 from riimpii.models.currents import (
+    CurrentField,
     GridCurrent,
+    KernelTerms,
     LambVortex,
     LambVortexField,
     LinearCurrent,
     ScheduledCurrent,
     StillWater,
     SumCurrent,
+    current_from_dict,
 )
 from riimpii.models.land import LandMask
 from riimpii.models.obstacles import Obstacle, ObstacleSet
@@ -103,7 +109,7 @@ def random_problem(seed: int, kind: str) -> TrajectoryProblem:
         current=current_field(kind, rng), land=island(rng) if rng.random() < 0.7 else None,
         obstacles=obstacles(rng, int(rng.integers(0, 6)), start, goal, start_time),
         vehicle=Vehicle(max_sway=float(rng.uniform(0.2, 1.0)), max_yaw_rate=float(rng.uniform(0.01, 0.3))),
-        start_time=start_time, sample_spacing=60.0)
+        start_time=start_time, sample_spacing=50.0)
 
 
 def population(problem: TrajectoryProblem, rng: np.random.Generator, size: int = 4) -> np.ndarray:
@@ -232,6 +238,97 @@ def test_gridded_current_keeps_the_numpy_path():
     assert problem._flight_world() is None
     time = problem.evaluate(problem.straight_control_points())["time"]
     assert time == pytest.approx(6000.0 / 2.3)
+
+
+@dataclasses.dataclass(frozen=True)
+class Drift(CurrentField, type_name="test-kernel-drift"):
+    """A uniform current given by speed (m/s) and heading (rad from east), as a class of its own."""
+
+    speed: float
+    heading: float
+
+    def _uv(self) -> tuple[float, float]:
+        return self.speed * math.cos(self.heading), self.speed * math.sin(self.heading)
+
+    def velocity(self, xy, t=0.0):
+        return np.broadcast_to(self._uv(), np.shape(xy)).copy()
+
+    @property
+    def is_steady(self) -> bool:
+        return True
+
+    def kernel_terms(self) -> KernelTerms:
+        return LinearCurrent(self._uv()).kernel_terms()
+
+
+@dataclasses.dataclass(frozen=True)
+class UncompiledDrift(Drift, type_name="test-kernel-uncompiled-drift"):
+    """``Drift`` at twice its speed: redefines velocity but not kernel_terms."""
+
+    def velocity(self, xy, t=0.0):
+        return 2.0 * super().velocity(xy, t)
+
+
+def test_a_current_class_of_ones_own_round_trips_and_is_compiled():
+    rng = np.random.default_rng(11)
+    drift = current_from_dict({"type": "test-kernel-drift", "speed": 0.4, "heading": 0.3})
+    assert drift == Drift(0.4, 0.3)
+    problem = TrajectoryProblem(start=[0, 0, 20], goal=[6000, 500, 40], bounds=BOUNDS, n_control=3,
+                                current=SumCurrent((drift, vortices(rng, 3))), start_time=100.0)
+    problem = TrajectoryProblem.from_dict(problem.to_dict())  # the file form names the type
+    assert problem.current.fields[0] == drift and problem.uses_compiled_kernel
+    points = population(problem, rng)
+    kernel, _ = problem._fly_splines(points)
+    assert_agrees(kernel, numpy_twin(problem)._fly_splines(points)[0])
+    # Its terms are LinearCurrent's: the compiled numbers are the shipped type's, exactly.
+    shipped = dataclasses.replace(
+        problem, current=SumCurrent((LinearCurrent(drift._uv()), problem.current.fields[1])))
+    for key in COMPARED:
+        np.testing.assert_array_equal(kernel[key], shipped._fly_splines(points)[0][key], err_msg=key)
+
+
+def test_a_current_class_without_compiled_form_warns_once_and_flies_numpy():
+    field = UncompiledDrift(0.5, 0.0)  # inherits Drift's terms, which describe half its current
+    problem = TrajectoryProblem(start=[0, 0, 20], goal=[6000, 0, 20], bounds=BOUNDS, current=field)
+    with pytest.warns(PerformanceWarning, match="UncompiledDrift: no compiled form"):
+        time = problem.evaluate(problem.straight_control_points())["time"]
+    assert not problem.uses_compiled_kernel
+    assert time == pytest.approx(6000.0 / 3.0)  # flown with velocity(): 2 + 2 × 0.5 m/s
+    again = TrajectoryProblem(start=[0, 0, 20], goal=[6000, 0, 20], bounds=BOUNDS, current=field)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert again.evaluate(again.straight_control_points())["time"] == time  # once per class
+
+
+def test_every_shipped_current_type_has_a_compiled_form_or_declares_none():
+    """A shipped type without kernel_terms would fly the numpy path without anyone choosing it."""
+    shipped, stack = [], [CurrentField]
+    while stack:
+        for cls in stack.pop().__subclasses__():
+            stack.append(cls)
+            if cls.__module__ == CurrentField.__module__:
+                shipped.append(cls)
+    assert {cls.__name__ for cls in shipped} >= {"StillWater", "LinearCurrent", "LambVortexField",
+                                                 "GridCurrent", "ScheduledCurrent", "SumCurrent"}
+    assert [cls for cls in shipped if cls.kernel_terms is CurrentField.kernel_terms] == []
+    x, y = np.linspace(-1000, 7000, 5), np.linspace(-3000, 3000, 4)
+    grid = GridCurrent(x=x, y=y, u=np.full((4, 5), 0.3), v=np.zeros((4, 5)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a declared choice, documented on the class: no warning
+        assert grid.kernel_terms() is None
+        assert SumCurrent((LinearCurrent((0.1, 0.0)), grid)).kernel_terms() is None
+
+
+def test_kernel_terms_of_the_wrong_type_are_refused():
+    @dataclasses.dataclass(frozen=True)
+    class Broken(Drift):
+        def kernel_terms(self):
+            return [LinearCurrent(self._uv()).kernel_terms()]
+
+    problem = TrajectoryProblem(start=[0, 0, 20], goal=[6000, 0, 20], bounds=BOUNDS,
+                                current=Broken(0.1, 0.0))
+    with pytest.raises(ProblemError, match=r"^current: .*Broken.kernel_terms\(\) must return KernelTerms"):
+        problem.evaluate(problem.straight_control_points())
 
 
 def test_import_does_not_import_numba():
