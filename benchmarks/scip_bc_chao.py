@@ -1,8 +1,10 @@
-"""Proof run of ``scip-bc`` on the classic s–t orienteering benchmarks (issue 4, item 2).
+"""Proof run of ``scip-bc`` on the classic s–t orienteering benchmarks, each proved under a time limit.
 
 Solves the 49 Tsiligirides instances and the 40 Chao instances of sets 64 and 66 with
-``scip-bc`` under a per-instance time limit (300 s by default, the issue's criterion),
-and compares every result with ``best_known.csv``:
+``scip-bc`` under a per-instance time limit (300 s by default), started from the best
+route of the ``--start-with`` backends (greedy, routing and ga by default, each given
+``--stage-time-limit`` seconds at most) through ``riimpii.solve_portfolio``, and
+compares every result with ``best_known.csv``:
 
 - ``agrees``: proven optimum equal to the listed value;
 - ``improves``: a better route than the listed value (proven or not);
@@ -16,7 +18,7 @@ The machine is shared and small: run it in the background, ``nohup python
 benchmarks/scip_bc_chao.py > scip_bc_chao.log &``, and read the file.
 
 Run: ``python benchmarks/scip_bc_chao.py [--sets tsiligirides chao64 chao66]
-[--time-limit 300] [--out scip_bc_chao.jsonl] [--data DIR]``
+[--time-limit 300] [--out scip_bc_chao.jsonl] [--data DIR] [--start-with greedy routing ga]``
 """
 
 from __future__ import annotations
@@ -44,11 +46,19 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path("scip_bc_chao.jsonl"), help="JSON-lines results")
     parser.add_argument("--data", type=Path, default=DEFAULT_DATA, help="the benchmarks/op folder")
     parser.add_argument("--primal-start", default="auto", help="scip-bc's primal_start option")
+    parser.add_argument("--start-with", nargs="*", default=["greedy", "routing", "ga"],
+                        help="route backends run before scip-bc (those installed), each starting the next")
+    parser.add_argument("--stage-time-limit", type=float, default=0.5,
+                        help="seconds at most for each --start-with backend that takes a time limit")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
 
     import riimpii
     from riimpii.problems.op_format import read_benchmark
+    from riimpii.registry import backends, is_installed
+
+    registry = backends()
+    portfolio = [name for name in args.start_with if is_installed(registry[name])] + ["scip-bc"]
 
     best_known = read_best_known(args.data / "best_known.csv")
     done = read_done(args.out)
@@ -61,8 +71,9 @@ def main() -> None:
             continue
         problem = read_benchmark(path)
         started = time.perf_counter()
-        result = riimpii.solve(problem, "scip-bc", seed=args.seed, time_limit=args.time_limit,
-                               primal_start=args.primal_start)
+        result = riimpii.solve_portfolio(problem, portfolio, seed=args.seed, time_limit=args.time_limit,
+                                         stage_time_limit=args.stage_time_limit,
+                                         options={"scip-bc": {"primal_start": args.primal_start}})
         elapsed = time.perf_counter() - started
         listed = best_known.get(name)
         record = {
@@ -82,6 +93,7 @@ def main() -> None:
             "verdict": verdict(result, listed),
             "cuts": result.raw.get("cuts"),
             "primal_start": result.raw.get("primal_start"),
+            "portfolio": result.raw["portfolio"]["stages"],
         }
         done[name] = record
         with args.out.open("a") as stream:

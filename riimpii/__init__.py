@@ -20,6 +20,7 @@ __version__ = "0.1.0"
 
 _EXPORTS = {
     "solve": "riimpii.api",
+    "solve_portfolio": "riimpii.api",
     "Backend": "riimpii.backend",
     "Capabilities": "riimpii.backend",
     "Outcome": "riimpii.backend",
@@ -32,6 +33,8 @@ _EXPORTS = {
     "ProblemError": "riimpii.errors",
     "RiimpiiError": "riimpii.errors",
     "SolutionError": "riimpii.errors",
+    "SolverError": "riimpii.errors",
+    "PerformanceWarning": "riimpii.errors",
     "load_problem": "riimpii.problems.files",
     "problem_from_dict": "riimpii.problems.files",
     "save_problem": "riimpii.problems.files",
@@ -58,6 +61,7 @@ __all__ = [
     "DataError",
     "OptionError",
     "Outcome",
+    "PerformanceWarning",
     "Problem",
     "ProblemError",
     "Result",
@@ -66,6 +70,7 @@ __all__ = [
     "Snapshot",
     "SolutionError",
     "SolveContext",
+    "SolverError",
     "TrajectoryProblem",
     "backends",
     "backends_for",
@@ -74,6 +79,7 @@ __all__ = [
     "register_backend",
     "save_problem",
     "solve",
+    "solve_portfolio",
 ]
 
 
@@ -90,16 +96,18 @@ def __dir__() -> list[str]:
 
 
 if TYPE_CHECKING:
-    from riimpii.api import solve
+    from riimpii.api import solve, solve_portfolio
     from riimpii.backend import Backend, Capabilities, Outcome, Snapshot, SolveContext
     from riimpii.errors import (
         BackendError,
         BackendNotInstalledError,
         DataError,
         OptionError,
+        PerformanceWarning,
         ProblemError,
         RiimpiiError,
         SolutionError,
+        SolverError,
     )
     from riimpii.problems.base import BatchEvaluation, Problem
     from riimpii.problems.files import load_problem, problem_from_dict, save_problem

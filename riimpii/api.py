@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -63,10 +63,7 @@ def solve(
     if time_limit is not None:
         if not capabilities.supports_time_limit:
             raise OptionError(f"time_limit: backend '{solver.name}' does not support a time limit")
-        if isinstance(time_limit, bool) or not isinstance(time_limit, (int, float)) or not (
-            math.isfinite(time_limit) and time_limit > 0
-        ):
-            raise OptionError(f"time_limit: must be a number of seconds > 0, got {time_limit!r}")
+        _check_seconds("time_limit", time_limit)
     if warm_start is not None:
         if not capabilities.supports_warm_start:
             raise OptionError(f"warm_start: backend '{solver.name}' does not use a warm start")
@@ -92,6 +89,116 @@ def solve(
         outcome = _best_so_far(context, "interrupted")
     wall_time = time.perf_counter() - started
     return _result(problem, solver, outcome, context, resolved, seed_record, wall_time)
+
+
+def solve_portfolio(
+    problem: Problem,
+    backends: Sequence[str | Backend],
+    *,
+    seed: SeedLike = None,
+    time_limit: float | None = None,
+    stage_time_limit: float | None = None,
+    callback: Callable[[Snapshot], Any] | None = None,
+    warm_start: Mapping[str, Any] | None = None,
+    options: Mapping[str, Mapping[str, Any]] | None = None,
+) -> Result:
+    """Run ``backends`` in turn, each warm-started from the best solution found before it.
+
+    The explicit way to let one backend's solution start another (backends never run
+    one another): ``solve_portfolio(problem, ["greedy", "scip-bc"])`` hands greedy's
+    route to SCIP as its primal start, so scip-bc's objective is at least greedy's.
+    "Best" is the problem's own ranking: least violation, then least cost.
+
+    Parameters
+    ----------
+    problem
+        As for :func:`solve`.
+    backends
+        Registered names or backend instances, run in this order; every one after the
+        first must take a warm start.
+    seed
+        As for :func:`solve`. Stage i runs with the child ``SeedSequence(entropy,
+        spawn_key=(*spawn_key, i))`` of the portfolio's seed, so a stage's seed depends
+        only on that seed and the stage's position.
+    time_limit
+        Wall-clock seconds for the whole portfolio: each stage that takes a time limit
+        gets what is left of it, and a stage due to start after it is skipped.
+    stage_time_limit
+        Seconds at most for each stage but the last (among those that take a time
+        limit), so that quick starting stages leave the time to the last.
+    callback
+        Given to every stage; a stage that it (or Ctrl-C) stops ends the portfolio.
+    warm_start
+        A solution for the first stage (when it takes a warm start); it competes as
+        the best so far like any stage's solution.
+    options
+        Backend name → that backend's options, as :func:`solve` takes them.
+
+    Returns
+    -------
+    Result
+        The result of the last stage that ran, its ``raw["portfolio"]`` added:
+        ``seed`` (what replays the portfolio), ``wall_time`` (s, all stages) and
+        ``stages``, one entry per backend with its ``backend``, ``status``,
+        ``stop_reason``, ``objective``, ``wall_time``, ``seed`` and ``warm_start``
+        (which stage's solution started it, ``"warm_start"`` for the one given, or
+        ``None``), or ``backend`` and ``skipped`` (why it did not run).
+    """
+    if not isinstance(problem, Problem):
+        raise ProblemError(f"problem: expected a riimpii problem, got {type(problem).__name__}")
+    if isinstance(backends, (str, Backend)) or not backends:
+        raise OptionError(f"backends: expected a sequence of one or more backends, got {backends!r}")
+    stages = [get_backend(backend, problem.kind) for backend in backends]
+    for stage in stages[1:]:
+        if not stage.capabilities.supports_warm_start:
+            raise OptionError(f"backends: '{stage.name}' does not use a warm start, so it can only "
+                              "come first in a portfolio")
+    options = dict(options or {})
+    names = [stage.name for stage in stages]
+    for name in options:
+        if name not in names:
+            raise OptionError(f"options: '{name}' is not a backend of this portfolio ({', '.join(names)})")
+    for field, value in (("time_limit", time_limit), ("stage_time_limit", stage_time_limit)):
+        if value is not None:
+            _check_seconds(field, value)
+
+    sequence, seed_record = _seed_sequence(seed)
+    started = time.perf_counter()
+    best: tuple[tuple[float, float], str, dict[str, Any]] | None = None
+    if warm_start is not None:
+        evaluation = problem.evaluate(warm_start)
+        best = ((evaluation["violation"], evaluation["cost"]), "warm_start", dict(warm_start))
+    records: list[dict[str, Any]] = []
+    result = None
+    for index, stage in enumerate(stages):
+        left = None if time_limit is None else time_limit - (time.perf_counter() - started)
+        if left is not None and left <= 0 and result is not None:
+            records.append({"backend": stage.name, "skipped": "the portfolio's time limit came first"})
+            continue
+        limits = [v for v in (left, None if index == len(stages) - 1 else stage_time_limit) if v is not None]
+        limit = min(limits) if limits and stage.capabilities.supports_time_limit else None
+        start = best if stage.capabilities.supports_warm_start else None
+        child = np.random.SeedSequence(sequence.entropy, spawn_key=(*sequence.spawn_key, index))
+        result = solve(problem, stage, seed=child, time_limit=limit, callback=callback,
+                       warm_start=None if start is None else start[2], **options.get(stage.name, {}))
+        records.append({"backend": stage.name, "status": result.status, "stop_reason": result.stop_reason,
+                        "objective": result.objective, "wall_time": result.wall_time, "seed": result.seed,
+                        "warm_start": None if start is None else start[1]})
+        if result.evaluation is not None:
+            rank = (result.evaluation["violation"], result.evaluation["cost"])
+            if best is None or rank < best[0]:
+                best = (rank, stage.name, dict(result.solution))
+        if result.stop_reason in ("callback", "interrupted"):
+            break
+    portfolio = {"seed": seed_record, "wall_time": time.perf_counter() - started, "stages": records}
+    return dataclasses.replace(result, raw={**result.raw, "portfolio": portfolio})
+
+
+def _check_seconds(field: str, value: Any) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
+        math.isfinite(value) and value > 0
+    ):
+        raise OptionError(f"{field}: must be a number of seconds > 0, got {value!r}")
 
 
 def _seed_sequence(seed: SeedLike) -> tuple[np.random.SeedSequence, Any]:

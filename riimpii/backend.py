@@ -14,11 +14,14 @@ import dataclasses
 import time
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
 from riimpii.options import NoOptions
+
+if TYPE_CHECKING:
+    from riimpii.problems.base import Problem
 
 
 @dataclasses.dataclass(frozen=True)
@@ -74,18 +77,37 @@ class SolveContext:
     def time_up(self) -> bool:
         return self.time_limit is not None and self.elapsed() >= self.time_limit
 
+    def evaluate(
+        self, problem: Problem, solution: Mapping[str, Any], iteration: int = 0
+    ) -> dict[str, Any]:
+        """Evaluate a candidate with ``problem.evaluate``, count it and :meth:`record` it.
+
+        The one way a backend turns a solution of its own into an incumbent: the
+        evaluation is the problem's (never the backend's figures), it adds one to
+        ``n_evals``, and it comes back for the backend to inspect (time, violations).
+        """
+        evaluation = problem.evaluate(solution)
+        self.record(solution, evaluation["cost"], evaluation["violation"], iteration, evaluations=1)
+        return evaluation
+
     def record(
         self,
         solution: Mapping[str, Any],
         cost: float,
         violation: float,
         iteration: int = 0,
+        *,
+        evaluations: int = 0,
     ) -> None:
-        """Note the incumbent after an iteration, log history and call the callback.
+        """Count ``evaluations`` more, note the incumbent, log history and call the callback.
 
-        The incumbent is kept when it is better (feasibility first, then cost); a
-        callback raising ``StopIteration`` stops the solve with that incumbent.
+        For a backend that evaluates in bulk itself (a population, a lattice's passes)
+        and offers the best of them with the evaluations that found it;
+        :meth:`evaluate` is the single-candidate form. The incumbent is kept when it
+        is better (feasibility first, then cost); a callback raising
+        ``StopIteration`` stops the solve with that incumbent.
         """
+        self.n_evals += evaluations
         elapsed = self.elapsed()
         if self.best is None or (violation, cost) < (self.best.violation, self.best.cost):
             self.best = Snapshot(dict(solution), float(cost), float(violation), self.n_evals,
@@ -128,6 +150,15 @@ class Backend(ABC):
     """Conformance checks this backend is known to fail, each with the reason."""
     conformance_options: ClassVar[Mapping[str, Any]] = {}
     """Options the conformance suite passes (small budgets for its tiny problems)."""
+    iteration_option: ClassVar[str | None] = None
+    """The option (a positive int) that bounds the number of iterations or generations,
+    each of which leaves an incumbent to return, or ``None``: callers that cut a solve
+    short (a re-route's small budget, a bench's one-iteration warm-up) set it instead of
+    guessing option names."""
+    warm_start_alone_options: ClassVar[Mapping[str, Any]] = {}
+    """Options that make a warm start enter the search as itself only, no perturbed
+    copies (the rest of the search stays diverse): what a caller sets, unless told
+    otherwise, to improve on a previous plan as a whole."""
 
     @abstractmethod
     def solve(self, problem: Any, options: Any, context: SolveContext) -> Outcome:

@@ -22,7 +22,7 @@ from riimpii.errors import BackendError, BackendNotInstalledError
 ENTRY_POINT_GROUP = "riimpii.backends"
 DEFAULT_BACKENDS = {"route": "greedy", "trajectory": "straight"}
 BASELINES = ("riimpii.solvers.route.greedy", "riimpii.solvers.trajectory.straight")
-"""Registered first, so listings start with the baselines every backend is measured against."""
+"""Listed first: the baselines every other backend is measured against."""
 
 _registry: dict[str, Backend] = {}
 _loaded = False
@@ -49,8 +49,6 @@ def _load() -> None:
     _loaded = True
     from riimpii import solvers
 
-    for name in BASELINES:
-        importlib.import_module(name)
     for module in pkgutil.walk_packages(solvers.__path__, prefix="riimpii.solvers."):
         if not module.name.rpartition(".")[2].startswith("_"):
             importlib.import_module(module.name)
@@ -62,10 +60,22 @@ def _load() -> None:
                           RuntimeWarning, stacklevel=2)
 
 
+def _listing_order(item: tuple[int, tuple[str, Backend]]) -> tuple[int, str, int]:
+    index, (_, backend) = item
+    module = type(backend).__module__
+    if module in BASELINES:
+        return 0, module, index
+    if module.startswith("riimpii.solvers."):
+        return 1, module, index
+    return 2, "", index
+
+
 def backends() -> dict[str, Backend]:
-    """Every registered backend by name, in registration order."""
+    """Every registered backend by name: the baselines, the built-ins by module, then the
+    rest in registration order (the same listing whatever was imported first)."""
     _load()
-    return dict(_registry)
+    ordered = sorted(enumerate(_registry.items()), key=_listing_order)
+    return {name: backend for _, (name, backend) in ordered}
 
 
 def is_installed(backend: Backend) -> bool:

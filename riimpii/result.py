@@ -22,7 +22,15 @@ STOP_REASONS = (
     "stall",
     "callback",
     "interrupted",
+    "error",
 )
+"""Why the search stopped: ``converged`` (it ended by its own rule: proof, local
+optimum, nothing left to try); ``max_iter``, ``max_evals``, ``time_limit``, ``stall``
+(a budget or the stall rule); ``callback`` (the callback raised ``StopIteration``);
+``interrupted`` (Ctrl-C, or the native solver's own interrupt); ``error`` (the native
+solver failed, or answered a status its backend does not map: the status is then
+``unknown``, or ``feasible`` when a feasible solution came back; ``raw["native_status"]``
+holds the solver's own status)."""
 
 
 @dataclasses.dataclass(frozen=True)

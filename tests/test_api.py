@@ -20,6 +20,7 @@ from riimpii import (
     RouteProblem,
     TrajectoryProblem,
 )
+from riimpii.backend import SolveContext
 from riimpii.options import option, option_docs, resolve_options
 from riimpii.registry import get_backend, register_backend
 from riimpii.result import Result
@@ -63,6 +64,30 @@ def test_greedy_result_contract():
     assert result.objective == 2.0 and result.evaluation["time"] == pytest.approx(10.0)
     assert result.seed == 3 and result.bound is None and result.gap is None
     assert "greedy" in result.summary()
+
+
+def test_context_evaluate_counts_and_records_the_incumbent():
+    context = SolveContext(rng=np.random.default_rng(0))
+    direct = context.evaluate(ROUTE, {"route": [0, 2]})
+    assert direct["cost"] == 0.0 and direct["time"] == pytest.approx(6.0) and context.n_evals == 1
+    context.evaluate(ROUTE, {"route": [0, 1]}, iteration=1)  # ends at node 1: infeasible
+    assert context.n_evals == 2 and context.best.solution == {"route": [0, 2]}
+    detour = context.evaluate(ROUTE, {"route": [0, 1, 2]}, iteration=2)
+    assert detour["prize"] == 2.0 and detour["time"] == pytest.approx(10.0)
+    assert context.best.solution == {"route": [0, 1, 2]} and context.best.cost == -2.0
+    assert context.best.violation == 0.0 and context.best.n_evals == 3 and context.best.iteration == 2
+    assert [h["n_evals"] for h in context.history] == [1, 2, 3]
+    assert [h["best_cost"] for h in context.history] == [0.0, 0.0, -2.0]
+    context.record({"route": [0, 2]}, 0.0, 0.0, 3, evaluations=50)  # a bulk evaluator's batch
+    assert context.n_evals == 53 and context.best.solution == {"route": [0, 1, 2]}
+    assert context.history[-1]["n_evals"] == 53
+
+
+def test_baselines_count_their_final_evaluation():
+    # greedy prices one insertion (node 1 between 0 and 2), then evaluates its route once.
+    result = riimpii.solve(ROUTE, "greedy")
+    assert result.n_evals == 2 and len(result.history) == 1
+    assert riimpii.solve(LEG, "straight").n_evals == 1
 
 
 def test_status_comes_from_the_evaluation_not_the_claim():

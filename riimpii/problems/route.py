@@ -10,7 +10,7 @@ Objectives (``objective``):
 
 - ``"prize"``: maximise the collected prize (the orienteering problem / arc-OP);
   ``cost = −prize``.
-- ``"paper"``: minimise Eq. 7, Φ1·|T − T_τ|/T_τ + Φ2/Σw, where Σw is the collected
+- ``"paper"``: minimise Eq. 7, ``Φ1·|T − T_τ|/T_τ + Φ2/Σw``, where Σw is the collected
   prize (floored at 1, the weight of one non-task edge, so an empty route has a
   finite cost); routes over the budget are infeasible. ``cost = objective``.
 """
@@ -18,27 +18,36 @@ Objectives (``objective``):
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
+from scipy.sparse.csgraph import csgraph_from_dense, dijkstra
 from scipy.spatial.distance import cdist
 
 from riimpii.errors import ProblemError, SolutionError
 from riimpii.problems.base import BatchEvaluation, Problem
 from riimpii.validation import (
+    at_most,
     check_keys,
+    coordinates,
     finite_array,
     integer,
     mapping,
     non_negative,
     positive,
+    within,
 )
 
 OBJECTIVES = ("prize", "paper")
 MAX_NODES = 10_000
 """Largest graph: its dense k × k matrices (times, adjacency, prizes) then take ~2 GB."""
+MAX_EDGE_TIME = 1e12
+"""Largest travel time of one edge, seconds: a route's time (≤ ``MAX_NODES`` edges) stays finite."""
+MAX_PRIZE = 1e12
+"""Largest prize of one node or edge: a route's prize (≤ 2 ``MAX_NODES`` terms) stays finite."""
 BUDGET_TOLERANCE = 1e-9
 """Relative slack on the budget that absorbs summation-order rounding only."""
 
@@ -95,7 +104,7 @@ class RouteProblem(Problem):
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
-        nodes = finite_array(self.nodes, "nodes")
+        nodes = coordinates(self.nodes, "nodes")
         if nodes.ndim != 2 or nodes.shape[1] not in (2, 3):
             raise ProblemError(f"nodes: expected k points [x, y] or [x, y, z], got shape {nodes.shape}")
         if len(nodes) == 0:
@@ -112,7 +121,8 @@ class RouteProblem(Problem):
         set_(self, "end", _node_index(self.end, "end", k))
         set_(self, "budget", positive(self.budget, "budget"))
         set_(self, "speed", positive(self.speed, "speed"))
-        set_(self, "edge_prize_default", non_negative(self.edge_prize_default, "edge_prize_default"))
+        set_(self, "edge_prize_default", at_most(non_negative(self.edge_prize_default, "edge_prize_default"),
+                                                 MAX_PRIZE, "edge_prize_default"))
         if self.objective not in OBJECTIVES:
             raise ProblemError(f"objective: must be one of {', '.join(OBJECTIVES)}, got {self.objective!r}")
         set_(self, "weights", _weights(self.weights, self.objective))
@@ -122,11 +132,17 @@ class RouteProblem(Problem):
         if self.travel_time is None:
             distance = cdist(nodes, nodes)  # Eq. 5
             times = distance / self.speed
+            if times.max(initial=0.0) > MAX_EDGE_TIME:
+                i, j = np.unravel_index(int(np.argmax(times)), times.shape)
+                raise ProblemError(
+                    f"speed: {self.speed:g} m/s takes {times[i, j]:g} s over edge [{i}, {j}], "
+                    f"more than {MAX_EDGE_TIME:g} s")
         else:
             times = finite_array(self.travel_time, "travel_time", shape=(k, k))
             if np.any(times < 0):
                 i, j = np.argwhere(times < 0)[0]
                 raise ProblemError(f"travel_time[{i}][{j}]: must be >= 0, got {times[i, j]:g}")
+            within(times, MAX_EDGE_TIME, "travel_time", " s", symmetric=False)
             set_(self, "travel_time", _frozen(times))
         adjacency = np.ones((k, k), dtype=bool)
         if self.edges is not None:
@@ -155,6 +171,7 @@ class RouteProblem(Problem):
             for row, ((i, j), w) in enumerate(zip(pairs, rows[:, 2], strict=True)):
                 if w < 0:
                     raise ProblemError(f"edge_prize[{row}]: prize must be >= 0, got {w:g}")
+                at_most(w, MAX_PRIZE, f"edge_prize[{row}]")
                 if not adjacency[i, j]:
                     raise ProblemError(f"edge_prize[{row}]: edge [{i}, {j}] is not in the graph")
                 if task_matrix[i, j]:
@@ -167,6 +184,7 @@ class RouteProblem(Problem):
             if np.any(prizes < 0):
                 i = int(np.argmax(prizes < 0))
                 raise ProblemError(f"node_prize[{i}]: must be >= 0, got {prizes[i]:g}")
+            within(prizes, MAX_PRIZE, "node_prize", symmetric=False)
             set_(self, "node_prize", _frozen(prizes))
         set_(self, "_times", _frozen(np.asarray(times, dtype=float)))
         set_(self, "_adjacency", _frozen(adjacency))
@@ -208,6 +226,64 @@ class RouteProblem(Problem):
     @property
     def is_tour(self) -> bool:
         return self.start == self.end
+
+    @property
+    def fastest_from_start(self) -> np.ndarray:
+        """(k,) fastest time from the start to each node over the allowed edges, seconds.
+
+        ``inf`` where a node cannot be reached. For a path (start ≠ end) the way there
+        never passes through the end, as no route's does, so this is a lower bound on
+        the time of any route's prefix to that node (what the exact models prune with).
+        """
+        return self._fastest.from_start
+
+    @property
+    def fastest_to_end(self) -> np.ndarray:
+        """(k,) fastest time from each node to the end over the allowed edges, seconds.
+
+        ``inf`` where the end cannot be reached. For a path (start ≠ end) the way there
+        never passes through the start, so this is a lower bound on any route's suffix.
+        """
+        return self._fastest.to_end
+
+    @property
+    def fastest_next_hop(self) -> np.ndarray:
+        """(k,) the node after j on a fastest j→end path (−1 at the end or where it is unreachable)."""
+        return self._fastest.next_hop
+
+    def fastest_path(self) -> list[int] | None:
+        """A fastest start→end path over the allowed edges, or ``None`` when there is none.
+
+        For a tour (start = end) this is ``[start]``.
+        """
+        if not np.isfinite(self._fastest.from_start[self.end]):
+            return None
+        path = [self.end]
+        while path[-1] != self.start:
+            path.append(int(self._fastest.parent[path[-1]]))
+        return path[::-1]
+
+    @functools.cached_property
+    def _fastest(self) -> _FastestTimes:
+        """Dijkstra from the start and, on the reversed graph, from the end (computed once).
+
+        Kept in the instance's ``__dict__``, so it travels with a pickled problem.
+        """
+        weights = np.where(self._adjacency, self._times, np.inf)
+        if not self.is_tour:  # a route never enters its start or leaves its end
+            weights[:, self.start] = np.inf
+            weights[self.end, :] = np.inf
+        from_start, parent = dijkstra(csgraph_from_dense(weights, null_value=np.inf),
+                                      indices=self.start, return_predecessors=True)
+        # j→end in G is end→j in Gᵀ, so the predecessor there is the next hop here.
+        to_end, next_hop = dijkstra(csgraph_from_dense(weights.T, null_value=np.inf),
+                                    indices=self.end, return_predecessors=True)
+        return _FastestTimes(
+            from_start=_frozen(from_start.astype(np.float64)),
+            to_end=_frozen(to_end.astype(np.float64)),
+            parent=_frozen(np.where(parent < 0, -1, parent).astype(np.int64)),
+            next_hop=_frozen(np.where(next_hop < 0, -1, next_hop).astype(np.int64)),
+        )
 
     # -- evaluation -----------------------------------------------------------------
 
@@ -359,6 +435,16 @@ class RouteProblem(Problem):
         if values.get("objective") is None:
             values["objective"] = "prize"
         return cls(**values)
+
+
+class _FastestTimes(NamedTuple):
+    """Shortest-path times over the allowed edges, seconds, and their trees."""
+
+    from_start: np.ndarray
+    to_end: np.ndarray
+    parent: np.ndarray
+    """The node before i on a fastest start→i path (−1 at the start or where unreachable)."""
+    next_hop: np.ndarray
 
 
 def _frozen(array: np.ndarray) -> np.ndarray:

@@ -28,6 +28,7 @@ from typing import Literal
 import numba
 import numpy as np
 
+from riimpii import _numba_cache  # noqa: F401  (numba's cache folder: set before any @njit(cache=True))
 from riimpii.options import option
 from riimpii.registry import register_backend
 from riimpii.solvers.metaheuristics.encodings import Evaluated, best_index

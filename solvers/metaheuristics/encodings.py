@@ -26,14 +26,15 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, ClassVar, Protocol, runtime_checkable
 
 import numba
 import numpy as np
-from scipy.sparse.csgraph import csgraph_from_dense, dijkstra
 
+from riimpii import _numba_cache  # noqa: F401  (numba's cache folder: set before any @njit(cache=True))
 from riimpii.errors import SolutionError
 from riimpii.models.bspline import greville_abscissae, leg_spans
+from riimpii.problems.base import Problem
 from riimpii.problems.route import BUDGET_TOLERANCE, RouteProblem
 from riimpii.problems.trajectory import TrajectoryProblem
 
@@ -94,6 +95,62 @@ class Evaluated:
         return best_index(self.violation, self.cost)
 
 
+@runtime_checkable
+class SearchSpace(Protocol):
+    """What the engine and every algorithm use of an encoding.
+
+    An individual is one row of a (pop, ``dimension``) array (ants: a padded route)
+    in the box [``low``, ``high``]; :meth:`evaluate` prices a whole population in
+    one call. :class:`RouteSearch`, :class:`AntRouteSearch` and
+    :class:`TrajectorySearch` implement it.
+    """
+
+    kind: ClassVar[str]
+    """The problem kind searched, ``"route"`` or ``"trajectory"``."""
+    problem: Problem
+    dimension: int
+    low: np.ndarray
+    high: np.ndarray
+
+    def random(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        """``n`` initial individuals."""
+        ...
+
+    def decode(self, vectors: np.ndarray) -> np.ndarray:
+        """What the problem evaluates (routes, control points) of coded individuals."""
+        ...
+
+    def evaluate(self, candidates: np.ndarray) -> Evaluated:
+        """Costs and violations of a population, by the problem's ``evaluate_batch``."""
+        ...
+
+    def solution(self, population: np.ndarray, evaluated: Evaluated, index: int) -> dict[str, Any]:
+        """Individual ``index`` as a solution object of the problem."""
+        ...
+
+    def warm(self, solution: Mapping[str, Any], rng: np.random.Generator) -> np.ndarray:
+        """The individual of a warm-start solution."""
+        ...
+
+    def copies(self, warm: np.ndarray, rng: np.random.Generator, n: int) -> np.ndarray:
+        """``n`` individuals near ``warm`` (the warm start's share of the population)."""
+        ...
+
+
+@runtime_checkable
+class RouteSpace(SearchSpace, Protocol):
+    """A route encoding: what the infeasibility test and the memetic local search add."""
+
+    problem: RouteProblem
+    graph: RouteGraph
+    polished: dict[tuple[int, ...], tuple[int, ...]]
+    """Route → its local-search improvement, so a route is polished once."""
+
+    def replace(self, population: np.ndarray, evaluated: Evaluated, index: int, route: list[int]) -> None:
+        """Put a better feasible ``route`` in place of individual ``index``."""
+        ...
+
+
 # -- route graph data ------------------------------------------------------------------
 
 
@@ -103,7 +160,8 @@ class RouteGraph:
 
     ``to_end[j]`` is the fastest time from j to the end (Dijkstra over the allowed
     edges) and ``next_hop[j]`` the node after j on that path (−1 at the end or where
-    the end cannot be reached).
+    the end cannot be reached): the problem's :attr:`~RouteProblem.fastest_to_end`
+    and :attr:`~RouteProblem.fastest_next_hop`.
     """
 
     times: np.ndarray
@@ -118,12 +176,8 @@ class RouteGraph:
     def of(cls, problem: RouteProblem) -> RouteGraph:
         times = np.ascontiguousarray(problem.time_matrix, dtype=np.float64)
         adjacency = np.ascontiguousarray(problem.adjacency)
-        reverse = np.where(adjacency, times, np.inf).T  # j→end in G is end→j in Gᵀ
-        graph = csgraph_from_dense(reverse, null_value=np.inf)
-        to_end, predecessors = dijkstra(graph, indices=problem.end, return_predecessors=True)
-        next_hop = np.where(predecessors < 0, -1, predecessors).astype(np.int64)
-        return cls(times, adjacency, to_end.astype(np.float64), next_hop, problem.start, problem.end,
-                   float(problem.budget))
+        return cls(times, adjacency, problem.fastest_to_end.copy(), problem.fastest_next_hop.copy(),
+                   problem.start, problem.end, float(problem.budget))
 
     @property
     def n_nodes(self) -> int:

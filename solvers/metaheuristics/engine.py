@@ -23,12 +23,24 @@ from typing import Any, ClassVar, Literal
 import numba
 import numpy as np
 
+from riimpii import _numba_cache  # noqa: F401  (numba's cache folder: set before any @njit(cache=True))
 from riimpii.backend import Backend, Capabilities, Outcome, SolveContext
 from riimpii.errors import OptionError
 from riimpii.options import option
 from riimpii.problems.base import Problem
 from riimpii.solvers.metaheuristics import local_search
-from riimpii.solvers.metaheuristics.encodings import Evaluated, RouteSearch, TrajectorySearch
+from riimpii.solvers.metaheuristics.encodings import (
+    Evaluated,
+    RouteSearch,
+    SearchSpace,
+    TrajectorySearch,
+)
+
+MAX_POPULATION = 10_000
+"""Largest ``population``: 200 times the default. On the largest route problem
+(``MAX_NODES`` = 10,000 priorities per individual) one copy of the population takes
+10,000 × 10,001 × 8 B = 0.8 GB, and the few copies an algorithm holds (population,
+candidates, random draws, decoded routes) stay within a 24 GiB machine."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -36,7 +48,7 @@ class EngineOptions:
     """Options every metaheuristic backend shares (each backend adds its own rates)."""
 
     population: int = option(50, "individuals per generation (ants, particles, habitats, fireflies)",
-                             low=2)
+                             low=2, high=MAX_POPULATION)
     max_iter: int = option(100, "generations after the initial population", low=1)
     max_evals: int | None = option(None, "stop before the evaluations would exceed this (None: no cap)",
                                    low=1)
@@ -77,11 +89,12 @@ compared by the Eq. 10 cost; ``riimpii.solve(problem, "de", **PAPER)``. (Routes:
 class Algorithm(ABC):
     """One metaheuristic's update rule over a population of vectors in a box.
 
-    ``search`` is the encoding (``low``, ``high``, ``dimension``; for routes also the
-    decoder). ``batch_size`` is how many candidates one :meth:`propose` returns.
+    ``search`` is the encoding (a :class:`~.encodings.SearchSpace`: the box ``low``,
+    ``high``, ``dimension``, the decoder). ``batch_size`` is how many candidates one
+    :meth:`propose` returns.
     """
 
-    def __init__(self, options: Any, search: Any, rng: np.random.Generator) -> None:
+    def __init__(self, options: Any, search: SearchSpace, rng: np.random.Generator) -> None:
         self.options = options
         self.search = search
         self.rng = rng
@@ -139,7 +152,7 @@ class _Incumbent:
         self.cost = np.inf
         self.solution: dict[str, Any] | None = None
 
-    def offer(self, search: Any, candidates: np.ndarray, evaluated: Evaluated) -> bool:
+    def offer(self, search: SearchSpace, candidates: np.ndarray, evaluated: Evaluated) -> bool:
         index = evaluated.best()
         violation, cost = float(evaluated.violation[index]), float(evaluated.cost[index])
         if (violation, cost) < (self.violation, self.cost):
@@ -156,7 +169,7 @@ def comparable(evaluated: Evaluated, constraints: str) -> Evaluated:
     return dataclasses.replace(evaluated, violation=np.zeros_like(evaluated.violation))
 
 
-def make_search(problem: Problem, options: Any, route_search: type = RouteSearch) -> Any:
+def make_search(problem: Problem, options: Any, route_search: type = RouteSearch) -> SearchSpace:
     if problem.kind == "route":
         return route_search(problem, options.heuristic)
     if options.local_search:
@@ -164,7 +177,7 @@ def make_search(problem: Problem, options: Any, route_search: type = RouteSearch
     return TrajectorySearch(problem, options.init_spread, options.detour_share, options.frame)
 
 
-def initial_population(search: Any, options: Any, context: SolveContext) -> np.ndarray:
+def initial_population(search: SearchSpace, options: Any, context: SolveContext) -> np.ndarray:
     """Random individuals, the first ``warm_fraction`` of them the warm start and its copies."""
     rng = context.rng
     n = options.population
@@ -176,7 +189,7 @@ def initial_population(search: Any, options: Any, context: SolveContext) -> np.n
     return population
 
 
-def run(search: Any, algorithm: Algorithm, options: Any, context: SolveContext) -> Outcome:
+def run(search: SearchSpace, algorithm: Algorithm, options: Any, context: SolveContext) -> Outcome:
     """The population loop (see the module docstring); returns the best-so-far."""
     incumbent = _Incumbent()
     bar = None
@@ -185,23 +198,25 @@ def run(search: Any, algorithm: Algorithm, options: Any, context: SolveContext) 
 
         bar = tqdm(total=options.max_iter, desc=type(algorithm).__name__, leave=False)
 
-    def evaluate(candidates: np.ndarray) -> Evaluated:
+    def evaluate(candidates: np.ndarray) -> tuple[Evaluated, int]:
+        """The candidates evaluated, and the evaluations spent (the local search's included)."""
         evaluated = search.evaluate(candidates)
-        context.n_evals += len(candidates)
+        spent = len(candidates)
         if options.local_search:
-            context.n_evals += local_search.polish(search, candidates, evaluated, evaluated.best())
-        return evaluated
+            spent += local_search.polish(search, candidates, evaluated, evaluated.best())
+        return evaluated, spent
 
-    def note(candidates: np.ndarray, evaluated: Evaluated, iteration: int) -> bool:
+    def note(candidates: np.ndarray, evaluated: Evaluated, spent: int, iteration: int) -> bool:
         improved = incumbent.offer(search, candidates, evaluated)
-        context.record(incumbent.solution, incumbent.cost, incumbent.violation, iteration)
+        context.record(incumbent.solution, incumbent.cost, incumbent.violation, iteration,
+                       evaluations=spent)
         return improved
 
     try:
         population = initial_population(search, options, context)
-        evaluated = evaluate(population)
+        evaluated, spent = evaluate(population)
         algorithm.start(population, comparable(evaluated, options.constraints))
-        note(population, evaluated, 0)
+        note(population, evaluated, spent, 0)
         stop_reason, stalled = "max_iter", 0
         for iteration in range(1, options.max_iter + 1):
             if context.time_up():
@@ -211,9 +226,9 @@ def run(search: Any, algorithm: Algorithm, options: Any, context: SolveContext) 
                 stop_reason = "max_evals"
                 break
             candidates = algorithm.propose()
-            evaluated = evaluate(candidates)
+            evaluated, spent = evaluate(candidates)
             algorithm.accept(candidates, comparable(evaluated, options.constraints))
-            stalled = 0 if note(candidates, evaluated, iteration) else stalled + 1
+            stalled = 0 if note(candidates, evaluated, spent, iteration) else stalled + 1
             if bar is not None:
                 bar.update()
             if options.stall_generations is not None and stalled >= options.stall_generations:
@@ -236,6 +251,9 @@ class MetaheuristicBackend(Backend):
     algorithm: ClassVar[type[Algorithm]]
     problem_kinds: ClassVar[frozenset[str]] = frozenset({"route", "trajectory"})
     route_search: ClassVar[type] = RouteSearch
+    iteration_option = "max_iter"
+    warm_start_alone_options: ClassVar[dict[str, Any]] = {"warm_fraction": 0.0}
+    """One individual is the warm start (``initial_population`` seeds at least one)."""
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)

@@ -22,6 +22,7 @@ import dataclasses
 import numba
 import numpy as np
 
+from riimpii import _numba_cache  # noqa: F401  (numba's cache folder: set before any @njit(cache=True))
 from riimpii.options import option
 from riimpii.registry import register_backend
 from riimpii.solvers.metaheuristics.encodings import Evaluated, route_lengths

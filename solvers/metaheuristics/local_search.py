@@ -23,7 +23,8 @@ from typing import Any
 import numba
 import numpy as np
 
-from riimpii.solvers.metaheuristics.encodings import Evaluated, route_of
+from riimpii import _numba_cache  # noqa: F401  (numba's cache folder: set before any @njit(cache=True))
+from riimpii.solvers.metaheuristics.encodings import Evaluated, RouteSpace, route_of
 
 COST_TOLERANCE = 1e-12
 TIME_TOLERANCE = 1e-9
@@ -144,7 +145,7 @@ def improve(problem: Any, route: list[int] | np.ndarray) -> list[int]:
     return [int(v) for v in improved]
 
 
-def polish(search: Any, candidates: np.ndarray, evaluated: Evaluated, index: int) -> int:
+def polish(search: RouteSpace, candidates: np.ndarray, evaluated: Evaluated, index: int) -> int:
     """Improve individual ``index`` in place; returns the evaluations spent (0 or 1)."""
     route = route_of(evaluated.routes[index])
     key = tuple(route)

@@ -15,9 +15,12 @@ exact model needs the directed arcs a route may use. This module builds both onc
   ``prize_digits`` decimals, and :meth:`ArcModel.prize_upper_bound` adds the worst
   rounding any route can collect, so a bound converted back is still a bound.
 - **Arcs** are the ordered pairs of the graph's edges, less those no route within the
-  budget can use (the fastest start→i time, plus t_ij, plus the fastest j→end time,
-  exceeds the budget; computed in ticks, so the pruning is exact for the integer model).
-  For an s–t path (start ≠ end) arcs into the start and out of the end are dropped.
+  budget can use: the fastest start→i time, plus t_ij, plus the fastest j→end time
+  (the problem's :attr:`~riimpii.RouteProblem.fastest_from_start` and
+  :attr:`~riimpii.RouteProblem.fastest_to_end`, in seconds) exceeds the budget. A
+  route the integer model accepts is within the budget in seconds too, so it never
+  loses an arc. For an s–t path (start ≠ end) arcs into the start and out of the end
+  are dropped.
 """
 
 from __future__ import annotations
@@ -28,10 +31,9 @@ import math
 from collections.abc import Iterable, Sequence
 
 import numpy as np
-from scipy.sparse.csgraph import csgraph_from_dense, dijkstra
 
-from riimpii.errors import ProblemError
-from riimpii.problems.route import RouteProblem
+from riimpii.errors import ProblemError, SolverError
+from riimpii.problems.route import BUDGET_TOLERANCE, RouteProblem
 
 MAX_INTEGER_PRIZE = 2**40
 """Integer prizes up to this size are used as they are (no scaling)."""
@@ -113,12 +115,11 @@ def build_arc_model(problem: RouteProblem, max_budget_ticks: int, prize_digits: 
         adjacency[:, problem.start] = False
         adjacency[problem.end, :] = False
     tails, heads = np.nonzero(adjacency)
+    through = (problem.fastest_from_start[tails] + problem.time_matrix[tails, heads]
+               + problem.fastest_to_end[heads])
+    usable = through <= problem.budget * (1 + BUDGET_TOLERANCE)
+    tails, heads = tails[usable], heads[usable]
     arc_ticks = ticks[tails, heads]
-    weights = np.where(adjacency, ticks, np.inf)
-    from_start = dijkstra(csgraph_from_dense(weights, null_value=np.inf), indices=problem.start)
-    to_end = dijkstra(csgraph_from_dense(weights.T, null_value=np.inf), indices=problem.end)
-    usable = from_start[tails] + arc_ticks + to_end[heads] <= capacity
-    tails, heads, arc_ticks = tails[usable], heads[usable], arc_ticks[usable]
     if arc_ticks.size and arc_ticks.max() * problem.n_nodes > MAX_SCALED_TOTAL:
         raise ProblemError("travel_time: times too large for the integer model at this resolution")
 
@@ -167,13 +168,13 @@ def paper_bound(problem: RouteProblem, prize_bound: float | None) -> float | Non
 def route_from_arcs(problem: RouteProblem, arcs: Iterable[tuple[int, int]]) -> list[int]:
     """The route start → … → end that the chosen arcs form (``[start]`` when there are none).
 
-    Raises ``ValueError`` when the arcs do not form one route from the start, which
-    means a model is wrong, not that the problem is.
+    Raises :class:`~riimpii.errors.SolverError` when the arcs do not form one route
+    from the start, which means a model is wrong, not that the problem is.
     """
     successor = {}
     for tail, head in arcs:
         if tail in successor:
-            raise ValueError(f"node {tail} has two successors in the model's solution")
+            raise SolverError(f"node {tail} has two successors in the model's solution")
         successor[int(tail)] = int(head)
     route = [problem.start]
     while route[-1] in successor and len(route) <= problem.n_nodes:
@@ -181,7 +182,7 @@ def route_from_arcs(problem: RouteProblem, arcs: Iterable[tuple[int, int]]) -> l
         if route[-1] == problem.end:
             break
     if successor or (route[-1] != problem.end and len(route) > 1):
-        raise ValueError(f"the model's arcs do not form one route from the start: {route}, left {successor}")
+        raise SolverError(f"the model's arcs do not form one route from the start: {route}, left {successor}")
     return route
 
 

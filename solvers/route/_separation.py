@@ -31,6 +31,8 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
+from riimpii import _numba_cache  # noqa: F401  (numba's cache folder: set before any @njit(cache=True))
+
 RESIDUAL_EPSILON = 1e-12
 """Residual capacities at or below this count as saturated in the max-flow."""
 

@@ -23,11 +23,14 @@ Objectives:
   Φ2/max(P̄, 1), P̄ the proven prize bound, and ``raw["lexicographic"]`` says whether
   the lexicographic optimum was proven.
 
-Statuses: ``optimal`` (proven), ``feasible`` with the bound on a time limit,
-``infeasible`` when no route meets the budget (proven for the rounded times), ``unknown``
-when the limit came before any route. ``deterministic=True`` (the default) runs the
-workers interleaved, so the same seed gives the same route and history on any machine;
-``False`` runs them as a free portfolio (often faster, not reproducible).
+Statuses (every CP-SAT status is mapped in :data:`STATUS_MAP`, and CP-SAT's own is in
+``raw["native_status"]``): ``optimal`` (proven), ``feasible`` with the bound on a time
+limit, ``infeasible`` when no route meets the budget (proven for the rounded times),
+``unknown`` when the limit came before any route; a model CP-SAT rejects, or a
+solution this backend cannot read as a route, stops with ``error``.
+``deterministic=True`` (the default) runs the workers interleaved, so the same seed
+gives the same route and history on any machine; ``False`` runs them as a free
+portfolio (often faster, not reproducible).
 """
 
 from __future__ import annotations
@@ -39,9 +42,11 @@ from typing import Any
 import numpy as np
 
 from riimpii.backend import Backend, Capabilities, Outcome, SolveContext, StopSolve
+from riimpii.errors import SolverError
 from riimpii.options import option
 from riimpii.problems.route import RouteProblem
 from riimpii.registry import register_backend
+from riimpii.solvers._status import NOT_RUN, native_claim
 from riimpii.solvers.route._arc_model import (
     ArcModel,
     build_arc_model,
@@ -50,6 +55,19 @@ from riimpii.solvers.route._arc_model import (
     route_arcs,
     route_from_arcs,
 )
+
+STATUS_MAP = {
+    "OPTIMAL": ("optimal", "converged"),
+    "FEASIBLE": ("feasible", "time_limit"),
+    "INFEASIBLE": ("infeasible", "converged"),
+    "UNKNOWN": ("unknown", "time_limit"),
+    "MODEL_INVALID": ("unknown", "error"),
+}
+"""Every ``CpSolverStatus`` as (status claim, stop reason). FEASIBLE and UNKNOWN mean a
+limit ended the search before a proof; the only limit this backend sets is the time
+limit, so without one they stop with ``error`` (see
+:func:`~riimpii.solvers._status.native_claim`). MODEL_INVALID is a fault of this
+model; CP-SAT's reason is in ``raw["error"]``."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -98,24 +116,23 @@ class CpSat(Backend):
         raw: dict[str, Any] = {"n_arcs": arcs.n_arcs, "ticks_per_second": arcs.ticks_per_second,
                                "prize_scale": arcs.prize_scale, "cp_sat_status": first.status_name,
                                "wall_time_cp_sat": first.wall_time}
-        if first.status_name == "INFEASIBLE":
-            return Outcome(status="infeasible", stop_reason="converged", solution=None, raw=raw)
+        status, stop_reason = first.claim(raw, context)
         if first.route is None:
-            return Outcome(status="unknown", stop_reason="time_limit", solution=None, raw=raw)
+            return Outcome(status=status, stop_reason=stop_reason, solution=None, raw=raw)
         prize_bound = arcs.prize_upper_bound(first.bound)
         if problem.objective == "prize":
-            status = "optimal" if first.status_name == "OPTIMAL" else "feasible"
-            return Outcome(status=status, stop_reason=_stop_reason(first.status_name),
+            return Outcome(status=status, stop_reason=stop_reason,
                            solution={"route": first.route}, bound=prize_bound, raw=raw)
 
-        route, stop_reason, proven = first.route, _stop_reason(first.status_name), False
-        if first.status_name == "OPTIMAL":
+        route, proven = first.route, False
+        if status == "optimal":
             circuit.model.add(circuit.prize >= round(first.value))
             circuit.model.maximize(circuit.time)
             circuit.hint(route)
             second = _run(cp_model, solver, circuit, context)
             route = second.route or route
-            stop_reason, proven = _stop_reason(second.status_name), second.status_name == "OPTIMAL"
+            second_status, stop_reason = second.claim(raw, context)
+            proven = second_status == "optimal"
             raw["cp_sat_status_time"] = second.status_name
         raw["lexicographic"] = "optimal" if proven else "feasible"
         return Outcome(status="feasible", stop_reason=stop_reason, solution={"route": route},
@@ -181,10 +198,24 @@ def _dot(coefficients: np.ndarray, literals: list[Any]) -> Any:
 @dataclasses.dataclass
 class _Run:
     status_name: str
+    """CP-SAT's status name, or :data:`~riimpii.solvers._status.NOT_RUN`."""
     route: list[int] | None
     value: float
     bound: float
     wall_time: float
+    error: str | None = None
+    """Why CP-SAT's answer cannot be used (a rejected model, arcs that form no route)."""
+
+    def claim(self, raw: dict[str, Any], context: SolveContext) -> tuple[str, str]:
+        """(status claim, stop reason) of this solve; notes its native status in ``raw``."""
+        raw["native_status"] = self.status_name
+        if self.error is not None:
+            raw["error"] = self.error
+            return "unknown", "error"
+        if self.status_name == NOT_RUN:
+            return "unknown", "time_limit"
+        return native_claim(STATUS_MAP, self.status_name, has_solution=self.route is not None,
+                            time_limited=context.time_limit is not None)
 
 
 def _run(cp_model: Any, solver: Any, circuit: _CircuitModel, context: SolveContext) -> _Run:
@@ -197,32 +228,33 @@ def _run(cp_model: Any, solver: Any, circuit: _CircuitModel, context: SolveConte
     if context.time_limit is not None:
         left = context.time_limit - context.elapsed()
         if left <= 0:
-            return _Run("UNKNOWN", None, 0.0, 0.0, 0.0)
+            return _Run(NOT_RUN, None, 0.0, 0.0, 0.0)
         solver.parameters.max_time_in_seconds = left
     reporter = _reporter(cp_model, circuit, context) if not solver.parameters.interleave_search else None
     status = solver.solve(circuit.model, reporter)
     if reporter is not None and reporter.stopped:
         raise StopSolve
     name = solver.status_name(status)
+    error = None if reporter is None else reporter.error
     if name == "MODEL_INVALID":
-        raise RuntimeError(f"cpsat: CP-SAT rejected the model: {circuit.model.validate()}")
-    found = name in ("OPTIMAL", "FEASIBLE")
-    route = circuit.route(solver.boolean_value) if found else None
+        error = f"CP-SAT rejected the model: {circuit.model.validate()}"
+    found = name in ("OPTIMAL", "FEASIBLE") and error is None
+    route = None
+    if found:
+        try:
+            route = circuit.route(solver.boolean_value)
+        except SolverError as unreadable:
+            error, found = str(unreadable), False
     if route is not None and reporter is None:
-        _record(circuit.problem, route, context)
+        context.evaluate(circuit.problem, {"route": route}, iteration=context.n_evals + 1)
     return _Run(
         status_name=name,
         route=route,
         value=solver.objective_value if found else 0.0,
         bound=solver.best_objective_bound if found else 0.0,
         wall_time=solver.wall_time,
+        error=error,
     )
-
-
-def _record(problem: RouteProblem, route: list[int], context: SolveContext) -> None:
-    evaluation = problem.evaluate(route)
-    context.n_evals += 1
-    context.record({"route": route}, evaluation["cost"], evaluation["violation"], iteration=context.n_evals)
 
 
 def _reporter(cp_model: Any, circuit: _CircuitModel, context: SolveContext) -> Any:
@@ -234,16 +266,18 @@ def _reporter(cp_model: Any, circuit: _CircuitModel, context: SolveContext) -> A
 
     class Reporter(cp_model.CpSolverSolutionCallback):
         stopped = False
+        error: str | None = None
 
         def on_solution_callback(self) -> None:
             try:
-                _record(circuit.problem, circuit.route(self.boolean_value), context)
+                route = circuit.route(self.boolean_value)
+                context.evaluate(circuit.problem, {"route": route}, iteration=context.n_evals + 1)
             except StopSolve:
                 self.stopped = True
+                self.stop_search()
+            except SolverError as unreadable:
+                self.error = str(unreadable)
                 self.stop_search()
 
     return Reporter()
 
-
-def _stop_reason(status_name: str) -> str:
-    return "converged" if status_name in ("OPTIMAL", "INFEASIBLE") else "time_limit"

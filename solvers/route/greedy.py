@@ -6,7 +6,6 @@ What a user would try first, so every other route backend is measured against it
 from __future__ import annotations
 
 import numpy as np
-from scipy.sparse.csgraph import csgraph_from_dense, dijkstra
 
 from riimpii.backend import Backend, Capabilities, Outcome, SolveContext
 from riimpii.problems.route import BUDGET_TOLERANCE, RouteProblem
@@ -29,35 +28,34 @@ class GreedyInsertion(Backend):
     capabilities = Capabilities(problem_kinds=frozenset({"route"}), can_prove_infeasible=True)
 
     def solve(self, problem: RouteProblem, options: object, context: SolveContext) -> Outcome:
-        limit = problem.budget * (1 + BUDGET_TOLERANCE)
-        route = _fastest_path(problem) if not problem.is_tour else [problem.start]
-        if route is None or _route_time(problem, route) > limit:
+        route = insertion_route(problem, context)
+        if route is None:
             return Outcome(status="infeasible", stop_reason="converged", solution=None,
                            raw={"reason": "the fastest path from start to end exceeds the budget"})
-        if problem.is_tour:
-            route = _best_triangle(problem, limit, context) or route
-        while True:
-            insertion = _best_insertion(problem, route, limit, context)
-            if insertion is None:
-                break
-            node, position = insertion
-            route.insert(position + 1, node)
-        solution = {"route": [int(v) for v in route]}
-        batch = problem.evaluate_batch([route])
-        context.record(solution, batch.cost[0], batch.violation[0])
+        solution = {"route": route}
+        context.evaluate(problem, solution)
         return Outcome(status="feasible", stop_reason="converged", solution=solution)
 
 
-def _fastest_path(problem: RouteProblem) -> list[int] | None:
-    weights = np.where(problem.adjacency, problem.time_matrix, np.inf)
-    graph = csgraph_from_dense(weights, null_value=np.inf)
-    distance, predecessors = dijkstra(graph, indices=problem.start, return_predecessors=True)
-    if not np.isfinite(distance[problem.end]):
+def insertion_route(problem: RouteProblem, context: SolveContext) -> list[int] | None:
+    """The route of the ``greedy`` backend, or None when no route meets the budget.
+
+    A plain function, so that another backend can start from the same route without
+    running this one; the candidates it weighs are counted in ``context.n_evals``.
+    """
+    limit = problem.budget * (1 + BUDGET_TOLERANCE)
+    route = problem.fastest_path()
+    if route is None or _route_time(problem, route) > limit:
         return None
-    path = [problem.end]
-    while path[-1] != problem.start:
-        path.append(int(predecessors[path[-1]]))
-    return path[::-1]
+    if problem.is_tour:
+        route = _best_triangle(problem, limit, context) or route
+    while True:
+        insertion = _best_insertion(problem, route, limit, context)
+        if insertion is None:
+            break
+        node, position = insertion
+        route.insert(position + 1, node)
+    return [int(v) for v in route]
 
 
 def _route_time(problem: RouteProblem, route: list[int]) -> float:

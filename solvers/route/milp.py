@@ -22,6 +22,8 @@ or out of the end), arc binaries x_ij and visit binaries y_v:
 ``"paper"`` is the same lexicographic problem ``cpsat`` solves (maximise the prize, then
 the time among routes of that prize; see :mod:`riimpii.solvers.route.cpsat`), with the same
 valid Eq. 7 lower bound Φ2/max(P̄, 1). The MILP solver is HiGHS through cvxpy, or SCIP.
+cvxpy's status is in ``raw["native_status"]``, every one mapped in :data:`STATUS_MAP`;
+a solver that fails (cvxpy's ``SolverError``) stops with ``error``.
 
 The solver prints nothing unless ``verbose`` asks for its log. HiGHS writes a banner
 ("Running HiGHS ...") to the C-level stdout when a process creates its first
@@ -43,13 +45,32 @@ from typing import Any, Literal
 import numpy as np
 
 from riimpii.backend import Backend, Capabilities, Outcome, SolveContext
+from riimpii.errors import SolverError
 from riimpii.options import option
 from riimpii.problems.route import RouteProblem
 from riimpii.registry import register_backend
+from riimpii.solvers._status import NOT_RUN, native_claim
 from riimpii.solvers.route._arc_model import check_size, count_arcs, paper_bound, route_from_arcs
 
 PRIZE_TOLERANCE = 1e-6
 """Relative slack on the first phase's prize when the second phase fixes it (``"paper"``)."""
+
+STATUS_MAP = {
+    "optimal": ("optimal", "converged"),
+    "optimal_inaccurate": ("feasible", "time_limit"),
+    "user_limit": ("feasible", "time_limit"),
+    "infeasible": ("infeasible", "converged"),
+    "infeasible_inaccurate": ("infeasible", "converged"),
+    "infeasible_or_unbounded": ("infeasible", "converged"),
+    "unbounded": ("unknown", "error"),
+    "unbounded_inaccurate": ("unknown", "error"),
+    "solver_error": ("unknown", "error"),
+}
+"""Every cvxpy status (``cvxpy.settings``) as (status claim, stop reason). cvxpy reports
+a MILP solver stopped by a limit as ``user_limit`` (HiGHS) or ``optimal_inaccurate``
+(SCIP); the only limit this backend sets is the time limit. Every variable of the
+model is bounded, so the model is never unbounded: "infeasible or unbounded" is a
+proof of infeasibility, and "unbounded" a fault."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -84,11 +105,10 @@ class Milp(Backend):
             _silence_highs_banner()
         first = model.solve(model.prize, options, context, offset=model.prize_offset)
         raw: dict[str, Any] = {"n_arcs": count_arcs(problem), "status": first.status}
-        if first.status == "infeasible":
-            return Outcome(status="infeasible", stop_reason="converged", solution=None, raw=raw)
+        first.note(raw)
         if first.route is None:
-            return Outcome(status="unknown", stop_reason=first.stop_reason, solution=None, raw=raw)
-        _record(problem, first.route, context)
+            return Outcome(status=first.status, stop_reason=first.stop_reason, solution=None, raw=raw)
+        context.evaluate(problem, {"route": first.route}, iteration=context.n_evals + 1)
         if problem.objective == "prize":
             status = "optimal" if first.status == "optimal" else "feasible"
             return Outcome(status=status, stop_reason=first.stop_reason, solution={"route": first.route},
@@ -100,9 +120,10 @@ class Milp(Backend):
             second = model.solve(model.time, options, context,
                                  extra=[model.prize + model.prize_offset >= floor])
             raw["status_time"] = second.status
+            second.note(raw)
             if second.route is not None:
                 route = second.route
-                _record(problem, route, context)
+                context.evaluate(problem, {"route": route}, iteration=context.n_evals + 1)
             stop_reason, proven = second.stop_reason, second.status == "optimal"
         raw["lexicographic"] = "optimal" if proven else "feasible"
         return Outcome(status="feasible", stop_reason=stop_reason, solution={"route": route},
@@ -116,6 +137,16 @@ class _Solved:
     route: list[int] | None
     value: float
     bound: float | None
+    native: str = NOT_RUN
+    """cvxpy's status of the solve."""
+    error: str | None = None
+    """Why the solve gave no usable answer (the solver's failure, arcs that form no route)."""
+
+    def note(self, raw: dict[str, Any]) -> None:
+        """Put the native status (and the error, if any) of this solve in ``raw``."""
+        raw["native_status"] = self.native
+        if self.error is not None:
+            raw["error"] = self.error
 
 
 class _MtzModel:
@@ -195,19 +226,27 @@ class _MtzModel:
             else:
                 settings["scip_params"] = {"limits/time": left}
         program = cp.Problem(cp.Maximize(objective), self.constraints + (extra or []))
-        with warnings.catch_warnings():  # cvxpy warns on a time limit; the status says so already
-            warnings.filterwarnings("ignore", "Solution may be inaccurate", UserWarning)
-            program.solve(solver=getattr(cp, solver), **settings)
-        if program.status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
-            return _Solved("infeasible", "converged", None, 0.0, None)
-        proven = program.status == cp.OPTIMAL
-        stop_reason = "converged" if proven else "time_limit"
-        if not proven and not _has_incumbent(solver, program):
-            return _Solved("unknown", stop_reason, None, 0.0, None)
+        try:
+            with warnings.catch_warnings():  # cvxpy warns on a time limit; the status says so already
+                warnings.filterwarnings("ignore", "Solution may be inaccurate", UserWarning)
+                program.solve(solver=getattr(cp, solver), **settings)
+        except cp.error.SolverError as failure:
+            return _Solved("unknown", "error", None, 0.0, None, cp.SOLVER_ERROR, str(failure))
+        native = str(program.status)
+        status, stop_reason = native_claim(
+            STATUS_MAP, native, has_solution=native == cp.OPTIMAL or _has_incumbent(solver, program),
+            time_limited=context.time_limit is not None)
+        if status not in ("optimal", "feasible"):
+            return _Solved(status, stop_reason, None, 0.0, None, native)
+        try:
+            route = self.route()
+        except SolverError as unreadable:
+            return _Solved("unknown", "error", None, 0.0, None, native, str(unreadable))
         value = float(program.value) + offset
         bound = _dual_bound(solver, program)
+        proven = status == "optimal"
         bound = value if proven and bound is None else None if bound is None else bound + offset
-        return _Solved("optimal" if proven else "feasible", stop_reason, self.route(), value, bound)
+        return _Solved(status, stop_reason, route, value, bound, native)
 
     def route(self) -> list[int]:
         chosen = np.flatnonzero(np.asarray(self.x.value) > 0.5)
@@ -276,9 +315,3 @@ def _dual_bound(solver: str, program: Any) -> float | None:
     if solver != "HIGHS":
         return None
     return -float(program.solver_stats.extra_stats.mip_dual_bound)  # cvxpy minimises -objective
-
-
-def _record(problem: RouteProblem, route: list[int], context: SolveContext) -> None:
-    evaluation = problem.evaluate(route)
-    context.n_evals += 1
-    context.record({"route": route}, evaluation["cost"], evaluation["violation"], iteration=context.n_evals)

@@ -14,7 +14,9 @@ constant minus the route's prize (Eq. 6): minimising the cost maximises the priz
 ``"paper"`` objectives are searched by prize as well (the first criterion of the
 lexicographic problem ``cpsat`` solves). A tour start → v → start passes one edge twice
 and is no route (criterion 4); when the search ends on one, the backend returns the
-start alone. Heuristic: no bound and no proof (status ``feasible`` or ``unknown``). The
+start alone. Heuristic: no bound and no proof (status ``feasible`` or ``unknown``), with
+the routing library's own status in ``raw["native_status"]`` and every one of them
+mapped in :data:`STATUS_MAP` (a search that fails stops with ``error``). The
 search runs ``search_time`` seconds (or ``solve(time_limit=)``, whichever is smaller);
 runs reproduce only as far as a wall-clock limit does.
 """
@@ -30,7 +32,26 @@ from riimpii.backend import Backend, Capabilities, Outcome, SolveContext
 from riimpii.options import option
 from riimpii.problems.route import RouteProblem
 from riimpii.registry import register_backend
+from riimpii.solvers._status import NOT_RUN, native_claim
 from riimpii.solvers.route._arc_model import ArcModel, build_arc_model
+
+STATUS_MAP = {
+    "ROUTING_NOT_SOLVED": ("unknown", "error"),
+    "ROUTING_SUCCESS": ("feasible", "time_limit"),
+    "ROUTING_PARTIAL_SUCCESS_LOCAL_OPTIMUM_NOT_REACHED": ("feasible", "time_limit"),
+    "ROUTING_FAIL": ("unknown", "error"),
+    "ROUTING_FAIL_TIMEOUT": ("unknown", "time_limit"),
+    "ROUTING_INVALID": ("unknown", "error"),
+    "ROUTING_INFEASIBLE": ("infeasible", "converged"),
+    "ROUTING_OPTIMAL": ("feasible", "converged"),
+}
+"""Every ``RoutingSearchStatus`` as (status claim, stop reason). Guided local search
+ends only at its time limit, so a search with a route stops with ``time_limit``; one
+that ends without a route and without its limit (ROUTING_FAIL, or a model the library
+rejects) stops with ``error``. ROUTING_INFEASIBLE and ROUTING_OPTIMAL are proofs about
+the integer model only, which this heuristic does not certify: ``riimpii.solve``
+keeps such an ``infeasible`` claim ``unknown``, and ROUTING_OPTIMAL is ``feasible``
+(no bound is given)."""
 
 GUIDE_STEPS = 1000
 """Arc costs add the arc's time in thousandths of the budget, below one prize unit, to
@@ -79,7 +100,8 @@ class Routing(Backend):
         if context.time_limit is not None:
             seconds = min(seconds, context.time_limit - context.elapsed() - SEARCH_STARTUP)
         if seconds <= 0:
-            return Outcome(status="unknown", stop_reason="time_limit", solution=None)
+            return Outcome(status="unknown", stop_reason="time_limit", solution=None,
+                           raw={"native_status": NOT_RUN})
         manager = pywrapcp.RoutingIndexManager(problem.n_nodes, 1, [problem.start], [problem.end])
         routing = pywrapcp.RoutingModel(manager)
         _add_costs_and_budget(routing, manager, problem, arcs)
@@ -101,17 +123,26 @@ class Routing(Backend):
                 assignment = routing.SolveFromAssignmentWithParameters(initial, parameters)
         if assignment is None:
             assignment = routing.SolveWithParameters(parameters)
-        raw = {"n_arcs": arcs.n_arcs, "routing_status": int(routing.status())}
-        if assignment is None:
-            return Outcome(status="unknown", stop_reason="time_limit", solution=None, raw=raw)
+        native = status_name(routing.status())
+        raw = {"n_arcs": arcs.n_arcs, "routing_status": int(routing.status()), "native_status": native}
+        solution = None
+        if assignment is not None:
+            route = [manager.IndexToNode(index) for index in _indices(routing, assignment)]
+            if problem.is_tour and len(route) == 3:  # start -> v -> start passes an edge twice
+                route = [problem.start]
+            solution = {"route": route}
+            context.evaluate(problem, solution)
+        status, stop_reason = native_claim(STATUS_MAP, native, has_solution=solution is not None,
+                                           time_limited=True)
+        return Outcome(status=status, stop_reason=stop_reason, solution=solution, raw=raw)
 
-        route = [manager.IndexToNode(index) for index in _indices(routing, assignment)]
-        if problem.is_tour and len(route) == 3:  # start -> v -> start passes an edge twice
-            route = [problem.start]
-        evaluation = problem.evaluate(route)
-        context.n_evals += 1
-        context.record({"route": route}, evaluation["cost"], evaluation["violation"])
-        return Outcome(status="feasible", stop_reason="time_limit", solution={"route": route}, raw=raw)
+
+def status_name(code: int) -> str:
+    """The ``RoutingSearchStatus`` name of ``code`` (the number itself when it has none)."""
+    from ortools.constraint_solver import routing_enums_pb2
+
+    names = {number: name for name, number in routing_enums_pb2.RoutingSearchStatus.Value.items()}
+    return names.get(int(code), str(int(code)))
 
 
 def _add_costs_and_budget(routing: Any, manager: Any, problem: RouteProblem, arcs: ArcModel) -> None:

@@ -30,9 +30,14 @@ T_τ·(1 + 1e-9), independent of SCIP's feasibility tolerance).
 
 Before building, nodes and edges that cannot lie on any route within the budget are
 removed: an edge i–j is kept only when d(start, i) + t_ij + d(j, end) ≤ T_τ for one
-of its orientations, d being shortest-path times. The best route of the ``greedy``
-backend (and of ``routing`` and ``ga`` when they are registered, and the user's warm
-start) is handed to SCIP as the primal start.
+of its orientations, d being shortest-path times. The better of the warm start and
+the route of the ``greedy`` insertion (computed here, by the same function as that
+backend) is handed to SCIP as the primal start; routes of other backends come in as
+the warm start (``riimpii.solve_portfolio`` runs backends in turn, each starting the
+next).
+
+Every SCIP status is mapped in :data:`STATUS_MAP` and SCIP's own is in
+``raw["native_status"]``; an error SCIP raises stops the solve with ``error``.
 
 The undirected model needs symmetric travel times; asymmetric matrices and the
 ``"paper"`` objective are refused with an error naming ``cpsat``.
@@ -45,14 +50,13 @@ import itertools
 from typing import Any
 
 import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import dijkstra
 
 from riimpii.backend import Backend, Capabilities, Outcome, SolveContext, StopSolve
-from riimpii.errors import OptionError, ProblemError, RiimpiiError
+from riimpii.errors import OptionError, ProblemError
 from riimpii.options import option
 from riimpii.problems.route import BUDGET_TOLERANCE, RouteProblem
-from riimpii.registry import backends, is_installed, register_backend
+from riimpii.registry import register_backend
+from riimpii.solvers._status import NOT_RUN, native_claim
 from riimpii.solvers.route._separation import (
     Cut,
     component_cuts,
@@ -60,9 +64,11 @@ from riimpii.solvers.route._separation import (
     is_connected_to_depot,
     min_cut_cuts,
 )
+from riimpii.solvers.route.greedy import insertion_route
 
-AUTO_PRIMAL_BACKENDS = ("greedy", "routing", "ga")
-"""Route backends tried, when registered and installed, for the primal start under ``"auto"``."""
+PRIMAL_HEURISTICS = {"greedy": insertion_route}
+"""Routes computed in this process to start SCIP: name → function (problem, context) →
+route or None. ``primal_start="auto"`` runs every one."""
 
 ELIMINATION_SLACK = 1e-9
 """Relative slack, on top of the budget tolerance, when removing edges by shortest-path
@@ -77,8 +83,30 @@ KNAPSACK_SCALE = 1000
 NODE_BRANCH_PRIORITY = 10
 """SCIP branches on the node variables y before the edge variables x (priority 0)."""
 
-_STOP_REASONS = {"optimal": "converged", "infeasible": "converged", "timelimit": "time_limit",
-                 "userinterrupt": "interrupted"}
+STATUS_MAP = {
+    "optimal": ("optimal", "converged"),
+    "infeasible": ("infeasible", "converged"),
+    "inforunbd": ("infeasible", "converged"),
+    "timelimit": ("feasible", "time_limit"),
+    "userinterrupt": ("feasible", "interrupted"),
+    "unbounded": ("unknown", "error"),
+    "nodelimit": ("unknown", "error"),
+    "totalnodelimit": ("unknown", "error"),
+    "stallnodelimit": ("unknown", "error"),
+    "gaplimit": ("unknown", "error"),
+    "memlimit": ("unknown", "error"),
+    "sollimit": ("unknown", "error"),
+    "bestsollimit": ("unknown", "error"),
+    "restartlimit": ("unknown", "error"),
+    "primallimit": ("unknown", "error"),
+    "duallimit": ("unknown", "error"),
+    "unknown": ("unknown", "error"),
+}
+"""Every status of PySCIPOpt's ``Model.getStatus`` as (status claim, stop reason). The
+only limit this backend sets is the time limit, so any other limit is an ``error``
+(a best route found still comes back, ``feasible`` with the bound); SCIP's
+``userinterrupt`` is Ctrl-C. The model's variables are binary, so it is never
+unbounded: "infeasible or unbounded" is a proof of infeasibility."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -87,12 +115,9 @@ class ScipBranchAndCutOptions:
 
     primal_start: str = option(
         "auto",
-        "route backends whose best route starts SCIP: 'auto' (greedy, and routing and ga when "
-        "registered), 'none', or comma-separated backend names",
-    )
-    primal_time_limit: float = option(
-        0.5, "seconds given to each time-limited primal-start backend (at most 10 % of time_limit)",
-        low=0.0, low_open=True,
+        "routes computed here that may start SCIP besides the warm start: 'auto' (all: the "
+        "greedy insertion), 'none', or comma-separated names (greedy); another backend's route "
+        "starts SCIP as the warm start (riimpii.solve_portfolio)",
     )
     exact_separation: bool = option(
         True, "separate GSECs exactly by minimum cuts when connected components find none"
@@ -154,16 +179,15 @@ def reduce_graph(problem: RouteProblem, max_edges: int) -> ReducedGraph | None:
     """The edges that fit a route within the budget; ``None`` when no route fits at all.
 
     An edge i–j is kept when d(start, i) + t_ij + d(j, end) ≤ T_τ for one orientation
-    (d: shortest-path times over the allowed edges, a lower bound on any route's
-    prefix and suffix). Raises when more than ``max_edges`` edges remain.
+    (d: the problem's :attr:`~riimpii.RouteProblem.fastest_from_start` and
+    :attr:`~riimpii.RouteProblem.fastest_to_end`, lower bounds on any route's prefix
+    and suffix). Raises when more than ``max_edges`` edges remain.
     """
     limit = problem.budget * (1 + BUDGET_TOLERANCE)
     keep_limit = limit * (1 + ELIMINATION_SLACK)
     times = problem.time_matrix
     adjacency = problem.adjacency
-    graph = csr_matrix(np.where(adjacency, np.maximum(times, 1e-300), 0.0))
-    from_start = dijkstra(graph, directed=False, indices=problem.start)
-    to_end = from_start if problem.is_tour else dijkstra(graph, directed=False, indices=problem.end)
+    from_start, to_end = problem.fastest_from_start, problem.fastest_to_end
     if not problem.is_tour and not from_start[problem.end] <= limit:
         return None
     i, j = np.nonzero(np.triu(adjacency, 1))
@@ -209,51 +233,44 @@ def _check_problem(problem: RouteProblem) -> None:
         )
 
 
-def _primal_backends(spec: str) -> list[str]:
-    registry = backends()
+def _primal_heuristics(spec: str) -> list[str]:
+    """The names of :data:`PRIMAL_HEURISTICS` that the option ``primal_start`` selects."""
     if spec == "none":
         return []
     if spec == "auto":
-        return [name for name in AUTO_PRIMAL_BACKENDS
-                if name in registry and is_installed(registry[name])]
+        return list(PRIMAL_HEURISTICS)
     names = [name.strip() for name in spec.split(",") if name.strip()]
     for name in names:
-        if name not in registry or "route" not in registry[name].capabilities.problem_kinds:
-            raise OptionError(f"primal_start: '{name}' is not a registered route backend")
-        if name == "scip-bc":
-            raise OptionError("primal_start: 'scip-bc' cannot start itself")
+        if name not in PRIMAL_HEURISTICS:
+            raise OptionError(
+                f"primal_start: '{name}' is not a primal heuristic of scip-bc (known: "
+                f"{', '.join(PRIMAL_HEURISTICS)}); start from another backend's route with "
+                "warm_start or riimpii.solve_portfolio")
     return names
 
 
 def _primal_start(
     problem: RouteProblem, options: ScipBranchAndCutOptions, context: SolveContext
 ) -> tuple[dict[str, Any] | None, dict[str, Any]]:
-    """The best feasible route of the warm start and the primal-start backends."""
-    from riimpii.api import solve
+    """The best feasible route of the warm start and the selected primal heuristics.
 
+    The log holds each candidate's objective (a heuristic without a route: ``None``)
+    and ``chosen``, the source of the route returned.
+    """
     candidates: list[tuple[str, dict[str, Any]]] = []
     if context.warm_start is not None:
         candidates.append(("warm_start", {"route": problem.route_array(context.warm_start).tolist()}))
     log: dict[str, Any] = {}
-    registry = backends()
-    for name in _primal_backends(options.primal_start):
-        limit = options.primal_time_limit
-        if context.time_limit is not None:
-            limit = min(limit, 0.1 * context.time_limit)
-        timed = registry[name].capabilities.supports_time_limit
-        seed = int(context.rng.integers(2**32))
-        try:
-            result = solve(problem, name, seed=seed, time_limit=limit if timed else None)
-        except RiimpiiError as error:
-            log[name] = f"failed: {error}"
-            continue
-        log[name] = result.objective if result.solution is not None else result.status
-        if result.solution is not None:
-            candidates.append((name, dict(result.solution)))
+    for name in _primal_heuristics(options.primal_start):
+        route = PRIMAL_HEURISTICS[name](problem, context)
+        log[name] = None
+        if route is not None:
+            candidates.append((name, {"route": route}))
     best, best_value, source = None, -np.inf, None
     for name, solution in candidates:
         evaluation = problem.evaluate(solution)
         context.n_evals += 1
+        log[name] = evaluation["objective"]
         if evaluation["feasible"] and evaluation["objective"] > best_value:
             best, best_value, source = solution, evaluation["objective"], name
     log["chosen"] = source
@@ -389,7 +406,7 @@ def _gsec_handler(pyscipopt: Any, graph: ReducedGraph, x: list, y: dict, exact: 
 
 def _incumbent_recorder(pyscipopt: Any, graph: ReducedGraph, x: list, problem: RouteProblem,
                         context: SolveContext):
-    """A pyscipopt ``Eventhdlr`` passing every new best solution to ``context.record``."""
+    """A pyscipopt ``Eventhdlr`` passing every new best solution to ``context.evaluate``."""
 
     class IncumbentRecorder(pyscipopt.Eventhdlr):
         stopped = False
@@ -399,10 +416,8 @@ def _incumbent_recorder(pyscipopt: Any, graph: ReducedGraph, x: list, problem: R
 
         def eventexec(self, event: Any) -> None:
             solution = _route_of(self.model, self.model.getBestSol(), graph, x)
-            evaluation = problem.evaluate(solution)
-            context.n_evals += 1
             try:
-                context.record(solution, evaluation["cost"], evaluation["violation"])
+                context.evaluate(problem, solution)
             except StopSolve:
                 self.stopped = True
                 self.model.interruptSolve()
@@ -475,7 +490,9 @@ class ScipBranchAndCut(Backend):
 
     Proves optimality of s–t paths and closed tours with node and edge prizes on
     complete or sparse graphs with symmetric travel times. On a time limit the best
-    route comes back ``feasible`` with SCIP's dual bound.
+    route comes back ``feasible`` with SCIP's dual bound. SCIP's primal start is the
+    warm start or a route computed here (option ``primal_start``), never another
+    backend's run.
     """
 
     name = "scip-bc"
@@ -494,12 +511,13 @@ class ScipBranchAndCut(Backend):
         graph = reduce_graph(problem, options.max_edges)
         if graph is None:
             return Outcome(status="infeasible", stop_reason="converged", solution=None,
-                           raw={"reason": "the shortest start-end path exceeds the budget"})
+                           raw={"reason": "the shortest start-end path exceeds the budget",
+                                "native_status": NOT_RUN})
         start, log = _primal_start(problem, options, context)
         if start is not None:
-            evaluation = problem.evaluate(start)
-            context.record(start, evaluation["cost"], evaluation["violation"])
-        raw: dict[str, Any] = {"primal_start": log, "edges": len(graph.edges), "nodes": len(graph.nodes)}
+            context.evaluate(problem, start)
+        raw: dict[str, Any] = {"primal_start": log, "edges": len(graph.edges), "nodes": len(graph.nodes),
+                               "native_status": NOT_RUN}
         remaining = None if context.time_limit is None else context.time_limit - context.elapsed()
         if remaining is not None and remaining <= 0:
             return Outcome(status="feasible" if start else "unknown", stop_reason="time_limit",
@@ -520,20 +538,24 @@ class ScipBranchAndCut(Backend):
             model.setRealParam("limits/time", max(remaining, 0.01))
         if start is not None:
             raw["start_accepted"] = _set_start(model, graph, x, y, z, start["route"])
-        model.optimize()
+        try:
+            model.optimize()
+        except Exception as failure:
+            if not str(failure).startswith("SCIP:"):  # PySCIPOpt's form of SCIP's error codes
+                raise
+            raw.update(native_status=str(failure), error=str(failure))
+            return Outcome(status="unknown", stop_reason="error", solution=start, raw=raw)
         if recorder.stopped:
             raise StopSolve
 
         status = model.getStatus()
-        raw.update({"scip_status": status, "scip_nodes": model.getNTotalNodes(),
+        raw.update({"scip_status": status, "native_status": status, "scip_nodes": model.getNTotalNodes(),
                     "lp_iterations": model.getNLPIterations(), "cuts": dict(handler.n_cuts),
                     "scip_time": model.getSolvingTime()})
-        stop_reason = _STOP_REASONS.get(status, "interrupted")
-        if status == "infeasible":
-            return Outcome(status="infeasible", stop_reason=stop_reason, solution=None, raw=raw)
-        bound = float(model.getDualbound())
         solution = _route_of(model, model.getBestSol(), graph, x) if model.getNSols() > 0 else start
-        if solution is None:
-            return Outcome(status="unknown", stop_reason=stop_reason, solution=None, bound=bound, raw=raw)
-        return Outcome(status="optimal" if status == "optimal" else "feasible", stop_reason=stop_reason,
-                       solution=solution, bound=bound, raw=raw)
+        claim, stop_reason = native_claim(STATUS_MAP, status, has_solution=solution is not None,
+                                          time_limited=remaining is not None)
+        if claim == "infeasible":
+            return Outcome(status="infeasible", stop_reason=stop_reason, solution=None, raw=raw)
+        return Outcome(status=claim, stop_reason=stop_reason, solution=solution,
+                       bound=float(model.getDualbound()), raw=raw)

@@ -12,7 +12,10 @@ from the problem, the planner's set-up, the seed, the budget); this process answ
 with ``("solution", record)`` after every planning round that improved the path and
 ends with ``("done", record)``. Records are dicts: ``waypoints`` (interior vertices,
 start and goal implied), ``cost`` (the model's travel-time cost, s), ``iterations``,
-``motion_costs`` (motion-cost evaluations so far) and, in the last one, ``reason``.
+``motion_costs`` (motion-cost evaluations so far), ``native_status`` (the name of the
+``PlannerStatusType`` the last round returned) and, in the last one, ``reason``. A
+round that ends other than by its budget (TIMEOUT, APPROXIMATE_SOLUTION or
+EXACT_SOLUTION) ends the plan.
 
 The planning model (what the validity checker and the objective see) is a plain-data
 approximation of the trajectory problem; the parent's evaluator judges the result:
@@ -40,6 +43,10 @@ import os
 import sys
 import time
 from typing import Any
+
+BUDGET_ENDED = ("TIMEOUT", "APPROXIMATE_SOLUTION", "EXACT_SOLUTION")
+"""Planner statuses of a round that its termination condition ended; planning goes on
+after these only."""
 
 
 class Grid:
@@ -185,7 +192,7 @@ def plan(request: dict[str, Any], send: Any) -> None:
     def out_of_time() -> bool:
         return deadline is not None and time.monotonic() >= deadline
 
-    best, reason = math.inf, "max_iter"
+    best, reason, native = math.inf, "max_iter", "UNKNOWN"
     for round_ in range(rounds):
         limit = budget * (round_ + 1) // rounds
 
@@ -196,19 +203,21 @@ def plan(request: dict[str, Any], send: Any) -> None:
             iterations += 1
             return False
 
-        planner.solve(ob.PlannerTerminationCondition(stop))
+        native = planner.solve(ob.PlannerTerminationCondition(stop)).getStatus().name
         if problem.hasExactSolution():
             path = problem.getSolutionPath()
             cost = path.cost(objective).value()
             if cost < best:
                 best = cost
-                send("solution", _record(path, cost, iterations, counter))
+                send("solution", {**_record(path, cost, iterations, counter), "native_status": native})
         if out_of_time():
             reason = "time_limit"
             break
+        if native not in BUDGET_ENDED:
+            break
     if best == math.inf:
         send("done", {"waypoints": None, "cost": None, "iterations": iterations,
-                      "motion_costs": counter["motion_costs"], "reason": reason})
+                      "motion_costs": counter["motion_costs"], "reason": reason, "native_status": native})
         return
     path = problem.getSolutionPath()
     if request["simplify"] and not out_of_time():
@@ -218,7 +227,7 @@ def plan(request: dict[str, Any], send: Any) -> None:
         if shortened.check() and shortened.cost(objective).value() < best:
             path = shortened
     record = _record(path, path.cost(objective).value(), iterations, counter)
-    record["reason"] = reason
+    record.update(reason=reason, native_status=native)
     send("done", record)
 
 

@@ -34,11 +34,13 @@ converged in 16 iterations to 3,154 s.
 
 The solution comes back as waypoints sampled from the collocation polynomials at
 most ``sample_spacing`` apart, so the problem's evaluator re-checks everything;
-IPOPT's return status is in ``raw``. The answer is never worse than the start: when
+IPOPT's return status is in ``raw["native_status"]`` (and ``raw["ipopt_status"]``),
+every one mapped in :data:`STATUS_MAP`. The answer is never worse than the start: when
 the evaluator ranks IPOPT's path (feasibility first, then the Eq. 10 cost) no better
 than the initial guess, or IPOPT fails, the guess comes back, ``raw["returned"]``
 says so and ``raw["reason"]`` why; the status is the evaluator's verdict on the path
-returned (``feasible`` or ``unknown``), never an exception. A time limit covers the
+returned (``feasible`` or ``unknown``), never an exception (a failed IPOPT, or CasADi
+raising, stops with ``error``). A time limit covers the
 initial guess too and is kept however long the uninterruptible steps take (see
 :class:`_IpoptRun`); on a time limit IPOPT's latest iterate is compared with the start
 in the same way.
@@ -63,23 +65,49 @@ from riimpii.models.currents import CurrentField, LambVortexField, LinearCurrent
 from riimpii.options import option
 from riimpii.problems.trajectory import TrajectoryProblem
 from riimpii.registry import register_backend
+from riimpii.solvers._status import NOT_RUN, native_claim
 from riimpii.solvers.trajectory.lattice import LatticeOptions, lattice_path, path_rank
 
 ABANDONED = "Abandoned_At_Time_Limit"
 """riimpii's status (not IPOPT's) for a solve left running at the deadline: its latest
 iterate, if IPOPT reached one, is what comes back."""
 
-IPOPT_STOP_REASONS = {
-    "Solve_Succeeded": "converged",
-    "Solved_To_Acceptable_Level": "converged",
-    "Maximum_Iterations_Exceeded": "max_iter",
-    "Maximum_CpuTime_Exceeded": "time_limit",
-    "Maximum_WallTime_Exceeded": "time_limit",
-    "User_Requested_Stop": "time_limit",
-    ABANDONED: "time_limit",
+CASADI_ERROR = "CasADi_Error"
+"""riimpii's status (not IPOPT's) for a solve that CasADi ended by raising (building
+the NLP or running IPOPT); the message is in ``raw["error"]``."""
+
+STATUS_MAP = {
+    "Solve_Succeeded": ("feasible", "converged"),
+    "Solved_To_Acceptable_Level": ("feasible", "converged"),
+    "Feasible_Point_Found": ("feasible", "converged"),
+    "Maximum_Iterations_Exceeded": ("feasible", "max_iter"),
+    "Maximum_CpuTime_Exceeded": ("feasible", "time_limit"),
+    "Maximum_WallTime_Exceeded": ("feasible", "time_limit"),
+    "User_Requested_Stop": ("feasible", "time_limit"),
+    ABANDONED: ("feasible", "time_limit"),
+    "Infeasible_Problem_Detected": ("unknown", "converged"),
+    "Search_Direction_Becomes_Too_Small": ("unknown", "error"),
+    "Diverging_Iterates": ("unknown", "error"),
+    "Restoration_Failed": ("unknown", "error"),
+    "Error_In_Step_Computation": ("unknown", "error"),
+    "Not_Enough_Degrees_Of_Freedom": ("unknown", "error"),
+    "Invalid_Problem_Definition": ("unknown", "error"),
+    "Invalid_Option": ("unknown", "error"),
+    "Invalid_Number_Detected": ("unknown", "error"),
+    "Unrecoverable_Exception": ("unknown", "error"),
+    "NonIpopt_Exception_Thrown": ("unknown", "error"),
+    "Insufficient_Memory": ("unknown", "error"),
+    "Internal_Error": ("unknown", "error"),
+    "Unknown": ("unknown", "error"),
+    CASADI_ERROR: ("unknown", "error"),
 }
-"""IPOPT return statuses that leave a usable iterate, and the stop reason each means;
-any other status is a failed solve (status ``unknown``, no solution)."""
+"""Every IPOPT return status (``ApplicationReturnStatus``, as CasADi names it; CasADi's
+``Unknown`` for a code it cannot name) as (claim, stop reason). ``feasible``: IPOPT
+left an iterate, which the evaluator ranks against the start; ``unknown``: it left
+none worth that, and the start comes back. IPOPT stops at the deadline only through
+``User_Requested_Stop`` and ``max_wall_time``, both set only with a time limit.
+``Infeasible_Problem_Detected`` is IPOPT's own rule ending at a locally infeasible
+point."""
 
 CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
@@ -350,6 +378,7 @@ class CasadiControl(Backend):
     capabilities = Capabilities(problem_kinds=frozenset({"trajectory"}), supports_time_limit=True,
                                 supports_warm_start=True, requires=("casadi",), extra="casadi")
     Options = CasadiOptions
+    iteration_option = "max_iter"
     conformance_options: ClassVar[dict[str, Any]] = {"intervals": 16}
     """The conformance suite's short legs need no hundreds of collocation intervals."""
 
@@ -362,29 +391,39 @@ class CasadiControl(Backend):
         if context.time_limit is not None:
             deadline = context.started + (1 - POST_PROCESSING) * context.time_limit
         run = _IpoptRun(problem, options, context.warm_start, ca, deadline)
-        status, values = run.run()
+        error = None
+        try:
+            status, values = run.run()
+        except RuntimeError as failure:  # CasADi raises RuntimeError for its own failures
+            status, values, error = CASADI_ERROR, {}, str(failure)
         if run.guess is None:
+            if error is not None:
+                return Outcome(status="unknown", stop_reason="error", solution=None,
+                               raw={"native_status": status, "error": error})
             return Outcome(status="unknown", stop_reason="time_limit", solution=None,
-                           raw={"reason": "the time limit came before the initial guess was ready"})
+                           raw={"reason": "the time limit came before the initial guess was ready",
+                                "native_status": NOT_RUN})
         guess, source = run.guess
-        context.n_evals += 1
-        context.record(guess.solution, guess.evaluation["cost"], guess.evaluation["violation"])
+        context.record(guess.solution, guess.evaluation["cost"], guess.evaluation["violation"],
+                       evaluations=1)
         raw: dict[str, Any] = {"initial_guess": source, "initial_time": guess.evaluation["time"],
                                "initial_cost": guess.evaluation["cost"],
                                "initial_violation": guess.evaluation["violation"]}
         if run.model is not None:
             raw.update(intervals=run.model.intervals, degree=options.degree)
         if status is None:
+            raw["native_status"] = NOT_RUN
             return _kept_start(guess, "time_limit", raw, "the time limit came before IPOPT's first iterate")
-        raw["ipopt_status"] = status
-        if status not in IPOPT_STOP_REASONS:
-            return _kept_start(guess, "converged", raw, f"IPOPT: {status}")
+        raw["ipopt_status"] = raw["native_status"] = status
+        if error is not None:
+            raw["error"] = error
+        claim, stop_reason = native_claim(STATUS_MAP, status, has_solution=bool(values),
+                                          time_limited=deadline is not None)
+        if claim == "unknown":
+            return _kept_start(guess, stop_reason, raw, f"IPOPT: {status}")
         solution = {"waypoints": run.model.waypoints(values).tolist()}
         raw["ocp_time"] = float(values["T"])
-        evaluation = problem.evaluate(solution)
-        context.n_evals += 1
-        context.record(solution, evaluation["cost"], evaluation["violation"], iteration=1)
-        stop_reason = IPOPT_STOP_REASONS[status]
+        evaluation = context.evaluate(problem, solution, iteration=1)
         found = f"IPOPT: {status}, its path {evaluation['time']:.1f} s"
         if evaluation["violation"] > 0:
             broken = {k: v for k, v in evaluation["violations"].items() if v > 0}

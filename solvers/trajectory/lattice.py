@@ -534,7 +534,7 @@ class Lattice(Backend):
         if path.solution is None:
             return Outcome(status="unknown", stop_reason="converged", solution=None,
                            raw={**path.facts, "reason": "no lattice path reaches the goal"})
-        context.n_evals += path.facts["passes"] + path.facts.get("refine_evals", 0)
-        context.record(path.solution, path.evaluation["cost"], path.evaluation["violation"])
+        context.record(path.solution, path.evaluation["cost"], path.evaluation["violation"],
+                       evaluations=path.facts["passes"] + path.facts.get("refine_evals", 0))
         return Outcome(status="feasible", stop_reason="converged", solution=path.solution,
                        raw=path.facts)

@@ -18,7 +18,10 @@ the same seed, or at the solve's ``time_limit``, which does not. The time limit 
 the process start (0.1–0.3 s on an idle machine): what is left of it is the planning
 time. Both planners are anytime: the plan runs in ``rounds`` and each improved path is
 reported to the history and the callback (whose ``StopIteration`` kills the planner
-process: the callback sees a path only at the end of a round).
+process: the callback sees a path only at the end of a round). The planner's status
+of the last round (``PlannerStatus``) is in ``raw["native_status"]``, every one mapped
+in :data:`STATUS_MAP`; a planner that fails, or a planner process that dies, stops
+with ``error``.
 
 Planners offered (OMPL 2.0.1, Python objective): RRT* and BIT*. Left out, each for a
 reason found here: PRM and PRM* hang with a Python objective; InformedRRT* and SORRT*
@@ -56,6 +59,7 @@ from riimpii.options import option
 from riimpii.problems.trajectory import STALLED_SPEED_FRACTION, TrajectoryProblem
 from riimpii.registry import register_backend
 from riimpii.result import json_safe
+from riimpii.solvers._status import NOT_RUN, native_claim
 
 WORKER = Path(__file__).with_name("_ompl_worker.py")
 
@@ -75,6 +79,28 @@ RESULT_RESERVE = 0.05
 
 KILL_GRACE = 0.25
 """Seconds past the planning deadline after which a planner process is killed."""
+
+BUDGET = "budget"
+"""The stop reason in :data:`STATUS_MAP` of a round that its budget ended: the worker's
+own reason, ``max_iter`` (the iterations) or ``time_limit`` (the deadline)."""
+
+STATUS_MAP = {
+    "EXACT_SOLUTION": ("feasible", BUDGET),
+    "APPROXIMATE_SOLUTION": ("unknown", BUDGET),
+    "TIMEOUT": ("unknown", BUDGET),
+    "INFEASIBLE": ("infeasible", "converged"),
+    "UNKNOWN": ("unknown", "error"),
+    "INVALID_START": ("unknown", "error"),
+    "INVALID_GOAL": ("unknown", "error"),
+    "UNRECOGNIZED_GOAL_TYPE": ("unknown", "error"),
+    "CRASH": ("unknown", "error"),
+    "ABORT": ("unknown", "error"),
+}
+"""Every ``ompl.base.PlannerStatus.PlannerStatusType`` (but ``TYPE_COUNT``, the number
+of them) as (status claim, stop reason). A round ends when its termination condition
+fires: TIMEOUT (no path yet), APPROXIMATE_SOLUTION (none reaching the goal) or
+EXACT_SOLUTION; any other status ends the plan. These planners prove nothing, so
+``riimpii.solve`` keeps an ``infeasible`` claim ``unknown``."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -147,20 +173,27 @@ class OmplPlanner(Backend):
             "deadline": deadline,
         }
         raw: dict[str, Any] = {}
-        reason = None
+        reason, motion_costs, native = None, 0, NOT_RUN
         with _PlannerProcess(request) as process:
             for kind, record in process.messages(None if deadline is None else deadline + KILL_GRACE):
-                context.n_evals = record["motion_costs"]
+                context.n_evals += record["motion_costs"] - motion_costs
+                motion_costs = record["motion_costs"]
                 raw = {"iterations": record["iterations"], "model_cost": record["cost"]}
                 reason = record.get("reason")
+                native = record.get("native_status", native)
                 if record["waypoints"] is not None:
                     self._record(problem, options, context, record, final=kind == "done")
         raw.update(process.failure)
-        if reason is None:  # no last message: killed at the deadline, or crashed
-            reason = "time_limit" if process.killed else "interrupted"
+        raw["native_status"] = native
         solution = None if context.best is None else context.best.solution
-        return Outcome(status="unknown" if solution is None else "feasible", stop_reason=reason,
-                       solution=solution, raw=raw)
+        if reason is None:  # no last message: killed at the deadline, or crashed
+            status = "unknown" if solution is None else "feasible"
+            stop_reason = "time_limit" if process.killed else "error"
+        else:
+            status, stop_reason = native_claim(STATUS_MAP, native, has_solution=solution is not None,
+                                               time_limited=deadline is not None)
+            stop_reason = reason if stop_reason == BUDGET else stop_reason
+        return Outcome(status=status, stop_reason=stop_reason, solution=solution, raw=raw)
 
     @staticmethod
     def _record(problem: TrajectoryProblem, options: OmplOptions, context: SolveContext,
@@ -171,9 +204,7 @@ class OmplPlanner(Backend):
             fitted = {"control_points": fitted_control_points(
                 problem, np.asarray(record["waypoints"], dtype=float).reshape(-1, 3))}
             solution = min((solution, fitted), key=lambda s: problem.evaluate(s)["cost"])
-        evaluation = problem.evaluate(solution)
-        context.record(solution, evaluation["cost"], evaluation["violation"],
-                       iteration=record["iterations"])
+        context.evaluate(problem, solution, iteration=record["iterations"])
 
 
 @register_backend

@@ -23,9 +23,6 @@ class StraightLine(Backend):
     capabilities = Capabilities(problem_kinds=frozenset({"trajectory"}))
 
     def solve(self, problem: TrajectoryProblem, options: object, context: SolveContext) -> Outcome:
-        points = problem.straight_control_points()
-        batch = problem.evaluate_batch(points[None])
-        context.n_evals += 1
-        solution = {"control_points": points.tolist()}
-        context.record(solution, batch.cost[0], batch.violation[0])
+        solution = {"control_points": problem.straight_control_points().tolist()}
+        context.evaluate(problem, solution)
         return Outcome(status="feasible", stop_reason="converged", solution=solution)

@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
+import pickle
 
 import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+import riimpii.problems.route as route_module
 from riimpii import ProblemError, RouteProblem, SolutionError
 
 NODES = [[0, 0, 10], [5200, 300, 40], [9000, 8000, 20]]
@@ -188,3 +191,80 @@ def test_bad_solutions_raise(solution, message):
     with pytest.raises(SolutionError) as error:
         example().evaluate(solution)
     assert str(error.value).startswith(message)
+
+
+def _sparse_asymmetric(seed: int, tour: bool) -> RouteProblem:
+    rng = np.random.default_rng(seed)
+    k = 6
+    nodes = rng.uniform(0, 100, size=(k, 2))
+    pairs = [p for p in itertools.combinations(range(k), 2) if rng.random() < 0.6]
+    times = np.linalg.norm(nodes[:, None] - nodes[None], axis=-1) * rng.uniform(1.0, 2.0, size=(k, k))
+    times[0, 1] = 0.0  # a zero-time edge is still an edge
+    return RouteProblem(nodes=nodes, start=0, end=0 if tour else k - 1, budget=500.0,
+                        edges=[*pairs, (0, 1)], travel_time=times)
+
+
+def _fastest_by_enumeration(problem: RouteProblem, source: int, target: int, avoid: int | None) -> float:
+    """The fastest elementary source→target path over existing edges not through ``avoid``."""
+    others = [v for v in range(problem.n_nodes) if v not in (source, target, avoid)]
+    best = 0.0 if source == target else math.inf
+    for length in range(len(others) + 1):
+        for middle in itertools.permutations(others, length):
+            path = [source, *middle, target]
+            if source == target or not all(problem.adjacency[a, b] for a, b in itertools.pairwise(path)):
+                continue
+            best = min(best, sum(problem.time_matrix[a, b] for a, b in itertools.pairwise(path)))
+    return best
+
+
+@pytest.mark.parametrize("tour", [False, True])
+@pytest.mark.parametrize("seed", range(4))
+def test_fastest_times_are_the_fastest_elementary_paths(seed, tour):
+    problem = _sparse_asymmetric(seed, tour)
+    start, end = problem.start, problem.end
+    # A route's prefix never passes through its end, nor its suffix through its start.
+    avoid_end, avoid_start = (None, None) if tour else (end, start)
+    for v in range(problem.n_nodes):
+        assert problem.fastest_from_start[v] == pytest.approx(
+            _fastest_by_enumeration(problem, start, v, None if v == end else avoid_end))
+        assert problem.fastest_to_end[v] == pytest.approx(
+            _fastest_by_enumeration(problem, v, end, None if v == start else avoid_start))
+        hop = problem.fastest_next_hop[v]
+        if v == end or not np.isfinite(problem.fastest_to_end[v]):
+            assert hop == -1
+        else:
+            assert problem.adjacency[v, hop]
+            assert problem.fastest_to_end[v] == pytest.approx(
+                problem.time_matrix[v, hop] + problem.fastest_to_end[hop])
+    path = problem.fastest_path()
+    if tour:
+        assert path == [start]
+    elif np.isfinite(problem.fastest_from_start[end]):
+        assert path[0] == start and path[-1] == end and len(set(path)) == len(path)
+        assert problem.evaluate(path)["time"] == pytest.approx(problem.fastest_from_start[end])
+    else:
+        assert path is None
+
+
+def test_fastest_times_are_cached_and_travel_with_a_pickle(monkeypatch):
+    problem = _sparse_asymmetric(1, tour=False)
+    expected = problem.fastest_from_start.copy(), problem.fastest_to_end.copy()
+    copy = pickle.loads(pickle.dumps(problem))
+
+    def no_more_dijkstra(*args, **kwargs):
+        raise AssertionError("the fastest times were computed again")
+
+    monkeypatch.setattr(route_module, "dijkstra", no_more_dijkstra)
+    for p in (problem, copy):
+        np.testing.assert_array_equal(p.fastest_from_start, expected[0])
+        np.testing.assert_array_equal(p.fastest_to_end, expected[1])
+        assert p.fastest_path() == problem.fastest_path()
+    assert copy.evaluate([0, 5]) == problem.evaluate([0, 5])
+    with pytest.raises(ValueError):
+        problem.fastest_to_end[0] = 1.0
+
+
+def test_a_changed_problem_has_its_own_fastest_times():
+    problem = _sparse_asymmetric(2, tour=False)
+    slower = dataclasses.replace(problem, travel_time=2 * problem.time_matrix)
+    np.testing.assert_allclose(slower.fastest_to_end, 2 * problem.fastest_to_end)

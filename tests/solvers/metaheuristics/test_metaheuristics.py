@@ -22,6 +22,8 @@ from riimpii.solvers.metaheuristics.encodings import (
     Evaluated,
     RouteGraph,
     RouteSearch,
+    RouteSpace,
+    SearchSpace,
     TrajectorySearch,
     best_index,
     end_taper,
@@ -542,6 +544,22 @@ def test_the_paper_preset_is_accepted_by_every_backend_and_reproduces_the_litera
 
 
 # -- the engine ------------------------------------------------------------------------
+
+def test_every_encoding_is_a_search_space_and_the_route_ones_route_spaces():
+    route, path = tiny_route_problems()[0], tiny_trajectory_problems()[0]
+    for search in (RouteSearch(route), AntRouteSearch(route)):
+        assert isinstance(search, SearchSpace) and isinstance(search, RouteSpace)
+    trajectory = TrajectorySearch(path, 0.5)
+    assert isinstance(trajectory, SearchSpace) and not isinstance(trajectory, RouteSpace)
+
+
+def test_history_counts_every_evaluation_of_the_generation_it_records():
+    result = riimpii.solve(tiny_route_problems()[0], "ga", seed=0, population=10, max_iter=4,
+                           local_search=True)
+    spent = np.diff([0] + [row["n_evals"] for row in result.history])
+    assert all(10 <= n <= 11 for n in spent)  # the population, plus the polish when it moved
+    assert result.n_evals == result.history[-1]["n_evals"]
+
 
 def test_max_evals_stops_before_the_cap_and_history_has_one_row_per_generation():
     problem = tiny_route_problems()[0]

@@ -245,7 +245,9 @@ def test_proves_published_tsiligirides_optima(shared_benchmarks, relative):
         listed = {row["instance"]: float(row["best_known"]) for row in csv.DictReader(stream)}
     path = shared_benchmarks / relative
     problem = read_benchmark(path)
-    result = riimpii.solve(problem, "scip-bc", seed=0, primal_start="greedy")
+    result = riimpii.solve_portfolio(problem, ["greedy", "scip-bc"], seed=0,
+                                     options={"scip-bc": {"primal_start": "none"}})
+    assert result.raw["primal_start"]["chosen"] == "warm_start"
     assert result.status == "optimal"
     assert result.objective == listed[path.stem]
     assert result.evaluation["time"] <= problem.budget * (1 + 1e-9)
@@ -255,7 +257,9 @@ def test_time_limit_gives_feasible_with_a_bound(shared_benchmarks):
     from riimpii.problems.op_format import read_benchmark
 
     problem = read_benchmark(shared_benchmarks / "chao/set64/chao_set_64_1_30.txt")
-    result = riimpii.solve(problem, "scip-bc", seed=0, time_limit=2.0, primal_start="greedy")
+    result = riimpii.solve_portfolio(problem, ["greedy", "scip-bc"], seed=0, time_limit=2.0,
+                                     options={"scip-bc": {"primal_start": "none"}})
+    assert result.backend == "scip-bc"
     assert result.status == "feasible"
     assert result.stop_reason == "time_limit"
     assert result.bound > result.objective
