@@ -4,7 +4,8 @@
 timed solve per (instance, backend, run) (:mod:`riimpii.bench.runner`), and writes to
 the output folder
 
-- ``runs.jsonl``: the store, one line per finished run (reused when run again);
+- ``runs.jsonl``: the store, one line per finished run (reused when run again), with
+  ``manifest.json`` (``{"kind": "bench"}``) and ``runs.lock`` (:mod:`riimpii.runstore`);
 - ``results.csv``: one row per run (:data:`riimpii.bench.summary.CSV_COLUMNS`);
 - ``results.json``: where and when it ran, notes, references, every run, and the
   tables per instance and per backend (:mod:`riimpii.bench.summary`);

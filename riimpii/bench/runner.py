@@ -13,13 +13,15 @@ process under the same conditions, so the ratios between backends mean something
 - **Time limit.** ``time_limit`` goes to the backends whose capabilities support one;
   the others run to their own budgets.
 - **Warm-up.** Before a backend's first timed run, one untimed solve of the same
-  instance (one iteration where the backend has ``max_iter``, at most a second where
-  it takes a time limit) loads its solver and its compiled kernels, so the first
-  timed run does not pay for imports or numba's cache.
+  instance (one iteration where the backend declares an ``iteration_option``, at most
+  a second where it takes a time limit) loads its solver and its compiled kernels, so
+  the first timed run does not pay for imports or numba's cache.
 - **Store.** Each finished run is one line of ``DIR/runs.jsonl``
-  (:class:`riimpii.mission.sweep.Store`), keyed by instance (name and content hash),
-  backend, run, root seed and time limit. Started again with the same arguments, a
-  bench runs nothing; with more runs, backends or instances it runs only what is new.
+  (:mod:`riimpii.runstore`, its manifest of kind ``bench``), keyed by instance (name
+  and content hash), backend, run, root seed and time limit: the key holds every
+  setting a row depends on, so the manifest records only the kind. Started again with
+  the same arguments, a bench runs nothing; with more runs, backends or instances it
+  runs only what is new.
 - **Failures.** A backend that raises records the error in its row; the bench goes on.
 """
 
@@ -28,6 +30,7 @@ from __future__ import annotations
 import dataclasses
 import datetime
 import hashlib
+import operator
 import os
 import platform
 import resource
@@ -44,13 +47,16 @@ from riimpii.api import solve
 from riimpii.bench.suites import KINDS, Instance
 from riimpii.errors import OptionError
 from riimpii.io import dumps
-from riimpii.mission.sweep import Store
 from riimpii.registry import backends, get_backend, is_installed
+from riimpii.runstore import open_store, run_pending
+from riimpii.validation import unique
 
 HISTORY_POINTS = 200
 """Largest number of history entries kept per run (evenly thinned beyond)."""
 WARM_UP_TIME_LIMIT = 1.0
 """Seconds at most of a warm-up solve, for backends that take a time limit."""
+KIND = "bench"
+"""The ``kind`` of a bench's manifest: the command that writes the store."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -69,6 +75,7 @@ class BenchSpec:
             raise OptionError(f"command: must be one of {', '.join(KINDS)}, got {self.command!r}")
         if not self.backends:
             raise OptionError("backends: give at least one backend")
+        unique(self.backends, "backends", OptionError)
         if self.runs < 1:
             raise OptionError(f"runs: must be >= 1, got {self.runs}")
         if self.time_limit is not None and not self.time_limit > 0:
@@ -153,28 +160,19 @@ def run_bench(
 
     ``progress(done, total)`` is called before the first run and after each.
     """
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    store = Store(folder)
-    store.repair()
-    done = {row["key"]: row for row in store.rows()}
     tasks, notes = plan(spec, instances)
-    pending = [task for task in tasks if task.key not in done]
-    finished = len(tasks) - len(pending)
-    if progress:
-        progress(finished, len(tasks))
     warmed: set[str] = set()
-    for task in pending:
+
+    def run(task: Task) -> dict[str, Any]:
         if task.backend not in warmed:
             _warm_up(task, spec)
             warmed.add(task.backend)
-        row = run_task(task, spec)
-        store.append(row)
-        done[task.key] = row
-        finished += 1
-        if progress:
-            progress(finished, len(tasks))
-    return BenchRun([done[task.key] for task in tasks], notes, len(pending))
+        return run_task(task, spec)
+
+    with open_store(folder, KIND) as store:
+        resumed = run_pending(store, tasks, run, key=operator.attrgetter("key"), workers=0,
+                              progress=progress)
+    return BenchRun([resumed.rows[task.key] for task in tasks], notes, resumed.ran)
 
 
 def _limit(backend: str, spec: BenchSpec, cap: float | None = None) -> dict[str, float]:
@@ -189,8 +187,7 @@ def _limit(backend: str, spec: BenchSpec, cap: float | None = None) -> dict[str,
 
 def _warm_up(task: Task, spec: BenchSpec) -> None:
     backend = backends()[task.backend]
-    iterations = any(f.name == "max_iter" for f in dataclasses.fields(backend.Options))
-    options = {"max_iter": 1} if iterations else {}
+    options = {} if backend.iteration_option is None else {backend.iteration_option: 1}
     try:
         solve(task.instance.problem, task.backend, seed=0,
               **_limit(task.backend, spec, WARM_UP_TIME_LIMIT), **options)

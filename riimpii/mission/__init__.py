@@ -1,8 +1,9 @@
 """The closed-loop R^II MP^II mission (paper §3): the loop, its world, its report, sweeps.
 
 :mod:`.loop` flies a mission (``run_mission`` with ``MissionSettings``),
-:mod:`.scenario` is the world it flies in, :mod:`.report` what it records, and
-:mod:`.sweep` the Monte Carlo sweeps over planner pairings.
+:mod:`.rules` decides when it re-routes, :mod:`.scenario` is the world it flies in,
+:mod:`.report` what it records, and :mod:`.sweep` the Monte Carlo sweeps over planner
+pairings.
 """
 
 from __future__ import annotations
@@ -15,13 +16,14 @@ _EXPORTS = {
     "MissionScenario": "scenario", "default_mission_scenario": "scenario",
     "generate_mission_scenario": "scenario",
     "MissionReport": "report", "LegRecord": "report", "PlanRecord": "report",
+    "ReplanRule": "rules", "MissionState": "rules", "DEFAULT_RULES": "rules",
 }
 
 __all__ = sorted(_EXPORTS)
 
 
 def __getattr__(name: str) -> Any:
-    # Names outside the table are the loop's: riimpii.mission was the loop's module.
+    # Any other name is looked up in the loop module: riimpii.mission.<name> reaches all of the loop's.
     module = importlib.import_module(f"riimpii.mission.{_EXPORTS.get(name, 'loop')}")
     try:
         return getattr(module, name)

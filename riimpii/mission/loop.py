@@ -6,35 +6,43 @@ in effect then, the obstacles' predicted discs), warm-started from the previous 
 plan; the vehicle flies the leg through the true ocean (the current map may update
 mid-leg) and the clock advances by the flown time. Every flown or planned leg time
 replaces the estimate of its edge, and the mission re-routes from the current node
-with the remaining time (Eq. 11) whenever the current map has changed, the vehicle is
-ahead of the plan, or the rest of the plan or the next planned leg no longer fits; a
-re-route starts from the rest of the plan (warm start) with a small budget.
+with the remaining time (Eq. 11) when one of its re-planning rules
+(:mod:`riimpii.mission.rules`) gives a reason: by default, the current map has
+changed, the vehicle is ahead of the plan, or the rest of the plan or the next planned
+leg no longer fits; a re-route starts from the rest of the plan (warm start) with a
+small budget.
 
 Guarantees: the flown route is elementary (TAMP re-plans over the waypoints not yet
-visited); before a leg is flown, its planned time plus the expected time of the rest
-of the route fits the remaining budget, or the mission heads straight for the end.
+visited); with the default rules, before a leg is flown, its planned time plus the
+expected time of the rest of the route fits the remaining budget, or the mission heads
+straight for the end.
 """
 
 from __future__ import annotations
 
+import copy
 import dataclasses
+import inspect
 import itertools
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
 
 from riimpii.api import solve
+from riimpii.backend import Backend
 from riimpii.errors import OptionError
 from riimpii.mission.report import LegRecord, MissionReport, PlanRecord
+from riimpii.mission.rules import DEFAULT_RULES, MissionState, ReplanRule
 from riimpii.mission.scenario import MissionScenario
 from riimpii.models.currents import CurrentField
 from riimpii.models.kinematics import ground_speed
+from riimpii.options import resolve_options
 from riimpii.problems.route import RouteProblem
-from riimpii.problems.trajectory import TrajectoryProblem
+from riimpii.problems.trajectory import MAX_CONTROL_POINTS, TrajectoryProblem
 from riimpii.registry import backends, get_backend
-from riimpii.validation import integer
+from riimpii.validation import finite_number, integer, mapping, non_negative
 
 TAMP_PREFERENCE = ("ga", "greedy")
 OPP_PREFERENCE = ("de", "straight")
@@ -47,6 +55,10 @@ REPLAN_ITER = 20
 UNREACHABLE_FACTOR = 100.0
 """An edge whose straight line meets a current stronger than the vehicle is estimated
 at this many budgets (finite, so TAMP never picks it while anything else fits)."""
+SOLVE_KEYWORDS = ("time_limit", "callback")
+"""``solve()``'s own keywords that a planner's options may carry beside its backend options."""
+MISSION_KEYWORDS = {"tamp_options": ("seed",), "opp_options": ("seed", "warm_start")}
+"""What the mission passes to each planner itself, so its options may not."""
 
 
 def default_backend(preference: tuple[str, ...]) -> str:
@@ -81,11 +93,23 @@ class MissionSettings:
         Add the planners' compute time to the clock (Eq. 11). Off makes a mission
         exactly reproducible from its seed; on is the paper's accounting.
     replan_iter
-        Generations (``max_iter``) of a re-route, which starts from the rest of the
-        current plan (``warm_start``), for TAMP backends with a ``max_iter`` option and
-        warm starts; the first plan keeps the backend's own budget (``tamp_options`` or
-        its default). ``None``: re-routes get that budget too. Chosen by measurement
-        (``benchmarks/mission.py --compare``, docs/tutorials/mission.md).
+        Iterations (the backend's ``iteration_option``: ``max_iter``, generations, for
+        the metaheuristics) of a re-route, which starts from the rest of the current
+        plan (``warm_start``), for TAMP backends that declare an iteration option and
+        take warm starts; the first plan keeps the backend's own budget
+        (``tamp_options`` or its default). ``None``: re-routes get that budget too.
+        Chosen by measurement (``benchmarks/mission.py --compare``,
+        docs/tutorials/mission.md).
+    replan_rules
+        When to re-route (:mod:`riimpii.mission.rules`): asked in order on arrival at
+        each waypoint and before each leg is flown; the first reason wins and is
+        recorded with the new plan.
+
+    Notes
+    -----
+    Every field is checked when the settings are built (:class:`~riimpii.errors.OptionError`
+    naming the field; an unknown, uninstalled or wrong-kind backend raises the
+    :func:`~riimpii.registry.get_backend` error, as ``solve`` does).
     """
 
     tamp: str | None = None
@@ -98,24 +122,97 @@ class MissionSettings:
     leg_padding: float = 1000.0
     count_compute: bool = True
     replan_iter: int | None = REPLAN_ITER
+    replan_rules: tuple[ReplanRule, ...] = DEFAULT_RULES
 
-    def resolved(self) -> MissionSettings:
-        tamp = self.tamp or default_backend(TAMP_PREFERENCE)
-        opp = self.opp or default_backend(OPP_PREFERENCE)
-        get_backend(tamp, "route")
-        get_backend(opp, "trajectory")
+    def __post_init__(self) -> None:
+        def set_(name: str, value: Any) -> None:
+            object.__setattr__(self, name, value)
+
+        tamp = _backend("tamp", self.tamp, "route", TAMP_PREFERENCE)
+        opp = _backend("opp", self.opp, "trajectory", OPP_PREFERENCE)
+        _check_options("tamp_options", self.tamp_options, tamp)
+        _check_options("opp_options", self.opp_options, opp)
+        set_("replan_threshold", non_negative(self.replan_threshold, "replan_threshold", OptionError))
+        set_("time_margin", finite_number(self.time_margin, "time_margin", OptionError))
         if self.time_margin < 1:
             raise OptionError(f"time_margin: must be >= 1, got {self.time_margin:g}")
-        if self.replan_threshold < 0:
-            raise OptionError(f"replan_threshold: must be >= 0, got {self.replan_threshold:g}")
-        if self.n_control < 1:
-            raise OptionError(f"n_control: must be >= 1, got {self.n_control}")
-        replan_iter = self.replan_iter
-        if replan_iter is not None:
-            replan_iter = integer(replan_iter, "replan_iter", OptionError)
-            if replan_iter < 1:
-                raise OptionError(f"replan_iter: must be >= 1 or None, got {replan_iter}")
-        return dataclasses.replace(self, tamp=tamp, opp=opp, replan_iter=replan_iter)
+        set_("n_control", integer(self.n_control, "n_control", OptionError))
+        if not 1 <= self.n_control <= MAX_CONTROL_POINTS:
+            raise OptionError(f"n_control: must be in [1, {MAX_CONTROL_POINTS}], got {self.n_control}")
+        set_("leg_padding", non_negative(self.leg_padding, "leg_padding", OptionError))
+        if not isinstance(self.count_compute, bool):
+            raise OptionError(f"count_compute: expected true or false, got {self.count_compute!r}")
+        if self.replan_iter is not None:
+            set_("replan_iter", integer(self.replan_iter, "replan_iter", OptionError))
+            if self.replan_iter < 1:
+                raise OptionError(f"replan_iter: must be >= 1 or None, got {self.replan_iter}")
+        set_("replan_rules", _check_rules(self.replan_rules))
+
+    def resolved(self) -> MissionSettings:
+        """These settings with the default backends in place of ``None``."""
+        return dataclasses.replace(
+            self, tamp=default_backend(TAMP_PREFERENCE) if self.tamp is None else self.tamp,
+            opp=default_backend(OPP_PREFERENCE) if self.opp is None else self.opp)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The settings as data, as a report records them: every field but ``replan_rules``.
+
+        Rules are code, not data (a report's plans say which reason each re-route had);
+        ``MissionSettings(**data)`` rebuilds the settings with the default rules.
+        """
+        return {field.name: copy.deepcopy(getattr(self, field.name))
+                for field in dataclasses.fields(self) if field.name != "replan_rules"}
+
+
+def _backend(field: str, name: Any, kind: str, preference: tuple[str, ...]) -> Backend:
+    """The ``kind`` backend ``name`` names (``None``: the first of ``preference``).
+
+    An unknown, uninstalled or wrong-kind name raises the registry's error, as ``solve`` does.
+    """
+    if name is None:
+        name = default_backend(preference)
+    elif not isinstance(name, str):
+        raise OptionError(f"{field}: expected a backend name, got {name!r}")
+    return get_backend(name, kind)
+
+
+def _check_options(field: str, options: Any, backend: Backend) -> None:
+    """``options`` are ``backend``'s (checked as ``solve`` checks them) or ``solve()``'s own keywords."""
+    mapping(options, field, OptionError)
+    for key in options:
+        if not isinstance(key, str):
+            raise OptionError(f"{field}: option names must be strings, got {key!r}")
+        if key in MISSION_KEYWORDS[field]:
+            raise OptionError(f"{field}.{key}: the mission sets it itself")
+    given = {key: value for key, value in options.items() if key not in SOLVE_KEYWORDS}
+    try:
+        resolve_options(backend.Options, given, backend.name)
+    except OptionError as error:
+        raise OptionError(f"{field}.{error}") from None
+
+
+def _check_rules(rules: Any) -> tuple[ReplanRule, ...]:
+    """``rules`` as a tuple, each a :class:`~riimpii.mission.rules.ReplanRule` instance."""
+    if isinstance(rules, (str, bytes, Mapping)) or not isinstance(rules, Sequence):
+        raise OptionError(f"replan_rules: expected a sequence of rules, got {rules!r}")
+    for index, rule in enumerate(rules):
+        field = f"replan_rules[{index}]"
+        if isinstance(rule, type):
+            raise OptionError(f"{field}: got the class {rule.__name__}; pass an instance of it")
+        if not isinstance(rule, ReplanRule) or not _takes_one_argument(rule):
+            raise OptionError(f"{field}: expected a ReplanRule (a callable taking a MissionState), "
+                              f"got {rule!r}")
+    return tuple(rules)
+
+
+def _takes_one_argument(function: Callable[..., Any]) -> bool:
+    try:
+        inspect.signature(function).bind(None)
+    except TypeError:
+        return False
+    except ValueError:  # no signature to read (some builtins): trust the protocol
+        pass
+    return True
 
 
 def expected_times(scenario: MissionScenario, current: CurrentField, at: float) -> np.ndarray:
@@ -219,26 +316,23 @@ class _Mission:
 
         The warm start puts the current plan in the population, so with an elitist
         backend a re-route returns a route at least as good as continuing the plan
-        (when the plan still fits), and needs far fewer generations than a cold solve.
-        The plan goes in alone (``warm_fraction=0``; the metaheuristics' default seeds a
-        fifth of the population with it and its copies): the rest of the population
-        stays diverse, which measured more prize (``benchmarks/mission.py --compare``).
+        (when the plan still fits), and needs far fewer iterations than a cold solve.
+        The plan goes in alone (the backend's ``warm_start_alone_options``, unless
+        ``tamp_options`` sets them; the metaheuristics' default seeds a fifth of the
+        population with it and its copies): the rest of the population stays diverse,
+        which measured more prize (``benchmarks/mission.py --compare``). The iteration
+        budget is the backend's declared ``iteration_option``.
         """
         options = dict(self.settings.tamp_options)
         tamp = get_backend(self.settings.tamp, "route")
         if not self.plan or not tamp.capabilities.supports_warm_start:
             return options
         options["warm_start"] = {"route": [local[node] for node in self.plan]}
-        names = {field.name for field in dataclasses.fields(tamp.Options)}
-        if "warm_fraction" in names:
-            options.setdefault("warm_fraction", 0.0)
-        if self.settings.replan_iter is not None and "max_iter" in names:
-            options["max_iter"] = self.settings.replan_iter
+        for name, value in tamp.warm_start_alone_options.items():
+            options.setdefault(name, value)
+        if self.settings.replan_iter is not None and tamp.iteration_option is not None:
+            options[tamp.iteration_option] = self.settings.replan_iter
         return options
-
-    def expected_rest(self, after: int) -> float:
-        """Expected time of the plan from its ``after``-th node to the end."""
-        return self.plan_arrivals[-1] - self.plan_arrivals[after]
 
     # -- OPP ----------------------------------------------------------------------------
 
@@ -308,10 +402,10 @@ class _Mission:
             leg = planned[goal] = self.plan_leg(goal, planned.get(goal))
             opp_compute += leg.compute  # a dropped plan's compute time is charged too
             self.estimates[self.node, goal] = leg.time
-            overrun = self.clock + leg.time + self.expected_rest(1) - scenario.budget
-            if len(self.plan) > 2 and overrun > 0 and reroutes_here < MAX_REROUTES_PER_NODE:
+            reason = None if reroutes_here >= MAX_REROUTES_PER_NODE else self.replan_reason(leg.time)
+            if reason is not None:
                 reroutes_here += 1
-                tamp_compute += self.route(f"next leg overruns by {overrun:.0f} s")
+                tamp_compute += self.route(reason)
                 continue
             self.fly(leg, tamp_compute, opp_compute)
             tamp_compute, reroutes_here, opp_compute, planned = 0.0, 0, 0.0, {}
@@ -348,36 +442,44 @@ class _Mission:
         self.plan_arrivals = self.plan_arrivals[1:]
 
     def after_leg(self) -> float:
-        """Re-route when something relevant to the plan changed (Eq. 11); returns compute s.
-
-        Relevant: the current map changed; the vehicle is ahead of the plan by more than
-        ``replan_threshold`` (the drift since the plan was made, so small gains add up),
-        time a re-route may spend on more tasks; or the rest of the plan no longer fits
-        the remaining time. Being late on a plan that still fits is not: every route
-        that fits now also fitted, after the leg just flown, when the plan was chosen,
-        so the plan stays as it is.
-        """
+        """On arrival: re-estimate the edges if the current map changed, and re-route when
+        a rule gives a reason (Eq. 11); returns compute s."""
         scenario = self.scenario
         sensed = sum(1 for t in scenario.update_times if t <= self.clock)
-        if sensed != self.sensed_map:
+        changed = sensed != self.sensed_map
+        if changed:
             self.sensed_map = sensed
             self.estimates = self.settings.time_margin * expected_times(
                 scenario, scenario.sensed_current(self.clock), self.clock)
-            return self.route("current map updated")
-        drift = self.clock - self.plan_arrivals[0]
-        overrun = self.clock + self.expected_rest(0) - scenario.budget
-        if drift < -self.settings.replan_threshold:
-            return self.route(f"drift {drift:+.0f} s")
-        if overrun > 0:
-            return self.route(f"drift {drift:+.0f} s, the plan overruns by {overrun:.0f} s")
-        return 0.0
+        reason = self.replan_reason(map_changed=changed)
+        return 0.0 if reason is None else self.route(reason)
+
+    def replan_reason(self, next_leg_time: float | None = None, map_changed: bool = False) -> str | None:
+        """The first reason one of ``replan_rules`` gives to re-route now, or ``None``.
+
+        ``next_leg_time``: OPP's planned time of the next leg (``None`` on arrival).
+        """
+        state = MissionState(
+            clock=self.clock, budget=self.scenario.budget, node=self.node, plan=tuple(self.plan),
+            plan_arrivals=tuple(self.plan_arrivals), map_changed=map_changed,
+            next_leg_time=next_leg_time, replan_threshold=self.settings.replan_threshold,
+        )
+        for index, rule in enumerate(self.settings.replan_rules):
+            reason = rule(state)
+            if reason is None:
+                continue
+            if not isinstance(reason, str) or not reason:
+                raise OptionError(f"replan_rules[{index}]: must answer a reason (a non-empty "
+                                  f"string) or None, got {reason!r}")
+            return reason
+        return None
 
     def report(self, status: str, note: str = "") -> MissionReport:
         return MissionReport(
             status=status, note=note, seed=self.seeds.entropy, tamp=self.settings.tamp,
             opp=self.settings.opp, budget=self.scenario.budget, elapsed=self.clock,
             legs=tuple(self.legs), plans=tuple(self.plans), route=tuple(self.visited),
-            settings=dataclasses.asdict(self.settings), scenario=self.scenario.to_dict(),
+            settings=self.settings.to_dict(), scenario=self.scenario.to_dict(),
         )
 
 

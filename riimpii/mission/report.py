@@ -106,7 +106,7 @@ class MissionReport:
     @property
     def cost(self) -> float:
         """Eq. 11 with Φ1 = Φ2 = 1 and times relative to the budget:
-        |T − T_total|/T_total + 1/max(prize, 1) + Σ T_compute / T_total."""
+        ``|T − T_total|/T_total + 1/max(prize, 1) + Σ T_compute / T_total``."""
         return (abs(self.elapsed - self.budget) / self.budget + 1.0 / max(self.prize, 1.0)
                 + self.compute_time / self.budget)
 

@@ -23,7 +23,17 @@ from riimpii.models.currents import CurrentField, ScheduledCurrent, current_from
 from riimpii.models.land import LandMask
 from riimpii.models.obstacles import ObstacleSet
 from riimpii.models.vehicle import Vehicle
-from riimpii.validation import check_keys, finite_array, integer, mapping, positive
+from riimpii.problems.route import MAX_PRIZE
+from riimpii.validation import (
+    MAX_CLOCK,
+    at_most,
+    check_keys,
+    clock_time,
+    finite_array,
+    integer,
+    mapping,
+    positive,
+)
 
 MISSION_BUDGET = 10_800.0
 """T_total of the paper's missions (§4.3), seconds."""
@@ -45,9 +55,10 @@ class MissionScenario:
     start, end
         Indices of the first and last waypoint.
     tasks
-        (m, 3) rows (i, j, w): a task of weight w on edge i–j (Eq. 3).
+        (m, 3) rows (i, j, w): a task of weight w on edge i–j (Eq. 3); i ≠ j, one task
+        per edge, 0 ≤ w ≤ ``riimpii.problems.route.MAX_PRIZE``.
     budget
-        Mission time T_total, seconds.
+        Mission time T_total, seconds, at most ``riimpii.validation.MAX_CLOCK``.
     vehicle
         The vehicle.
     currents
@@ -85,19 +96,22 @@ class MissionScenario:
             if not 0 <= index < k:
                 raise ProblemError(f"{name}: waypoint {index} out of range 0..{k - 1}")
             set_(self, name, index)
-        set_(self, "budget", positive(self.budget, "budget"))
+        set_(self, "budget", at_most(positive(self.budget, "budget"), MAX_CLOCK, "budget", " s"))
         set_(self, "resolution", positive(self.resolution, "resolution"))
-        tasks = finite_array(self.tasks, "tasks")
-        tasks = tasks.reshape(0, 3) if tasks.size == 0 else tasks
-        if tasks.ndim != 2 or tasks.shape[1] != 3:
-            raise ProblemError(f"tasks: expected rows [i, j, w], got shape {tasks.shape}")
-        tasks.flags.writeable = False
-        set_(self, "tasks", tasks)
-        if not self.currents:
-            raise ProblemError("currents: needs at least one current map")
-        times = [float(t) for t, _ in self.currents]
-        if any(b <= a for a, b in itertools.pairwise(times)):
-            raise ProblemError("currents: the times must be strictly increasing")
+        set_(self, "tasks", _tasks(self.tasks, k))
+        set_(self, "currents", _current_maps(self.currents))
+        for name, kind in (("window", MapWindow), ("vehicle", Vehicle), ("obstacles", ObstacleSet)):
+            value = getattr(self, name)
+            if not isinstance(value, kind):
+                raise ProblemError(f"{name}: expected a {kind.__name__}, got {type(value).__name__}")
+        if self.seed is not None:
+            integer(self.seed, "seed")
+        self._check_waypoints(waypoints)
+
+    def _check_waypoints(self, waypoints: np.ndarray) -> None:
+        """Every waypoint a leg can start or end at: in the window, in water, within the
+        vehicle's depth band and outside every obstacle when the mission starts (else
+        the leg's trajectory problem would refuse it mid-mission)."""
         land = self.land
         on_land = np.flatnonzero(land.is_land(waypoints[:, :2]))
         if len(on_land):
@@ -107,6 +121,19 @@ class MissionScenario:
         outside = np.flatnonzero(np.any((waypoints[:, :2] < low) | (waypoints[:, :2] > high), axis=1))
         if len(outside):
             raise ProblemError(f"waypoints[{int(outside[0])}]: outside the map window")
+        vehicle = self.vehicle
+        depth = waypoints[:, 2]
+        off_band = np.flatnonzero((depth < vehicle.min_depth) | (depth > vehicle.max_depth))
+        if len(off_band):
+            i = int(off_band[0])
+            raise ProblemError(f"waypoints[{i}]: depth {waypoints[i, 2]:g} m outside the vehicle's band "
+                               f"[{vehicle.min_depth:g}, {vehicle.max_depth:g}]")
+        if len(self.obstacles):
+            covered = np.flatnonzero(self.obstacles.clearance(waypoints, 0.0) < 0)
+            if len(covered):
+                i = int(covered[0])
+                raise ProblemError(f"waypoints[{i}]: ({waypoints[i, 0]:g}, {waypoints[i, 1]:g}) is inside "
+                                   "an obstacle at time 0")
 
     @property
     def land(self) -> LandMask:
@@ -155,32 +182,83 @@ class MissionScenario:
         window_data = mapping(data["map"], "map")
         window = MapWindow.from_list(window_data.get("lonlat_bounds"), "map.lonlat_bounds")
         currents = []
-        for i, entry in enumerate(data["currents"] or []):
+        for i, entry in enumerate(_entries(data["currents"], "currents")):
             mapping(entry, f"currents[{i}]")
             check_keys(entry, f"currents[{i}]", allowed=("time", "field"), required=("time", "field"))
-            currents.append((float(entry["time"]), current_from_dict(entry["field"], base_dir=base_dir,
-                                                                      field=f"currents[{i}].field")))
+            field = current_from_dict(entry["field"], base_dir=base_dir, field=f"currents[{i}].field")
+            currents.append((clock_time(entry["time"], f"currents[{i}].time"), field))
         return cls(
             window=window,
             waypoints=data["waypoints"],
             start=data["start"],
             end=data["end"],
-            tasks=data.get("tasks") or [],
+            tasks=_entries(data.get("tasks"), "tasks"),
             budget=data.get("budget", MISSION_BUDGET),
             vehicle=Vehicle.from_dict(data.get("vehicle")),
             currents=tuple(currents),
-            obstacles=ObstacleSet.from_list(data.get("obstacles") or []),
+            obstacles=ObstacleSet.from_list(data.get("obstacles")),
             resolution=data.get("resolution", 10.0),
             seed=data.get("seed"),
         )
 
 
+def _entries(value: Any, field: str) -> list:
+    """A JSON list field (``null``: empty)."""
+    if value is None:
+        return []
+    if not isinstance(value, list):
+        raise ProblemError(f"{field}: expected a list, got {type(value).__name__}")
+    return value
+
+
+def _tasks(value: Any, k: int) -> np.ndarray:
+    """(m, 3) read-only rows (i, j, w): distinct edges between distinct waypoints, 0 <= w <= MAX_PRIZE."""
+    tasks = finite_array(value, "tasks")
+    tasks = tasks.reshape(0, 3) if tasks.size == 0 else tasks
+    if tasks.ndim != 2 or tasks.shape[1] != 3:
+        raise ProblemError(f"tasks: expected rows [i, j, w], got shape {tasks.shape}")
+    seen: set[tuple[int, int]] = set()
+    for row, (i, j, w) in enumerate(tasks):
+        for index in (i, j):
+            if not index.is_integer():
+                raise ProblemError(f"tasks[{row}]: waypoint indices must be integers, got {index:g}")
+            if not 0 <= index < k:
+                raise ProblemError(f"tasks[{row}]: waypoint {index:g} out of range 0..{k - 1}")
+        if i == j:
+            raise ProblemError(f"tasks[{row}]: edge from waypoint {i:g} to itself")
+        edge = (int(min(i, j)), int(max(i, j)))
+        if edge in seen:
+            raise ProblemError(f"tasks[{row}]: edge [{i:g}, {j:g}] has a task already")
+        seen.add(edge)
+        if w < 0:
+            raise ProblemError(f"tasks[{row}]: weight must be >= 0, got {w:g}")
+        if w > MAX_PRIZE:
+            raise ProblemError(f"tasks[{row}]: weight must be <= {MAX_PRIZE:g}, got {w:g}")
+    tasks.flags.writeable = False
+    return tasks
+
+
+def _current_maps(value: Any) -> tuple[tuple[float, CurrentField], ...]:
+    """((time, field), ...) with clock times strictly increasing and at least one map."""
+    maps = tuple(value)
+    if not maps:
+        raise ProblemError("currents: needs at least one current map")
+    checked = []
+    for i, entry in enumerate(maps):
+        if not isinstance(entry, tuple) or len(entry) != 2 or not isinstance(entry[1], CurrentField):
+            raise ProblemError(f"currents[{i}]: expected a (time, CurrentField) pair")
+        checked.append((clock_time(entry[0], f"currents[{i}].time"), entry[1]))
+    if any(b[0] <= a[0] for a, b in itertools.pairwise(checked)):
+        raise ProblemError("currents: the times must be strictly increasing")
+    return tuple(checked)
+
+
 def default_mission_scenario() -> MissionScenario:
     """The embedded default mission world, as shipped.
 
-    It is ``generate_mission_scenario(seed=1, max_current=math.inf)``: drawn before the
-    generator capped the fields' speed, and kept, since a shipped default does not
-    change under its users.
+    It is ``generate_mission_scenario(seed=1, max_current=math.inf)``, the uncapped
+    fields: a shipped default stays fixed for its users whatever the generator's own
+    defaults.
     """
     from importlib.resources import files
 
