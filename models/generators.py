@@ -11,14 +11,10 @@ import math
 import numpy as np
 
 from riimpii.errors import ProblemError
-from riimpii.models.currents import LambVortex, LambVortexField
+from riimpii.models.currents import LAMB_PEAK_FACTOR, LambVortex, LambVortexField
+from riimpii.models.currents import LAMB_PEAK_RADIUS as LAMB_PEAK_RADIUS  # public here too
 from riimpii.models.land import LandMask
 from riimpii.models.obstacles import Obstacle, ObstacleSet
-
-LAMB_PEAK_RADIUS = 1.12091
-"""A Lamb vortex's speed Γ/(2πr)·(1 − exp(−r²/l²)) peaks at r ≈ 1.12091 l (Eq. 8)."""
-LAMB_PEAK_FACTOR = (1.0 - np.exp(-(LAMB_PEAK_RADIUS**2))) / (2.0 * np.pi * LAMB_PEAK_RADIUS)
-"""The peak speed is this × Γ / l."""
 
 
 def waypoints(

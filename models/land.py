@@ -24,6 +24,7 @@ import numpy as np
 from scipy import ndimage
 
 from riimpii.errors import DataError, ProblemError
+from riimpii.io import check_input_file
 from riimpii.models.coastline import WHITSUNDAY_WINDOW, MapWindow, load_coastline
 from riimpii.models.segmentation import exception_reason, read_image, segment_chart
 from riimpii.validation import check_keys, finite_array, integer, non_negative, positive
@@ -383,6 +384,7 @@ def rasterize_even_odd(
 
 def read_mask_file(path: Path) -> np.ndarray:
     """Read a mask file as a boolean raster with row 0 south (see :meth:`LandMask.from_file`)."""
+    check_input_file(path, f"{FIELD}.path: cannot read mask file '{path}'")
     if path.suffix.lower() != ".npy":
         grey = read_image(path, f"{FIELD}.path", "mask file").mean(axis=2)
         return (grey >= 0.5)[::-1]

@@ -16,12 +16,14 @@ import numpy as np
 
 from riimpii.errors import ProblemError
 from riimpii.validation import (
+    MAX_COORDINATE,
     check_keys,
+    clock_time,
     finite_array,
-    finite_number,
     mapping,
     non_negative,
     positive,
+    within,
 )
 
 __all__ = ["SHAPES", "Obstacle", "ObstacleSet"]
@@ -31,6 +33,9 @@ SHAPES = ("disc", "sphere")
 conservative reading for an AUV); ``"sphere"``: 3-D distance."""
 
 _KEYS = ("center", "radius", "velocity", "growth", "time", "shape")
+MAX_OBSTACLE_SPEED = 100.0
+"""Largest speed of an obstacle's centre (each component) and of its radius' growth, m/s:
+above the fastest vessels, and small enough that positions stay finite over the clock."""
 
 
 def _vector(value: Any, field: str) -> tuple[float, float, float]:
@@ -56,11 +61,12 @@ class Obstacle:
     radius : float
         Uncertainty radius at the reference time, metres, > 0.
     velocity : (vx, vy, vz) or (vx, vy)
-        Velocity over ground, m/s.
+        Velocity over ground, m/s, each component within ± ``MAX_OBSTACLE_SPEED``.
     growth : float
-        Growth rate of the radius, m/s, >= 0.
+        Growth rate of the radius, m/s, in [0, ``MAX_OBSTACLE_SPEED``].
     time : float
-        Reference time of ``center`` and ``radius``, seconds on the mission clock.
+        Reference time of ``center`` and ``radius``, seconds on the mission clock
+        (within ± ``riimpii.validation.MAX_CLOCK``).
     shape : {"disc", "sphere"}
         ``"disc"``: vertical cylinder, horizontal distance; ``"sphere"``: 3-D distance.
     """
@@ -73,11 +79,16 @@ class Obstacle:
     shape: str = "disc"
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "center", _vector(self.center, "center"))
+        center = _vector(self.center, "center")
+        within(np.array(center), MAX_COORDINATE, "center", " m")
+        object.__setattr__(self, "center", center)
         object.__setattr__(self, "radius", positive(self.radius, "radius"))
+        within(np.float64(self.radius), MAX_COORDINATE, "radius", " m", symmetric=False)
         object.__setattr__(self, "velocity", _vector(self.velocity, "velocity"))
+        within(np.array(self.velocity), MAX_OBSTACLE_SPEED, "velocity", " m/s")
         object.__setattr__(self, "growth", non_negative(self.growth, "growth"))
-        object.__setattr__(self, "time", finite_number(self.time, "time"))
+        within(np.float64(self.growth), MAX_OBSTACLE_SPEED, "growth", " m/s", symmetric=False)
+        object.__setattr__(self, "time", clock_time(self.time, "time"))
         if self.shape not in SHAPES:
             raise ProblemError(f"shape: must be one of {', '.join(SHAPES)}, got {self.shape!r}")
 

@@ -16,6 +16,8 @@ clusters the pixel colours with :class:`sklearn.cluster.KMeans` and names the cl
 from __future__ import annotations
 
 import os
+import re
+import warnings
 from dataclasses import dataclass
 from typing import Any
 
@@ -23,6 +25,7 @@ import numpy as np
 from PIL import Image, UnidentifiedImageError
 
 from riimpii.errors import DataError, ProblemError
+from riimpii.io import check_input_file
 from riimpii.validation import integer
 
 WATER = 0
@@ -33,6 +36,10 @@ CLASS_NAMES = ("water", "coast", "uncertain")
 MAX_FIT_PIXELS = 100_000
 """Larger images are fitted on this many randomly drawn pixels (then every pixel is
 labelled with its nearest centre)."""
+
+MAX_IMAGE_PIXELS = 40_000_000
+"""Largest chart or mask image, pixels (e.g. 8000 × 5000): its float RGB copy takes
+0.96 GB. Pillow's own guard against decompression bombs lies above it."""
 
 N_INIT = 4
 """k-means restarts (fixed, so the result depends only on ``random_state``)."""
@@ -72,21 +79,36 @@ def read_image(image: Any, field: str = "chart", what: str = "image") -> np.ndar
     """Return ``image`` (a path or an (h, w, 3|4) array) as (h, w, 3) RGB floats in [0, 1].
 
     Paths are read with Pillow (PNG, JPEG, ...); uint8 arrays are scaled by 1/255, float
-    arrays must already lie in [0, 1]; an alpha channel is dropped. Anything else raises
-    :class:`~riimpii.errors.DataError` naming ``field``.
+    arrays must already lie in [0, 1]; an alpha channel is dropped. Anything else, or
+    an image of more than ``MAX_IMAGE_PIXELS`` (checked from a file's header, before
+    it is decoded), raises :class:`~riimpii.errors.DataError` naming ``field``.
     """
     if isinstance(image, (str, os.PathLike)):
+        shown = os.fspath(image)
+        check_input_file(image, f"{field}: cannot read {what} '{shown}'")
         try:
-            with Image.open(image) as opened:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+                opened = Image.open(image)
+            with opened:
+                _check_pixels(opened.height, opened.width, field, f"{what} '{shown}'")
                 return np.asarray(opened.convert("RGB"), dtype=float) / 255.0
+        except DataError:  # too many pixels
+            raise
+        except Image.DecompressionBombError as exc:  # beyond Pillow's guard, even further beyond ours
+            count = re.search(r"\((\d+) pixels\)", str(exc))
+            size = f"{int(count.group(1))} pixels" if count else "too many pixels"
+            raise DataError(f"{field}: {what} '{shown}' has {size}, more than the "
+                            f"{MAX_IMAGE_PIXELS} allowed") from None
         except (OSError, UnidentifiedImageError, ValueError) as exc:
             reason = exception_reason(exc)
-            raise DataError(f"{field}: cannot read {what} '{os.fspath(image)}': {reason}") from None
+            raise DataError(f"{field}: cannot read {what} '{shown}': {reason}") from None
     array = np.asarray(image)
     if array.ndim != 3 or array.shape[2] not in (3, 4) or 0 in array.shape:
         raise DataError(
             f"{field}: expected an (h, w, 3) or (h, w, 4) image, got shape {array.shape}"
         )
+    _check_pixels(array.shape[0], array.shape[1], field, what)
     rgb = array[..., :3]
     if rgb.dtype == np.uint8:
         return rgb / 255.0
@@ -157,6 +179,12 @@ def classify_clusters(centers: np.ndarray) -> np.ndarray:
     classes[water] = WATER
     classes[int(np.argmax(distance))] = COAST
     return classes
+
+
+def _check_pixels(height: int, width: int, field: str, what: str) -> None:
+    if height * width > MAX_IMAGE_PIXELS:
+        raise DataError(f"{field}: {what} has {height * width} pixels ({width} × {height}), more "
+                        f"than the {MAX_IMAGE_PIXELS} allowed")
 
 
 def exception_reason(exc: BaseException) -> str:

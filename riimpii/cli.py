@@ -7,10 +7,12 @@ standard error and exits with status 2; no traceback.
 from __future__ import annotations
 
 import argparse
+import shlex
 import sys
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from riimpii import io
 from riimpii.api import solve
@@ -19,6 +21,7 @@ from riimpii.options import option_docs
 from riimpii.problems import files
 from riimpii.registry import backends, get_backend, is_installed
 from riimpii.result import json_safe
+from riimpii.validation import unique
 
 EXIT_USAGE = 2
 
@@ -84,7 +87,10 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate = commands.add_parser("evaluate", help="evaluate a solution (or a result file)")
     evaluate.add_argument("problem", type=Path)
     evaluate.add_argument("solution", type=Path)
-    evaluate.add_argument("--json", action="store_true", help="print the evaluation as JSON")
+    evaluate.add_argument("--json", action="store_true",
+                          help="print the result object as JSON (status, solution, evaluation, objective)")
+    evaluate.add_argument("--evaluation-only", action="store_true",
+                          help="print only the evaluation object as JSON")
     evaluate.set_defaults(run=_evaluate)
 
     plot = commands.add_parser("plot", help="draw a problem and a result")
@@ -127,7 +133,9 @@ def build_parser() -> argparse.ArgumentParser:
                        help="do not add planning time to the mission clock (reproducible rows)")
     where = sweep.add_mutually_exclusive_group()
     where.add_argument("--workers", type=_count(1), default=None, help="local worker processes")
-    where.add_argument("--scheduler", default=None, help="address of a Dask distributed scheduler")
+    where.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                       help="address of a trusted Dask distributed scheduler, e.g. tcp://host:8786 "
+                            "(Dask sends pickles: whoever runs it can run code here)")
     where.add_argument("--dask", type=_count(1), default=None, metavar="N",
                        help="start a local Dask cluster of N worker processes")
     sweep.add_argument("--out", type=Path, required=True, help="folder of the store (resumable)")
@@ -191,13 +199,21 @@ def _add_bench(commands: Any) -> None:
     report.set_defaults(run=_bench_report)
 
 
+def _one_line_warning(message: Warning | str, category: type[Warning], *_: object, **__: object) -> None:
+    """Warnings on the command line are one line each, like its errors."""
+    print(f"riimpii: warning: {message}", file=sys.stderr)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
     except SystemExit as stop:  # --help, or a usage error already printed on one line
         return int(stop.code or 0)
+    args.command_line = shlex.join(["riimpii", *map(str, sys.argv[1:] if argv is None else argv)])
     try:
-        return args.run(args) or 0
+        with warnings.catch_warnings():
+            warnings.showwarning = _one_line_warning
+            return args.run(args) or 0
     except RiimpiiError as error:
         print(f"riimpii: error: {error}", file=sys.stderr)
         return EXIT_USAGE
@@ -261,6 +277,23 @@ def _generate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check_output_folder(path: Path, flag: str = "--out") -> None:
+    """Refuse, before any work, an output folder that is a file or cannot be made.
+
+    The folder itself is made only when the first output is written, so a command
+    that fails leaves none behind.
+    """
+    import os
+
+    if path.exists() and not path.is_dir():
+        raise DataError(f"{flag}: '{path}' is a file, not a folder")
+    existing = next(folder for folder in (path, *path.parents) if folder.exists())
+    if not existing.is_dir():
+        raise DataError(f"{flag}: cannot make '{path}': '{existing}' is a file, not a folder")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise DataError(f"{flag}: cannot make '{path}': no permission to write in '{existing}'")
+
+
 def _parse_options(pairs: Sequence[str], flag: str = "--option") -> dict[str, str]:
     options = {}
     for pair in pairs:
@@ -271,7 +304,22 @@ def _parse_options(pairs: Sequence[str], flag: str = "--option") -> dict[str, st
     return options
 
 
+def _refuse_overwriting_inputs(output: Path | None, *inputs: Path | None) -> None:
+    """Refuse ``-o`` naming one of the command's input files (a link or another name included)."""
+    for source in inputs:
+        if output is not None and source is not None and _same_file(output, source):
+            raise DataError(f"-o: {output} is the input file {source}; choose another output")
+
+
+def _same_file(first: Path, second: Path) -> bool:
+    try:
+        return first.samefile(second)
+    except OSError:  # either is missing or unreadable: not the same existing file
+        return False
+
+
 def _solve(args: argparse.Namespace) -> int:
+    _refuse_overwriting_inputs(args.output, args.problem)
     problem = files.load_problem(args.problem)
     result = solve(problem, args.backend, seed=args.seed, time_limit=args.time_limit,
                    options_from_strings=True, **_parse_options(args.option))
@@ -297,9 +345,12 @@ def _read_solution(path: Path) -> Any:
 
 def _evaluate(args: argparse.Namespace) -> int:
     problem = files.load_problem(args.problem)
-    evaluation = problem.evaluate(_read_solution(args.solution))
-    if args.json:
+    solution = _read_solution(args.solution)
+    evaluation = problem.evaluate(solution)
+    if args.evaluation_only:
         print(io.dumps(evaluation))
+    elif args.json:
+        print(io.dumps(_evaluated_result(problem, solution, evaluation)))
     else:
         shown = {k: v for k, v in evaluation.items() if k not in ("samples", "route")}
         for key, value in json_safe(shown).items():
@@ -307,10 +358,29 @@ def _evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _evaluated_result(problem: Any, solution: Any, evaluation: dict[str, Any]) -> dict[str, Any]:
+    """What ``riimpii evaluate --json`` prints: the result object without the search fields.
+
+    FORMATS.md's result less ``stop_reason``, ``seed``, ``wall_time``, ``n_evals``,
+    ``bound`` and ``gap`` (no search ran, nothing was proven). ``status`` is
+    ``"feasible"`` for a feasible solution and ``"unknown"`` otherwise (one solution
+    proves nothing about the problem); ``backend`` is ``null`` (no backend ran).
+    """
+    return {
+        "status": "feasible" if evaluation["feasible"] else "unknown",
+        "backend": None,
+        "problem_kind": problem.kind,
+        "solution": solution,
+        "evaluation": evaluation,
+        "objective": evaluation["objective"],
+    }
+
+
 def _plot(args: argparse.Namespace) -> int:
     from riimpii import plotting
     from riimpii.models.land import LandMask
 
+    _refuse_overwriting_inputs(args.output, args.problem, args.result)
     problem = files.load_problem(args.problem)
     solution = None if args.result is None else _read_solution(args.result)
     land = None if args.land is None else LandMask.from_dict(args.land)
@@ -330,6 +400,7 @@ def _mission(args: argparse.Namespace) -> int:
         generate_mission_scenario,
     )
 
+    _check_output_folder(args.out)
     if args.scenario is not None:
         scenario = MissionScenario.from_dict(io.read_json(args.scenario), base_dir=args.scenario.parent)
     elif args.world is not None:
@@ -369,6 +440,7 @@ def _montecarlo(args: argparse.Namespace) -> int:
     from riimpii import plotting
     from riimpii.mission import sweep as montecarlo
 
+    _check_output_folder(args.out)
     spec = montecarlo.SweepSpec(
         runs=args.runs, tamp=tuple(_names(args.tamp, "--tamp")), opp=tuple(_names(args.opp, "--opp")),
         seed=args.seed, n_waypoints=args.waypoints, n_tasks=args.tasks, budget=args.budget,
@@ -394,6 +466,7 @@ def _names(text: str, flag: str) -> list[str]:
     names = [name.strip() for name in text.split(",") if name.strip()]
     if not names:
         raise DataError(f"{flag}: give at least one backend name")
+    unique(names, flag, DataError)
     return names
 
 
@@ -405,6 +478,8 @@ def _dask_executor(address: str | None, workers: int | None):
         from distributed import Client, LocalCluster
     except ImportError:
         raise DataError("--scheduler/--dask: needs dask distributed; pip install 'riimpii[dask]'") from None
+    if address is not None:
+        _check_scheduler_address(address)
 
     @contextlib.contextmanager
     def executor():
@@ -414,6 +489,8 @@ def _dask_executor(address: str | None, workers: int | None):
                     client = stack.enter_context(Client(address, timeout="5s"))
                 except OSError as error:
                     raise DataError(f"--scheduler: cannot reach {address}: {error}") from None
+                except (ValueError, TypeError) as error:
+                    _bad_scheduler_address(address, error)
             else:
                 cluster = stack.enter_context(LocalCluster(n_workers=workers, threads_per_worker=1,
                                                            processes=True, dashboard_address=None))
@@ -421,6 +498,31 @@ def _dask_executor(address: str | None, workers: int | None):
             yield client.get_executor()
 
     return executor()
+
+
+def _check_scheduler_address(address: str) -> None:
+    """Parse a scheduler address the way Dask will, before any client is made.
+
+    A failed ``Client(...)`` has already made itself dask's default scheduler, which
+    breaks later dask work in the same process, so a malformed address is refused here.
+    ``inproc://`` names a scheduler inside one process, which another process cannot join.
+    """
+    from distributed.comm.addressing import parse_address
+    from distributed.comm.registry import get_backend
+
+    try:
+        scheme, location = parse_address(address)
+        if scheme == "inproc":
+            raise ValueError("inproc:// names a scheduler inside another process; give its tcp:// address")
+        get_backend(scheme).get_address_host_port(location)
+    except (ValueError, TypeError, NotImplementedError, ImportError) as error:
+        _bad_scheduler_address(address, error)
+
+
+def _bad_scheduler_address(address: str, error: Exception) -> NoReturn:
+    reason = str(error).splitlines()[0] if str(error) else type(error).__name__
+    raise DataError(f"--scheduler: not a scheduler address {address!r}: {reason} "
+                    "(expected e.g. tcp://host:8786)") from None
 
 
 def _progress_bar(unit: str = "mission"):
@@ -459,7 +561,6 @@ def _typed_options(backend: str, kind: str, given: dict[str, str]) -> dict[str, 
 
 def _bench_suite(args: argparse.Namespace) -> int:
     import contextlib
-    import shlex
 
     from riimpii import bench
     from riimpii.bench.runner import BenchSpec
@@ -474,7 +575,7 @@ def _bench_suite(args: argparse.Namespace) -> int:
     with contextlib.ExitStack() as stack:
         bar = None if args.quiet else stack.enter_context(_progress_bar("run"))
         document = bench.run_suite(spec, instances, args.out, progress=bar,
-                                   command_line=shlex.join(["riimpii", *sys.argv[1:]]))
+                                   command_line=args.command_line)
     print(bench.suite_text(document))
     print(f"wrote {args.out}/runs.jsonl, results.csv, results.json, " + ", ".join(bench.FIGURES))
     return 0
@@ -483,7 +584,6 @@ def _bench_suite(args: argparse.Namespace) -> int:
 def _bench_engine(args: argparse.Namespace) -> int:
     import datetime
     import os
-    import shlex
 
     from riimpii.bench import engine, peers
     from riimpii.bench.runner import machine_info
@@ -498,7 +598,7 @@ def _bench_engine(args: argparse.Namespace) -> int:
                                    peers_python=args.peers_python)
     print("\n" + peers.peer_text(against))
     if args.out is not None:
-        meta = {"command": "engine", "command_line": shlex.join(["riimpii", *sys.argv[1:]]),
+        meta = {"command": "engine", "command_line": args.command_line,
                 "finished": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
                 "load_start": load_start, "machine": machine_info()}
         io.write_json(args.out, {"meta": meta, "population": args.population, "dimension": args.dimension,
@@ -509,11 +609,10 @@ def _bench_engine(args: argparse.Namespace) -> int:
 
 
 def _bench_report(args: argparse.Namespace) -> int:
-    import shlex
 
     from riimpii.bench import report
 
-    text = report.report(args.folders, command_line=shlex.join(["riimpii", *sys.argv[1:]]))
+    text = report.report(args.folders, command_line=args.command_line)
     io.write_text(args.output, text)
     print(f"wrote {args.output}")
     return 0
@@ -525,6 +624,7 @@ def _demo(args: argparse.Namespace) -> int:
     from riimpii.problems import scenarios
 
     out: Path = args.out
+    _check_output_folder(out)
     route, trajectory = scenarios.default_route_problem(), scenarios.default_trajectory_problem()
     figures = []
     for name, problem in (("route", route), ("trajectory", trajectory)):

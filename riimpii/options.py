@@ -121,13 +121,14 @@ def _check_range(value: Any, metadata: Mapping[str, Any], name: str) -> None:
     if value is None or isinstance(value, (bool, str)):
         return
     low, high = metadata.get("low"), metadata.get("high")
+    shown = str(value) if isinstance(value, int) else f"{value:g}"  # an integer in full
     if low is not None:
         if metadata.get("low_open") and not value > low:
-            raise OptionError(f"{name}: must be > {low:g}, got {value:g}")
+            raise OptionError(f"{name}: must be > {low:g}, got {shown}")
         if value < low:
-            raise OptionError(f"{name}: must be >= {low:g}, got {value:g}")
+            raise OptionError(f"{name}: must be >= {low:g}, got {shown}")
     if high is not None and value > high:
-        raise OptionError(f"{name}: must be <= {high:g}, got {value:g}")
+        raise OptionError(f"{name}: must be <= {high:g}, got {shown}")
 
 
 def _type_name(kind: Any) -> str:

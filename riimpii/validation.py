@@ -13,6 +13,13 @@ import numpy as np
 
 from riimpii.errors import ProblemError
 
+MAX_COORDINATE = 1e9
+"""Largest absolute coordinate, metres (25 times the Earth's circumference): any distance
+between two points and its square stay far from overflow."""
+MAX_CLOCK = 1e9
+"""Largest absolute time on the mission clock, seconds (about 32 years, far beyond any
+vehicle's endurance); a double still resolves 1e-7 s there."""
+
 
 def finite_array(
     value: Any,
@@ -32,8 +39,11 @@ def finite_array(
         array = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
         raise error(f"{field}: expected numbers, got {_describe(value)}") from None
-    if _contains_bool(value):
-        raise error(f"{field}: expected numbers, got a boolean")
+    except OverflowError:
+        raise error(f"{field}: must be finite (a number overflows a float)") from None
+    found = _non_number(value)
+    if found is not None:
+        raise error(f"{field}: expected numbers, got {found}")
     if shape is not None:
         if array.ndim != len(shape) or any(
             want is not None and got != want for got, want in zip(array.shape, shape, strict=True)
@@ -66,6 +76,41 @@ def non_negative(value: Any, field: str, error: type[Exception] = ProblemError) 
     if number < 0:
         raise error(f"{field}: must be >= 0, got {number:g}")
     return number
+
+
+def at_most(number: float, limit: float, field: str, unit: str = "",
+            error: type[Exception] = ProblemError) -> float:
+    """Return ``number``, checking it is <= ``limit`` (``unit``, e.g. ``" m"``, follows the limit)."""
+    if number > limit:
+        raise error(f"{field}: must be <= {limit:g}{unit}, got {number:g}")
+    return number
+
+
+def within(array: np.ndarray, limit: float, field: str, unit: str = "", symmetric: bool = True,
+           error: type[Exception] = ProblemError) -> np.ndarray:
+    """Return ``array``, checking every ``abs(entry)`` (``symmetric``) or entry <= ``limit``.
+
+    The error names the first entry beyond: ``nodes[3][1]: must lie within ±1e+09 m,
+    got 1e+160`` (``symmetric``) or ``node_prize[2]: must be <= 1e+12, got 1e+13``.
+    """
+    beyond = np.argwhere((np.abs(array) if symmetric else array) > limit)
+    if len(beyond):
+        index = tuple(beyond[0])
+        where = "".join(f"[{i}]" for i in index)
+        bound = f"lie within ±{limit:g}" if symmetric else f"be <= {limit:g}"
+        raise error(f"{field}{where}: must {bound}{unit}, got {array[index]:g}")
+    return array
+
+
+def coordinates(value: Any, field: str, shape: tuple[int | None, ...] | None = None,
+                error: type[Exception] = ProblemError) -> np.ndarray:
+    """:func:`finite_array` of positions in metres, each within ± ``MAX_COORDINATE``."""
+    return within(finite_array(value, field, shape, error), MAX_COORDINATE, field, " m", error=error)
+
+
+def clock_time(value: Any, field: str, error: type[Exception] = ProblemError) -> float:
+    """A finite time on the mission clock, seconds, within ± ``MAX_CLOCK``."""
+    return float(within(np.float64(finite_number(value, field, error)), MAX_CLOCK, field, " s", error=error))
 
 
 def integer(value: Any, field: str, error: type[Exception] = ProblemError) -> int:
@@ -104,14 +149,35 @@ def check_keys(
             raise error(f"{prefix}{key}: required field is missing")
 
 
+def unique(names: Iterable[str], field: str, error: type[Exception] = ProblemError) -> None:
+    """Reject a name given twice: a list of backends runs each one once."""
+    seen: set[str] = set()
+    for name in names:
+        if name in seen:
+            raise error(f"{field}: {name!r} is given twice")
+        seen.add(name)
+
+
 def _describe(value: Any) -> str:
     text = repr(value)
     return text if len(text) <= 40 else text[:37] + "..."
 
 
-def _contains_bool(value: Any) -> bool:
+def _non_number(value: Any) -> str | None:
+    """The first boolean or string among nested lists, described; ``None`` when there is none.
+
+    ``np.asarray(..., dtype=float)`` turns ``True`` into 1.0 and ``"23.5"`` into 23.5;
+    neither is a JSON number, so both are refused wherever a number is expected.
+    """
     if isinstance(value, (bool, np.bool_)):
-        return True
+        return "a boolean"
+    if isinstance(value, (str, bytes)):
+        return f"the string {_describe(value)}"
+    if isinstance(value, np.ndarray) and value.dtype.kind in "US":
+        return f"strings ({value.dtype})"
     if isinstance(value, (list, tuple)):
-        return any(_contains_bool(item) for item in value)
-    return False
+        for item in value:
+            found = _non_number(item)
+            if found is not None:
+                return found
+    return None

@@ -101,7 +101,7 @@ def evaluate_route(capsys, problem: Path, route: list[int]) -> dict:
     solution = write(problem.parent / "solution.json", {"route": route})
     status, out, err = run(capsys, "evaluate", problem, solution, "--json")
     assert status == 0, err
-    return strict_json(out)
+    return strict_json(out)["evaluation"]
 
 
 @pytest.fixture(scope="module")
@@ -221,7 +221,10 @@ def test_solve_json_has_every_result_field_and_evaluate_agrees(generated, tmp_pa
     result_file = write(tmp_path / "result.json", out)
     status, out, err = run(capsys, "evaluate", generated["route"], result_file, "--json")
     assert status == 0, err
-    assert strict_json(out) == result["evaluation"]
+    evaluated = strict_json(out)
+    assert evaluated["evaluation"] == result["evaluation"]
+    for key in ("status", "problem_kind", "solution", "objective"):
+        assert evaluated[key] == result[key], key
 
 
 def test_solve_output_file_holds_the_printed_json(generated, tmp_path, capsys):
@@ -308,7 +311,7 @@ def test_evaluate_trajectory_in_a_tail_current_by_hand(tmp_path, capsys):
     solution = write(tmp_path / "s.json", {"waypoints": [[3000, 0, 20]]})
     status, out, err = run(capsys, "evaluate", problem, solution, "--json")
     assert status == 0, err
-    evaluation = strict_json(out)
+    evaluation = strict_json(out)["evaluation"]
     # 6000 m at 2 m/s through water moving 0.5 m/s the same way: 6000 / 2.5 = 2400 s.
     assert evaluation["time"] == pytest.approx(6000 / 2.5)
     assert evaluation["length"] == pytest.approx(6000.0)
@@ -327,7 +330,7 @@ def test_evaluate_trajectory_straight_control_points_by_hand(tmp_path, capsys):
     solution = write(tmp_path / "s.json", {"control_points": points})
     status, out, err = run(capsys, "evaluate", problem, solution, "--json")
     assert status == 0, err
-    assert strict_json(out)["time"] == pytest.approx(2400.0)
+    assert strict_json(out)["evaluation"]["time"] == pytest.approx(2400.0)
 
 
 def test_evaluate_accepts_a_result_file(tmp_path, capsys):
@@ -337,7 +340,41 @@ def test_evaluate_accepts_a_result_file(tmp_path, capsys):
         "solution": {"waypoints": [[3000, 0, 20]]}})
     status, out, err = run(capsys, "evaluate", problem, result, "--json")
     assert status == 0, err
-    assert strict_json(out)["time"] == pytest.approx(2400.0)
+    assert strict_json(out)["evaluation"]["time"] == pytest.approx(2400.0)
+
+
+SEARCH_FIELDS = ("stop_reason", "seed", "wall_time", "n_evals", "bound", "gap", "options", "history", "raw")
+
+
+@pytest.mark.parametrize(("route", "status"), [([0, 1, 2], "feasible"), ([0, 1, 3, 2], "unknown"),
+                                               ([0, 2], "unknown")])
+def test_evaluate_json_is_the_result_object_without_the_search_fields(route, status, rectangle, capsys):
+    solution = write(rectangle.parent / "solution.json", {"route": route})
+    code, out, err = run(capsys, "evaluate", rectangle, solution, "--json")
+    assert code == 0, err
+    printed = strict_json(out)
+    assert set(printed) == {"status", "backend", "problem_kind", "solution", "evaluation", "objective"}
+    assert not set(SEARCH_FIELDS) & set(printed)
+    assert printed["status"] == status and printed["evaluation"]["feasible"] is (status == "feasible")
+    assert printed["backend"] is None and printed["problem_kind"] == "route"
+    assert printed["solution"] == {"route": route}
+    assert printed["objective"] == printed["evaluation"]["objective"]
+    code, bare, err = run(capsys, "evaluate", rectangle, solution, "--evaluation-only")
+    assert code == 0, err
+    assert strict_json(bare) == printed["evaluation"]
+
+
+def test_evaluate_json_of_a_result_file_names_no_backend(tmp_path, capsys):
+    problem = write(tmp_path / "tail.json", TAIL_CURRENT)
+    result = write(tmp_path / "result.json", {
+        "status": "optimal", "stop_reason": "converged", "backend": "hand", "seed": 4, "bound": 1.0,
+        "solution": {"waypoints": [[3000, 0, 20]]}})
+    code, out, err = run(capsys, "evaluate", problem, result, "--json")
+    assert code == 0, err
+    printed = strict_json(out)
+    assert printed["backend"] is None and printed["status"] == "feasible"
+    assert printed["solution"] == {"waypoints": [[3000, 0, 20]]}
+    assert printed["objective"] == pytest.approx(2400.0)  # a trajectory's objective: its travel time
 
 
 def test_evaluate_result_without_solution_is_a_one_line_error(tmp_path, capsys):

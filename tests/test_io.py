@@ -197,6 +197,76 @@ def test_write_text_replaces_an_existing_file(tmp_path):
     assert path.read_text() == "second"
 
 
+def test_write_text_flushes_the_temporary_file_to_disk_before_the_rename(tmp_path, monkeypatch):
+    events = []
+    real_fsync, real_replace = os.fsync, os.replace
+
+    def fsync(handle):
+        events.append(("fsync", Path(os.readlink(f"/proc/self/fd/{handle}")).name))
+        real_fsync(handle)
+
+    def replace(source, target):
+        events.append(("replace", Path(source).name))
+        real_replace(source, target)
+
+    monkeypatch.setattr(io.os, "fsync", fsync)
+    monkeypatch.setattr(io.os, "replace", replace)
+    io.write_json(tmp_path / "result.json", {"a": 1})
+    assert [kind for kind, _ in events] == ["fsync", "replace"]
+    assert events[0][1] == events[1][1] and events[0][1].startswith(".result.json.")
+
+
+def test_write_text_through_a_chain_of_links_replaces_the_final_target(tmp_path):
+    target = tmp_path / "data" / "result.json"
+    target.parent.mkdir()
+    target.write_text("old")
+    (tmp_path / "middle.json").symlink_to(target)
+    (tmp_path / "first.json").symlink_to(tmp_path / "middle.json")
+    io.write_text(tmp_path / "first.json", "new")
+    assert target.read_text() == "new"
+    assert (tmp_path / "first.json").is_symlink() and (tmp_path / "middle.json").is_symlink()
+
+
+def test_write_text_refuses_a_socket(tmp_path):
+    import socket
+
+    path = tmp_path / "s"
+    with socket.socket(socket.AF_UNIX) as server:
+        server.bind(str(path))
+        with pytest.raises(DataError, match=r"cannot write: not a regular file \(a socket\)"):
+            io.write_text(path, "x")
+    assert not path.is_file()
+
+
+def test_check_input_file_prefixes_the_callers_field(tmp_path):
+    with open(tmp_path / "mask.npy", "wb") as stream:
+        stream.truncate(2**20 + 1)
+    assert io.check_input_file(tmp_path / "mask.npy", limit=2**20 + 1) == tmp_path / "mask.npy"
+    with pytest.raises(DataError) as raised:
+        io.check_input_file(tmp_path / "mask.npy", "land.path: cannot read mask file", limit=2**20)
+    assert one_line(raised) == ("land.path: cannot read mask file: 1,048,577 bytes, over the 1 MiB "
+                                "limit on input files")
+    with pytest.raises(DataError, match=r"^land\.path: x: no such file$"):
+        io.check_input_file(tmp_path / "absent", "land.path: x")
+
+
+def test_read_bytes_checks_the_opened_file_not_only_the_path(tmp_path, monkeypatch):
+    """A path swapped for a FIFO between the check and the open is still refused."""
+    path = tmp_path / "problem.json"
+    path.write_text("{}")
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    real_open = os.open
+
+    def swapped(name, flags, *rest):
+        assert flags & os.O_NONBLOCK  # so opening a FIFO cannot wait for a writer
+        return real_open(fifo if Path(name) == path else name, flags, *rest)
+
+    monkeypatch.setattr(io.os, "open", swapped)
+    with pytest.raises(DataError, match=r"problem\.json: cannot read: not a regular file \(a FIFO\)"):
+        io.read_bytes(path)
+
+
 # -- problems ---------------------------------------------------------------------------------
 
 

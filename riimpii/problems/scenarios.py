@@ -112,9 +112,9 @@ def default_route_problem() -> RouteProblem:
 def default_trajectory_problem() -> TrajectoryProblem:
     """The embedded default OPP problem, as shipped.
 
-    It is ``paper_trajectory_problem(seed=1, max_current=math.inf)``: drawn before the
-    generator capped the field's speed, and kept, since a shipped default does not
-    change under its users (its cross-currents of 0.7–1.1 m/s exceed the sway limit
+    It is ``paper_trajectory_problem(seed=1, max_current=math.inf)``, the uncapped
+    field: a shipped default stays fixed for its users whatever the generator's own
+    defaults (its cross-currents of 0.7–1.1 m/s exceed the sway limit
     along the straight line, which the quickstart shows).
     """
     return _embedded("default_trajectory.json")

@@ -8,7 +8,7 @@ planners produce, is evaluated by the same rule.
 How a path is flown (the reading of Eq. 9–10 used here, see ``docs/physics.md``):
 the path is sampled at points at most ``sample_spacing`` metres apart and flown chord
 by chord. On each chord with unit tangent t̂ the ground speed s solves
-|s t̂ − c| = V with c the current at the chord's midpoint at the time the vehicle is
+``|s t̂ − c| = V`` with c the current at the chord's midpoint at the time the vehicle is
 there (``riimpii.models.kinematics.ground_speed``). Surge, sway and yaw rate are
 taken in the body frame aligned with the path (Eq. 1); depth, land and obstacles are
 checked at every sample at its time. Each violation is the largest excess over the
@@ -35,10 +35,19 @@ from riimpii.models.land import LandMask
 from riimpii.models.obstacles import ObstacleSet
 from riimpii.models.vehicle import Vehicle
 from riimpii.problems.base import BatchEvaluation, Problem
-from riimpii.validation import check_keys, finite_array, finite_number, integer, mapping, positive
+from riimpii.validation import (
+    at_most,
+    check_keys,
+    clock_time,
+    coordinates,
+    finite_array,
+    integer,
+    mapping,
+    positive,
+)
 
 VIOLATIONS = ("depth", "surge", "sway", "yaw_rate", "collision", "current")
-"""Violation names: depth band (m), surge and |sway| excess (m/s), |yaw rate| excess
+"""Violation names: depth band (m), surge and ``|sway|`` excess (m/s), ``|yaw rate|`` excess
 (rad/s), collision penetration into land or an obstacle's uncertainty disc (m), and
 ``current``: how much faster than the vehicle's speed the current would have to be
 beaten to hold the path (m/s), where the cross-current exceeds the speed."""
@@ -67,6 +76,10 @@ MAX_CONTROL_POINTS = 1000
 """Most interior control points (more is a memory error, not a path)."""
 MAX_SAMPLES = 100_000
 """Most samples of a leg's first sampling level (its length over ``sample_spacing``)."""
+MAX_SAMPLE_SPACING = 50.0
+"""Largest ``sample_spacing``, metres: the evaluation's samples are at most 50 m apart
+(``FORMATS.md``), dense enough to check a path independently and to see a small
+obstacle or island that a sparser sampling would step over."""
 STALLED_SPEED_FRACTION = 0.05
 """Where the current cannot be beaten, the chord's time is charged at this fraction
 of the vehicle's speed (the path is infeasible anyway; the time stays finite)."""
@@ -99,11 +112,12 @@ class TrajectoryProblem(Problem):
     n_control
         Number of interior control points a search optimises (≥ 1).
     start_time
-        Clock time at the start, seconds: the time of currents and obstacles.
+        Clock time at the start, seconds: the time of currents and obstacles;
+        within ± ``riimpii.validation.MAX_CLOCK``.
     penalty
         Eq. 10 weights ε per violation (see ``DEFAULT_PENALTY``).
     sample_spacing
-        Largest distance between evaluated samples, metres.
+        Largest distance between evaluated samples, metres, at most ``MAX_SAMPLE_SPACING``.
     """
 
     start: np.ndarray
@@ -140,8 +154,9 @@ class TrajectoryProblem(Problem):
             raise ProblemError(f"n_control: must be >= 1, got {self.n_control}")
         if self.n_control > MAX_CONTROL_POINTS:
             raise ProblemError(f"n_control: must be <= {MAX_CONTROL_POINTS}, got {self.n_control}")
-        set_(self, "start_time", finite_number(self.start_time, "start_time"))
-        set_(self, "sample_spacing", positive(self.sample_spacing, "sample_spacing"))
+        set_(self, "start_time", clock_time(self.start_time, "start_time"))
+        set_(self, "sample_spacing", at_most(positive(self.sample_spacing, "sample_spacing"),
+                                             MAX_SAMPLE_SPACING, "sample_spacing", " m"))
         distance = float(np.linalg.norm(self.goal - self.start))
         set_(self, "_base_count", max(16, math.ceil(1.5 * distance / self.sample_spacing)) + 1)
         if self._base_samples() > MAX_SAMPLES:
@@ -175,8 +190,8 @@ class TrajectoryProblem(Problem):
         else:
             mapping(self.bounds, "bounds")
             check_keys(self.bounds, "bounds", allowed=("low", "high"), required=("low", "high"))
-            low = finite_array(self.bounds["low"], "bounds.low", shape=(3,))
-            high = finite_array(self.bounds["high"], "bounds.high", shape=(3,))
+            low = coordinates(self.bounds["low"], "bounds.low", shape=(3,))
+            high = coordinates(self.bounds["high"], "bounds.high", shape=(3,))
             for axis, name in enumerate("xyz"):
                 if not low[axis] < high[axis] and not (axis == 2 and low[axis] == high[axis]):
                     raise ProblemError(
@@ -210,6 +225,16 @@ class TrajectoryProblem(Problem):
     @property
     def bounds_high(self) -> np.ndarray:
         return self._high
+
+    @property
+    def uses_compiled_kernel(self) -> bool:
+        """Whether paths are flown by the compiled flight kernel (else by the numpy reference).
+
+        False when the current field has no compiled form (``CurrentField.kernel_terms``
+        returns ``None``, e.g. a ``GridCurrent``): the numbers are the same to rounding,
+        several times slower per path. Asking builds the kernel's arrays (imports numba).
+        """
+        return self._flight_world() is not None
 
     def straight_control_points(self, n: int | None = None) -> np.ndarray:
         """``n`` (default ``n_control``) interior control points evenly on the straight line.
@@ -431,7 +456,7 @@ class TrajectoryProblem(Problem):
         return out
 
     def _flight_world(self) -> Any:
-        """The ``flight_kernel.FlightWorld`` of this problem (built on first use; ``None``: not covered)."""
+        """This problem's ``flight_kernel.FlightWorld``, built on first use (``None``: no compiled form)."""
         if "_world" not in self.__dict__:
             from riimpii.problems import flight_kernel
 
@@ -457,14 +482,16 @@ class TrajectoryProblem(Problem):
         passes = 1 if self.current.is_steady else UNSTEADY_ITERATIONS
         for _ in range(passes):
             elapsed = np.cumsum(chord_time, axis=1)
-            mid_times = self.start_time + elapsed - 0.5 * chord_time
+            mid_times = self.start_time + (elapsed - 0.5 * chord_time)
             current = self._currents(midpoints, mid_times)
             s = ground_speed(tangent, current, speed)
             held = np.isfinite(s) | ~moving
             s_used = np.where(np.isfinite(s), s, STALLED_SPEED_FRACTION * speed)
             chord_time = np.where(moving, lengths / s_used, 0.0)
-        times = self.start_time + np.concatenate(
-            [np.zeros((len(samples), 1)), np.cumsum(chord_time, axis=1)], axis=1)
+        # Elapsed times from the leg's start: the travel time never passes through the
+        # absolute clock, whose rounding at a large start_time would swamp it.
+        elapsed = np.concatenate([np.zeros((len(samples), 1)), np.cumsum(chord_time, axis=1)], axis=1)
+        times = self.start_time + elapsed
 
         along = np.einsum("pnk,pnk->pn", current, tangent)
         heading = _filled_heading(tangent)
@@ -494,7 +521,7 @@ class TrajectoryProblem(Problem):
             worst = np.where(worst > VIOLATION_TOLERANCE, worst, 0.0)
             out[name] = worst
             violation += self.penalty[name] * worst
-        out["time"] = times[:, -1] - self.start_time
+        out["time"] = elapsed[:, -1]
         out["length"] = lengths.sum(axis=1)
         out["violation"] = violation
         out["cost"] = out["time"] + violation  # Eq. 10
@@ -539,7 +566,7 @@ class TrajectoryProblem(Problem):
         check_keys(data, "", allowed=_FIELDS, required=_REQUIRED)
         if data.get("kind", "trajectory") != "trajectory":
             raise ProblemError(f"kind: expected 'trajectory', got {data.get('kind')!r}")
-        start_time = finite_number(data.get("start_time", 0.0), "start_time")
+        start_time = clock_time(data.get("start_time", 0.0), "start_time")
         values = {key: value for key, value in data.items()
                   if key not in ("kind", "vehicle", "current", "land", "obstacles")}
         values = {key: value for key, value in values.items() if value is not None or key == "bounds"}
@@ -554,7 +581,7 @@ class TrajectoryProblem(Problem):
 
 
 def _point(value: Any, field: str) -> np.ndarray:
-    point = finite_array(value, field)
+    point = coordinates(value, field)
     if point.shape == (2,):
         point = np.append(point, 0.0)
     if point.shape != (3,):

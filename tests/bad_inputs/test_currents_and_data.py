@@ -20,11 +20,11 @@ from riimpii import io, solve
 from riimpii.errors import RiimpiiError
 
 
-def _netcdf(path, *, names=("u", "v"), units="m s-1", coordinate_units="m") -> None:
-    """A uniform 0.5 m/s eastward current on a 5 × 9 grid over the leg's box."""
+def _netcdf(path, *, names=("u", "v"), units="m s-1", coordinate_units="m", speed=0.5) -> None:
+    """A uniform ``speed`` (m/s) eastward current on a 5 × 9 grid over the leg's box."""
     xarray = pytest.importorskip("xarray")
     x, y = np.linspace(-1000.0, 7000.0, 9), np.linspace(-3000.0, 3000.0, 5)
-    values = {"u": np.full((5, 9), 0.5), "v": np.zeros((5, 9))}
+    values = {"u": np.full((5, 9), speed), "v": np.zeros((5, 9))}
     xarray.Dataset(
         {name: (("y", "x"), values[key], {"units": units}) for key, name in zip("uv", names, strict=True)},
         coords={"x": ("x", x, {"units": coordinate_units}), "y": ("y", y, {"units": coordinate_units})},
@@ -52,6 +52,11 @@ BAD_DATA = {
         {"coordinate_units": "degrees_east"}, {"current": GRID},
         "current.x: units 'degrees_east' are geographic"),
     "netcdf_not_netcdf": ("text", {"current": GRID}, "current.path: cannot read 'current.nc' as NetCDF"),
+    # called feasible: the ground speed overflowed
+    "netcdf_current_faster_than_any_ocean": (
+        {"speed": 1e160}, {"current": GRID}, "current.u: current speed must be <= 20 m/s, got 1e+160"),
+    "netcdf_current_just_over_the_limit": (
+        {"speed": 20.5}, {"current": GRID}, "current.u: current speed must be <= 20 m/s, got 20.5"),
     "netcdf_missing_file": (None, {"current": GRID}, "current.path: file 'current.nc' not found"),
     "chart_not_an_image": (
         None, {"land": {"type": "chart", "path": "chart.png", "bounds": [-1000, -3000, 7000, 3000]}},
