@@ -1,20 +1,20 @@
-"""Benchmark of the trajectory cost kernel (issue 3, "Cost kernel" criterion).
+"""Benchmark of the trajectory cost kernel against a plain numpy cost, in one process.
 
-The issue's case: a 6 km leg of the Whitsunday window sampled with exactly 200 samples,
+The case: a 6 km leg of the Whitsunday window sampled with exactly 200 samples,
 10 Lamb vortices (Eq. 8), 10 obstacles (half of them moving, uncertainty growing), the
 real coast as land, every Eq. 10 violation term active. It times, in one process:
 
 - ``evaluate_batch`` on batches of 50 (the compiled kernel; median of many repeats after
   a warm-up), in µs per individual;
 - the same through the numpy reference path (``TrajectoryProblem._fly_numpy``);
-- the issue's "plain numpy simpler cost": length plus 10 obstacle penalties over 200
+- a "plain numpy simpler cost": length plus 10 obstacle penalties over 200
   samples, vectorised over the batch;
 - the compiled kernel with its B-spline sampling but without the problem's Python
   wrapper (``flight_kernel.fly_splines``: what the wrapper costs is the difference);
 - the compiled kernel alone, with the B-spline sampling done beforehand;
 - a whole 5,050-evaluation budget (101 batches of 50) in evaluations per second;
 
-and prints the ratios and whether the issue's criterion (≤ 10 µs per individual for
+and prints the ratios and whether the goal (≤ 10 µs per individual for
 ``evaluate_batch``) is met. The first call's time is reported apart: it is numba's compile
 time, or its on-disk cache load when an earlier process compiled (``--cold`` points the
 cache at an empty folder first, so the compile itself is measured).
@@ -40,7 +40,7 @@ BATCH = 50
 SAMPLES = 200
 LEG = (5990.0, 6010.0)
 BUDGET_BATCHES = 101  # 5,050 evaluations
-CRITERION_US = 10.0  # issue 3: the full OPP cost per individual in batches of 50, median
+CRITERION_US = 10.0  # goal: the full OPP cost per individual in batches of 50, median
 
 
 def main() -> None:
@@ -58,7 +58,7 @@ def main() -> None:
     import riimpii  # noqa: F401  (import time is part of the story: no compile here)
 
     import_time = time.perf_counter() - started
-    problem = issue_problem(args.seed)
+    problem = kernel_problem(args.seed)
     rng = np.random.default_rng(args.seed)
     population = population_at_200_samples(problem, rng)
     reference = numpy_reference(problem)
@@ -111,13 +111,13 @@ def main() -> None:
         print(f"{name:44s} {wall:8.2f} {cpu:8.2f} {wall / base[0]:12.2f} {wall / simpler[0]:13.2f} "
               f"{cpu / simpler[1]:12.2f}")
     verdict = "met" if base[0] <= CRITERION_US else "not met"
-    print(f"issue 3 criterion, evaluate_batch ≤ {CRITERION_US:g} µs per individual (wall, median): {verdict}")
+    print(f"goal, evaluate_batch ≤ {CRITERION_US:g} µs per individual (wall, median): {verdict}")
     evaluations = BUDGET_BATCHES * BATCH
     print(f"budget of {evaluations} evaluations (random populations, mixed sample counts): "
           f"{budget_time:.3f} s, {evaluations / budget_time:,.0f} evaluations/s")
 
 
-def issue_problem(seed: int):
+def kernel_problem(seed: int):
     """The paper scenario with 10 vortices and 10 obstacles on a 6 km leg, 200 samples."""
     import dataclasses
 
@@ -167,7 +167,7 @@ def population_at_200_samples(problem, rng):
 
 
 def simpler_cost(samples, problem):
-    """The issue's plain numpy cost: path length + 10 obstacle penetration penalties."""
+    """The plain numpy reference cost: path length + 10 obstacle penetration penalties."""
     import numpy as np
 
     centers = problem.obstacles.columns()[:, :3]

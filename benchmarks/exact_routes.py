@@ -1,4 +1,4 @@
-"""Benchmark of the exact route backends: the figures of issue 4's "Done when" for cpsat and milp.
+"""Benchmark of the exact route backends: cpsat and milp against published optima and each other.
 
 Usage::
 

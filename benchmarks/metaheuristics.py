@@ -1,4 +1,4 @@
-"""Benchmark of the metaheuristic backends: the figures of issue 3's "Done when", in one run.
+"""Benchmark of the metaheuristic backends: route gaps, path quality and speed, in one run.
 
 Usage::
 
@@ -195,10 +195,10 @@ def currents_section(n: int, caps: list[float]) -> str:
 
 
 def kernel_section(repeats: int = 200) -> str:
-    """Issue 3's cost-kernel case as ``benchmarks/cost_kernel.py`` builds it: 200 samples exactly."""
+    """The cost-kernel case as ``benchmarks/cost_kernel.py`` builds it: 200 samples exactly."""
     import cost_kernel  # this folder is on sys.path when the script runs
 
-    problem = cost_kernel.issue_problem(3)
+    problem = cost_kernel.kernel_problem(3)
     points = cost_kernel.population_at_200_samples(problem, np.random.default_rng(3))
     wall, cpu = cost_kernel.median_per_individual(lambda: problem.evaluate_batch(points), repeats)
     rows = [[clock, per, 5050 * per / 1e3] for clock, per in (("wall", wall), ("CPU", cpu))]

@@ -1,4 +1,4 @@
-"""Benchmark of the closed-loop mission and its Monte Carlo sweep (issue 5's measured criteria).
+"""Benchmark of the closed-loop mission and its Monte Carlo sweep, with the figures its goals are stated in.
 
 One run prints, each with wall and CPU time and the load average around it:
 

@@ -21,7 +21,7 @@ import json
 import os
 import subprocess
 import sys
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -185,10 +185,10 @@ def peer_rows(document: Mapping[str, Any]) -> tuple[list[str], list[list[str]]]:
     return header, cells
 
 
-def interpreters_line(document: Mapping[str, Any]) -> str:
-    """Which interpreter ran which rows."""
+def interpreters_line(document: Mapping[str, Any], display: Callable[[str], str] = str) -> str:
+    """Which interpreter ran which rows (``display`` shows an interpreter's path)."""
     parts = [f"here: Python {i['python']}, numpy {i['numpy']}" if where == "here"
-             else f"--peers-python {i['path']}: Python {i['python']}, numpy {i['numpy']}"
+             else f"--peers-python {display(i['path'])}: Python {i['python']}, numpy {i['numpy']}"
              for where, i in document["interpreters"].items()]
     return "; ".join(parts)
 

@@ -10,6 +10,8 @@ command that made them, and gives CPU time next to wall time.
 from __future__ import annotations
 
 import datetime
+import os
+import shlex
 import statistics
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -39,6 +41,24 @@ def _machine(meta: Mapping[str, Any]) -> str:
             f"numpy {m['numpy']}")
 
 
+def portable_path(word: str, base: Path) -> str:
+    """An absolute path as a reader can use it: relative to ``base`` (the folder that
+    holds the reported runs) when below it, else its last component (``NAME/bin/python``
+    for an interpreter in a venv of its own). Anything else comes back unchanged."""
+    path = Path(word)
+    if not path.is_absolute():
+        return word
+    if path.is_relative_to(base):
+        return str(path.relative_to(base)) or "."
+    return str(Path(*path.parts[-3:])) if path.parent.name == "bin" else path.name
+
+
+def portable_command(command_line: str, base: Path) -> str:
+    """``command_line`` with each absolute path made portable (:func:`portable_path`), so
+    the page's commands run from the folder that holds the runs, on any machine."""
+    return shlex.join(portable_path(word, base) for word in shlex.split(command_line))
+
+
 def _load_line(runs: Sequence[Mapping[str, Any]]) -> str:
     loads = [r["load"] for r in runs if r.get("load") is not None]
     if not loads:
@@ -47,7 +67,7 @@ def _load_line(runs: Sequence[Mapping[str, Any]]) -> str:
             f"median {statistics.median(loads):.2f}, max {max(loads):.2f}")
 
 
-def _bench_section(data: Mapping[str, Any]) -> str:
+def _bench_section(data: Mapping[str, Any], base: Path) -> str:
     meta, command = data["meta"], data["meta"]["command"]
     runs = data["runs"]
     finished = sorted(r["finished"] for r in runs if r.get("finished"))
@@ -56,7 +76,8 @@ def _bench_section(data: Mapping[str, Any]) -> str:
     references = sorted({i["reference"] or "none" for i in data["instances"]})
     lines = [
         f"## {command}: suite `{meta['suite']}`, backends {', '.join(meta['backends'])}", "",
-        f"- command: `{meta['command_line']}`" if meta.get("command_line") else "- command: (not recorded)",
+        (f"- command: `{portable_command(meta['command_line'], base)}`" if meta.get("command_line")
+         else "- command: (not recorded)"),
         f"- machine: {_machine(meta)}",
         f"- runs made: {when}; {_load_line(runs)}",
         f"- {len(data['instances'])} instances, {len(runs)} runs; time limit {limit} per run "
@@ -72,13 +93,13 @@ def _bench_section(data: Mapping[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def _engine_section(data: Mapping[str, Any]) -> str:
+def _engine_section(data: Mapping[str, Any], base: Path) -> str:
     meta = data["meta"]
     load_start = f"{meta['load_start']:.2f} at the start, " if "load_start" in meta else ""
     against_what = "a plain numpy loop" + (" and the peer frameworks" if "peers" in data else "")
     lines = [
         f"## engine: per-generation overhead against {against_what}", "",
-        f"- command: `{meta.get('command_line')}`",
+        f"- command: `{portable_command(meta.get('command_line') or 'riimpii bench engine', base)}`",
         f"- machine: {_machine(meta)}",
         f"- measured: {meta['finished']} (UTC); 1-minute load average {load_start}"
         f"{meta['machine']['load_average'][0]:.2f} at the end",
@@ -102,7 +123,7 @@ def _engine_section(data: Mapping[str, Any]) -> str:
             "(evaluations are as counted). pygmo runs C++ loops. The ratios are riimpii's time per "
             "generation outside the cost over the library's, on the wall and on the CPU clock (below "
             "1: riimpii's loop is faster); the machine is shared, so the CPU clock is the fairer one.", "",
-            f"- interpreters: {peers.interpreters_line(against)}",
+            f"- interpreters: {peers.interpreters_line(against, lambda path: portable_path(path, base))}",
             *(f"- note: {note}" for note in against["notes"]),
             "", summary.markdown_table(*peers.peer_rows(against)),
         ]
@@ -112,16 +133,18 @@ def _engine_section(data: Mapping[str, Any]) -> str:
 def report(paths: Sequence[str | Path], command_line: str | None = None) -> str:
     """The Markdown page for the bench folders (and engine JSON files) ``paths``."""
     loaded = [_load(Path(p)) for p in paths]
+    base = Path(os.path.commonpath([Path(p).resolve().parent for p in paths])) if paths else Path.cwd()
     today = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
     head = [
         "# Benchmarks", "",
         "Every figure on this page was measured by `riimpii bench` and written here by "
-        f"`{command_line or 'riimpii bench report'}` on {today}; none is typed by hand. Gaps are to "
+        f"`{portable_command(command_line or 'riimpii bench report', base)}` on {today}, run from the "
+        "folder that holds the runs; none is typed by hand. Gaps are to "
         "the best-known or proven value, or to the closed form, and positive when worse; wall-time "
         "ratios compare backends timed one after the other in the same process. The machine "
         "was shared with other work: the load average each section ran under is given, with "
         "CPU time next to wall time.",
     ]
-    sections = [_engine_section(d) if d["meta"].get("command") == "engine" else _bench_section(d)
+    sections = [_engine_section(d, base) if d["meta"].get("command") == "engine" else _bench_section(d, base)
                 for d in loaded]
     return "\n\n".join(["\n".join(head), *sections]) + "\n"

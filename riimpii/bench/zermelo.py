@@ -11,7 +11,7 @@ Two currents have minimum times known in closed form, and every trajectory backe
 measured against them:
 
 - a **uniform** current: dθ/dt = 0, so the optimal path is the straight line, flown at
-  the ground speed s = c·t̂ + sqrt(V² − |c|² + (c·t̂)²) of the ground-speed rule;
+  the ground speed ``s = c·t̂ + sqrt(V² − |c|² + (c·t̂)²)`` of the ground-speed rule;
 - a **linear shear** u = u₀ + k·y, v = 0: dθ/dt = −k cos²θ, i.e. the heading law
   tan θ(t) = tan θ₀ − k t, whose path integrates in closed form (:func:`shear_path`);
   the initial heading θ₀ and the time T that reach the goal are found by shooting
