@@ -60,8 +60,12 @@ class EngineOptions:
         "feasibility first")
     warm_fraction: float = option(0.2, "share of the population seeded from warm_start "
                                   "(the warm start itself and perturbed copies)", low=0.0, high=1.0)
-    local_search: bool = option(False, "routes: polish each generation's best by drop / insert / "
-                                "2-opt moves within the budget (memetic variant)")
+    local_search: bool | None = option(
+        None, "routes: polish each generation's best by task-aware insert / drop / swap / 2-opt / "
+        "or-opt moves within the budget (memetic variant); None: on for routes (measured better "
+        "on both task layouts and on node prizes), False: the paper's plain algorithm")
+    kicks: int = option(5, "routes, with local_search: shake-and-descend steps per generation on "
+                        "the polished best (iterated local search; 0: descent only)", low=0)
     heuristic: float = option(1.0, "routes: exponent h of the decoding bias priority · η^h by the "
                               "prize per second of a move (0: the paper's pure priority decoding)",
                               low=0.0)
@@ -79,11 +83,12 @@ class EngineOptions:
     progress: bool = option(False, "show a tqdm progress bar over the generations")
 
 
-PAPER = {"frame": "box", "init_spread": 0.5, "detour_share": 0.0, "constraints": "penalty"}
-"""Trajectory options of the paper's literal variant: control points as x, y, z in the
-problem's box, the initial population uniform around start and goal, individuals
-compared by the Eq. 10 cost; ``riimpii.solve(problem, "de", **PAPER)``. (Routes: add
-``heuristic=0`` for the paper's pure priority decoding.)"""
+PAPER = {"frame": "box", "init_spread": 0.5, "detour_share": 0.0, "constraints": "penalty",
+         "local_search": False}
+"""Options of the paper's literal variant: control points as x, y, z in the problem's box,
+the initial population uniform around start and goal, individuals compared by the Eq. 10
+cost, routes without the memetic local search; ``riimpii.solve(problem, "de", **PAPER)``.
+(Routes: add ``heuristic=0`` for the paper's pure priority decoding.)"""
 
 
 class Algorithm(ABC):
@@ -172,8 +177,8 @@ def comparable(evaluated: Evaluated, constraints: str) -> Evaluated:
 def make_search(problem: Problem, options: Any, route_search: type = RouteSearch) -> SearchSpace:
     if problem.kind == "route":
         return route_search(problem, options.heuristic)
-    if options.local_search:
-        raise OptionError("local_search: only for route problems (its moves are drop / insert / 2-opt)")
+    if options.local_search is True:
+        raise OptionError("local_search: only for route problems (its moves insert, drop and reorder visits)")
     return TrajectorySearch(problem, options.init_spread, options.detour_share, options.frame)
 
 
@@ -198,12 +203,15 @@ def run(search: SearchSpace, algorithm: Algorithm, options: Any, context: SolveC
 
         bar = tqdm(total=options.max_iter, desc=type(algorithm).__name__, leave=False)
 
+    polishing = search.kind == "route" and options.local_search is not False
+
     def evaluate(candidates: np.ndarray) -> tuple[Evaluated, int]:
         """The candidates evaluated, and the evaluations spent (the local search's included)."""
         evaluated = search.evaluate(candidates)
         spent = len(candidates)
-        if options.local_search:
-            spent += local_search.polish(search, candidates, evaluated, evaluated.best())
+        if polishing and not context.time_up():
+            spent += local_search.polish(search, candidates, evaluated, evaluated.best(),
+                                         context.time_up, context.rng, options.kicks)
         return evaluated, spent
 
     def note(candidates: np.ndarray, evaluated: Evaluated, spent: int, iteration: int) -> bool:
@@ -222,7 +230,8 @@ def run(search: SearchSpace, algorithm: Algorithm, options: Any, context: SolveC
             if context.time_up():
                 stop_reason = "time_limit"
                 break
-            if options.max_evals is not None and context.n_evals + algorithm.batch_size > options.max_evals:
+            if (options.max_evals is not None
+                    and context.n_evals + algorithm.batch_size + polishing > options.max_evals):
                 stop_reason = "max_evals"
                 break
             candidates = algorithm.propose()

@@ -1,23 +1,48 @@
-"""The ``local_search`` option: drop / insert / 2-opt moves that keep a route within budget.
+"""The ``local_search`` option: task-aware moves that keep a route elementary and within budget.
 
-With ``local_search=True`` every route backend becomes memetic: after each
-generation's evaluation, the best individual's route is improved by best-improvement
-descent over three moves and written back into the population (Lamarckian), so the
-algorithm breeds from the polished route:
+With local search on (the default for routes) every route backend is memetic: after
+each generation's evaluation the best individual's route descends to a local optimum
+of the moves below, and ``kicks`` iterated-local-search steps shake and re-descend it;
+the result is written back into the population (Lamarckian), so the algorithm breeds
+from the polished route. The moves (:func:`descend`):
 
-- *insert* an unvisited node between two consecutive route nodes,
-- *drop* an interior node (it may free time, or restore a task edge it split),
-- *2-opt*: reverse a stretch of the route (same nodes, often less time).
+- *insert* an unvisited node, or a task edge u–v as an oriented pair (u → v or v → u),
+  into the gap where it adds the most prize per second (its cheapest detour);
+- *drop* one or two interior visits (frees time, or restores a task edge they split);
+- *swap* one or two visits for an unvisited node or task, in place or at that
+  segment's cheapest gap (a task for another task is one such swap);
+- *2-opt* (reverse a stretch) and *or-opt* (move a stretch of up to three visits
+  elsewhere, either way round) on the sequence;
+- *insert and repair*: put an unvisited segment in over the budget, then drop the
+  visits of least prize per second saved until it fits, so a far-away task that no
+  exchange of one or two visits pays for is still reached.
 
-A move is taken only when it keeps the route elementary, on existing edges and within
-the budget, and improves the problem's cost; a move that keeps the cost and saves time
-counts as an improvement (the saved time is what a later insert spends). Both route
-objectives depend on a route's time and prize only, so each move is priced in O(1)
-from prefix sums. Off by default, so the paper's plain algorithms can be reproduced.
+Every move is priced in O(1) from the problem's time matrix (prefix sums of the route's
+forward and reversed times, so asymmetric times are exact) and its edge and node
+prizes, never by re-evaluating the route; a move is taken only when it keeps the route
+on existing edges and within the budget and improves the cost (equal cost and less
+time counts: the time saved is what a later insert spends). Moves are tried only
+between a node and its candidate list (its ``NEIGHBOURS`` nearest nodes by time plus
+its task partners, however far), so a pass costs O(L · NEIGHBOURS) rather than O(n²);
+a segment none of whose candidates is on the route tries every gap, so nothing
+depends on tasks joining near neighbours.
+
+What comes from the orienteering literature: from EA4OP (Kobeaga, Merino and Lozano,
+"An efficient evolutionary algorithm for the orienteering problem", 2018; its public
+``op-solver`` code) the *add* rule (insert by prize per unit of added length, the
+positions taken next to the node's nearest route nodes), the *drop* rule (remove by
+least prize per unit of length saved until feasible) and neighbour lists for the
+sequence moves; from the ILS of Vansteenwegen et al. (2009) the shake (remove a run
+of consecutive visits, then re-insert) and swap/replace moves. The descent returns to
+Python every ``MOVE_BATCH`` moves to ask the solve's clock, so ``time_limit`` holds.
+``local_search=False`` is the paper's plain algorithms.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import weakref
+from collections.abc import Callable
 from typing import Any
 
 import numba
@@ -31,7 +56,23 @@ TIME_TOLERANCE = 1e-9
 """Relative slack below which a cost or time change is rounding, not an improvement."""
 
 
-@numba.njit(cache=True)
+INSERT, REMOVE, TWO_OPT, OR_OPT, SWAP = 0, 1, 2, 3, 4
+"""Move kinds of :func:`move_delta` and :func:`apply_move`."""
+
+MOVE_BATCH = 32
+"""Moves one compiled :func:`descend` call applies before it returns to check the clock."""
+
+NEIGHBOURS = 8
+"""Candidate-list length: the nearest nodes by travel time kept per node (task partners added)."""
+
+MAX_OR_OPT = 3
+"""Longest stretch of visits an or-opt move relocates."""
+
+REPAIR_TRIALS = 8
+"""Segments an insert-and-repair step tries (those of most prize per second added)."""
+
+
+@numba.njit(cache=True, inline="always")
 def _cost(time, prize, paper, phi1, phi2, budget):
     if paper:
         return phi1 * abs(time - budget) / budget + phi2 / max(prize, 1.0)  # Eq. 7
@@ -40,6 +81,7 @@ def _cost(time, prize, paper, phi1, phi2, budget):
 
 @numba.njit(cache=True)
 def _time_and_prize(route, length, times, edge_prize, node_prize):
+    """Full evaluation of ``route[:length]`` (the closing node of a tour counted once)."""
     time = 0.0
     prize = node_prize[route[0]]
     for p in range(1, length):
@@ -50,82 +92,7 @@ def _time_and_prize(route, length, times, edge_prize, node_prize):
     return time, prize
 
 
-@numba.njit(cache=True)
-def improve_route(route, times, adjacency, edge_prize, node_prize, budget, paper, phi1, phi2):
-    """Best-improvement descent from ``route`` (start … end) over insert, drop and 2-opt."""
-    k = times.shape[0]
-    tour = route[0] == route[-1] and len(route) > 1
-    r = np.empty(k + 1, dtype=np.int64)
-    length = len(route)
-    r[:length] = route
-    in_route = np.zeros(k, dtype=np.bool_)
-    forward = np.empty(k + 1)
-    backward = np.empty(k + 1)
-    for _ in range(20 * k):
-        in_route[:] = False
-        for p in range(length):
-            in_route[r[p]] = True
-        time, prize = _time_and_prize(r, length, times, edge_prize, node_prize)
-        cost = _cost(time, prize, paper, phi1, phi2, budget)
-        best_cost, best_time = cost, time
-        move, move_a, move_b = -1, 0, 0
-        # insert node c between positions g and g + 1
-        for g in range(length - 1):
-            a, b = r[g], r[g + 1]
-            for c in range(k):
-                if in_route[c] or not (adjacency[a, c] and adjacency[c, b]):
-                    continue
-                t = time + times[a, c] + times[c, b] - times[a, b]
-                if t > budget:
-                    continue
-                w = prize + edge_prize[a, c] + edge_prize[c, b] - edge_prize[a, b] + node_prize[c]
-                value = _cost(t, w, paper, phi1, phi2, budget)
-                if _better(value, t, best_cost, best_time):
-                    best_cost, best_time, move, move_a, move_b = value, t, 0, g, c
-        # drop the node at position p
-        if length > (4 if tour else 2):
-            for p in range(1, length - 1):
-                a, c, b = r[p - 1], r[p], r[p + 1]
-                if not adjacency[a, b]:
-                    continue
-                t = time - times[a, c] - times[c, b] + times[a, b]
-                w = prize - edge_prize[a, c] - edge_prize[c, b] + edge_prize[a, b] - node_prize[c]
-                value = _cost(t, w, paper, phi1, phi2, budget)
-                if t <= budget and _better(value, t, best_cost, best_time):
-                    best_cost, best_time, move, move_a, move_b = value, t, 1, p, 0
-        # 2-opt: reverse r[i + 1 .. j]
-        forward[0] = backward[0] = 0.0
-        for p in range(1, length):
-            forward[p] = forward[p - 1] + times[r[p - 1], r[p]]
-            backward[p] = backward[p - 1] + times[r[p], r[p - 1]]
-        for i in range(length - 3):
-            for j in range(i + 2, length - 1):
-                a, b, c, d = r[i], r[i + 1], r[j], r[j + 1]
-                if not (adjacency[a, c] and adjacency[b, d]):
-                    continue
-                inner = (backward[j] - backward[i + 1]) - (forward[j] - forward[i + 1])
-                t = time - times[a, b] - times[c, d] + times[a, c] + times[b, d] + inner
-                if t > budget:
-                    continue
-                w = prize - edge_prize[a, b] - edge_prize[c, d] + edge_prize[a, c] + edge_prize[b, d]
-                value = _cost(t, w, paper, phi1, phi2, budget)
-                if _better(value, t, best_cost, best_time):
-                    best_cost, best_time, move, move_a, move_b = value, t, 2, i, j
-        if move < 0:
-            break
-        if move == 0:
-            r[move_a + 2:length + 1] = r[move_a + 1:length].copy()
-            r[move_a + 1] = move_b
-            length += 1
-        elif move == 1:
-            r[move_a:length - 1] = r[move_a + 1:length].copy()
-            length -= 1
-        else:
-            r[move_a + 1:move_b + 1] = r[move_a + 1:move_b + 1][::-1].copy()
-    return r[:length].copy()
-
-
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _better(cost, time, best_cost, best_time):
     slack = COST_TOLERANCE * (1.0 + abs(best_cost))
     if cost < best_cost - slack:
@@ -133,27 +100,630 @@ def _better(cost, time, best_cost, best_time):
     return cost <= best_cost + slack and time < best_time - TIME_TOLERANCE * (1.0 + best_time)
 
 
-def improve(problem: Any, route: list[int] | np.ndarray) -> list[int]:
-    """The route after descent, for ``problem`` (a :class:`~riimpii.RouteProblem`)."""
-    paper = problem.objective == "paper"
-    weights = problem.weights or {"phi1": 0.0, "phi2": 0.0}
-    improved = improve_route(
-        np.asarray(route, dtype=np.int64), np.ascontiguousarray(problem.time_matrix),
-        np.ascontiguousarray(problem.adjacency), np.ascontiguousarray(problem.edge_prize_matrix),
-        np.ascontiguousarray(problem.node_prizes), float(problem.budget), paper,
-        float(weights["phi1"]), float(weights["phi2"]))
-    return [int(v) for v in improved]
+@numba.njit(cache=True)
+def _prefix_times(r, length, forward, backward, times):
+    """forward[p]: time of r[0] → … → r[p]; backward[p]: of the same edges driven in reverse."""
+    forward[0] = backward[0] = 0.0
+    for p in range(1, length):
+        forward[p] = forward[p - 1] + times[r[p - 1], r[p]]
+        backward[p] = backward[p - 1] + times[r[p], r[p - 1]]
 
 
-def polish(search: RouteSpace, candidates: np.ndarray, evaluated: Evaluated, index: int) -> int:
-    """Improve individual ``index`` in place; returns the evaluations spent (0 or 1)."""
+@numba.njit(cache=True, inline="always")
+def _segment(x, y, times, edge_prize, node_prize):
+    """Time and prize of the unvisited segment x (x = y) or of the oriented task x → y."""
+    if x == y:
+        return 0.0, node_prize[x]
+    return times[x, y], node_prize[x] + node_prize[y] + edge_prize[x, y]
+
+
+@numba.njit(cache=True, inline="always")
+def insert_delta(r, g, x, y, times, edge_prize, node_prize):
+    """(Δtime, Δprize) of putting segment x … y between r[g] and r[g + 1]."""
+    a, b = r[g], r[g + 1]
+    inner_time, inner_prize = _segment(x, y, times, edge_prize, node_prize)
+    dt = times[a, x] + inner_time + times[y, b] - times[a, b]
+    dw = inner_prize + edge_prize[a, x] + edge_prize[y, b] - edge_prize[a, b]
+    return dt, dw
+
+
+@numba.njit(cache=True, inline="always")
+def _insert_ok(r, g, x, y, adjacency):
+    return adjacency[r[g], x] and adjacency[y, r[g + 1]] and (x == y or adjacency[x, y])
+
+
+@numba.njit(cache=True, inline="always")
+def remove_delta(r, i, n, forward, times, edge_prize, node_prize):
+    """(Δtime, Δprize) of dropping the ``n`` visits r[i … i + n − 1] (interior positions)."""
+    p, q = r[i - 1], r[i + n]
+    dt = times[p, q] - (forward[i + n] - forward[i - 1])
+    dw = edge_prize[p, q] - edge_prize[p, r[i]]
+    for s in range(i, i + n):
+        dw -= node_prize[r[s]] + edge_prize[r[s], r[s + 1]]
+    return dt, dw
+
+
+@numba.njit(cache=True, inline="always")
+def swap_in_place_delta(r, i, n, x, y, forward, times, edge_prize, node_prize):
+    """(Δtime, Δprize) of replacing the visits r[i … i + n − 1] by segment x … y."""
+    p, q = r[i - 1], r[i + n]
+    dt, dw = remove_delta(r, i, n, forward, times, edge_prize, node_prize)
+    inner_time, inner_prize = _segment(x, y, times, edge_prize, node_prize)
+    dt += times[p, x] + inner_time + times[y, q] - times[p, q]
+    dw += edge_prize[p, x] + inner_prize + edge_prize[y, q] - edge_prize[p, q]
+    return dt, dw
+
+
+@numba.njit(cache=True, inline="always")
+def two_opt_delta(r, i, j, forward, backward, times, edge_prize):
+    """(Δtime, Δprize) of reversing r[i + 1 … j] (asymmetric times: the stretch's reverse time)."""
+    a, b, c, d = r[i], r[i + 1], r[j], r[j + 1]
+    inner = (backward[j] - backward[i + 1]) - (forward[j] - forward[i + 1])
+    dt = times[a, c] + times[b, d] - times[a, b] - times[c, d] + inner
+    dw = edge_prize[a, c] + edge_prize[b, d] - edge_prize[a, b] - edge_prize[c, d]
+    return dt, dw
+
+
+@numba.njit(cache=True, inline="always")
+def or_opt_delta(r, i, n, g, reverse, forward, backward, times, edge_prize):
+    """(Δtime, Δprize) of moving r[i … i + n − 1] between r[g] and r[g + 1], reversed or not.
+
+    The gap must not touch the stretch (g outside i − 1 … i + n − 1), so the removal
+    and the insertion change disjoint edges and their deltas add.
+    """
+    first, last = r[i], r[i + n - 1]
+    p, q, a, b = r[i - 1], r[i + n], r[g], r[g + 1]
+    dt = times[p, q] - times[p, first] - times[last, q] - times[a, b]
+    dw = edge_prize[p, q] - edge_prize[p, first] - edge_prize[last, q] - edge_prize[a, b]
+    if reverse:
+        dt += times[a, last] + times[first, b]
+        dt += (backward[i + n - 1] - backward[i]) - (forward[i + n - 1] - forward[i])
+        dw += edge_prize[a, last] + edge_prize[first, b]
+    else:
+        dt += times[a, first] + times[last, b]
+        dw += edge_prize[a, first] + edge_prize[last, b]
+    return dt, dw
+
+
+@numba.njit(cache=True)
+def _insert(r, length, g, x, y):
+    m = 1 if x == y else 2
+    r[g + 1 + m:length + m] = r[g + 1:length].copy()
+    r[g + 1] = x
+    if m == 2:
+        r[g + 2] = y
+    return length + m
+
+
+@numba.njit(cache=True)
+def _remove(r, length, i, n):
+    r[i:length - n] = r[i + n:length].copy()
+    return length - n
+
+
+@numba.njit(cache=True)
+def apply_move(r, length, move):
+    """Apply ``move`` = (kind, …) to ``r[:length]`` in place; returns the new length.
+
+    INSERT (g, x, y); REMOVE (i, n); TWO_OPT (i, j); OR_OPT (i, n, g, reverse);
+    SWAP (i, n, g, x, y): remove r[i … i + n − 1] and insert x … y in gap g, either in
+    its place (g = i − 1) or in a gap that does not touch the removed stretch.
+    """
+    kind = move[0]
+    if kind == INSERT:
+        return _insert(r, length, move[1], move[2], move[3])
+    if kind == REMOVE:
+        return _remove(r, length, move[1], move[2])
+    if kind == TWO_OPT:
+        i, j = move[1], move[2]
+        r[i + 1:j + 1] = r[i + 1:j + 1][::-1].copy()
+        return length
+    i, n, g = move[1], move[2], move[3]
+    if kind == OR_OPT:
+        stretch = r[i:i + n].copy()
+        if move[4]:
+            stretch = stretch[::-1].copy()
+        length = _remove(r, length, i, n)
+        if g > i:
+            g -= n
+        r[g + 1 + n:length + n] = r[g + 1:length].copy()
+        r[g + 1:g + 1 + n] = stretch
+        return length + n
+    if g >= i + n:  # SWAP: the later edit first keeps the earlier positions valid
+        length = _insert(r, length, g, move[4], move[5])
+        return _remove(r, length, i, n)
+    length = _remove(r, length, i, n)
+    return _insert(r, length, g, move[4], move[5])
+
+
+@numba.njit(cache=True)
+def move_delta(r, length, move, times, edge_prize, node_prize):
+    """(Δtime, Δprize) of ``move`` on ``r[:length]`` by the O(1) formulas of the move kinds."""
+    forward = np.empty(length)
+    backward = np.empty(length)
+    _prefix_times(r, length, forward, backward, times)
+    kind = move[0]
+    if kind == INSERT:
+        return insert_delta(r, move[1], move[2], move[3], times, edge_prize, node_prize)
+    if kind == REMOVE:
+        return remove_delta(r, move[1], move[2], forward, times, edge_prize, node_prize)
+    if kind == TWO_OPT:
+        return two_opt_delta(r, move[1], move[2], forward, backward, times, edge_prize)
+    if kind == OR_OPT:
+        return or_opt_delta(r, move[1], move[2], move[3], move[4], forward, backward, times, edge_prize)
+    if move[3] == move[1] - 1:
+        return swap_in_place_delta(r, move[1], move[2], move[4], move[5], forward, times, edge_prize,
+                                   node_prize)
+    dt, dw = remove_delta(r, move[1], move[2], forward, times, edge_prize, node_prize)
+    dt2, dw2 = insert_delta(r, move[3], move[4], move[5], times, edge_prize, node_prize)
+    return dt + dt2, dw + dw2
+
+
+@numba.njit(cache=True, inline="always")
+def _gaps_near(node, position, length, tour, gaps):
+    """The gaps (g: between r[g] and r[g + 1]) that touch the visit of ``node`` at ``position``."""
+    count = 0
+    if position >= 1:
+        gaps[count] = position - 1
+        count += 1
+    elif tour:
+        gaps[count] = length - 2
+        count += 1
+    if position <= length - 2:
+        gaps[count] = position
+        count += 1
+    return count
+
+
+@numba.njit(cache=True)
+def descend(route, times, adjacency, edge_prize, node_prize, neighbours, seg_x, seg_y, by_end_ptr, by_end,
+            budget, paper, phi1, phi2, max_moves):
+    """At most ``max_moves`` improving moves from ``route``; returns (route, converged).
+
+    Each step takes, in this order, the first kind that improves: the best of the
+    rearrangements (2-opt, or-opt of up to ``MAX_OR_OPT`` visits either way round,
+    dropping one or two visits), else the insertion of an unvisited node or oriented
+    task x → y of best gain per second added, else the best swap of one or two visits
+    for an unvisited segment (in place, or where that segment is cheapest to insert),
+    else an insert-and-repair step (:func:`_insert_and_repair`), which reaches a
+    far-away task that no exchange of one or two visits pays for.
+    Every move is priced in O(1) from prefix times; only nodes on ``neighbours[c]``
+    (c's nearest nodes and task partners) are tried next to c, with every gap tried
+    for a segment none of whose neighbours is on the route.
+    """
+    k = times.shape[0]
+    tour = route[0] == route[-1] and len(route) > 1
+    min_length = 4 if tour else 2
+    r = np.empty(k + 3, dtype=np.int64)
+    length = len(route)
+    r[:length] = route
+    position = np.full(k, -1, dtype=np.int64)
+    forward = np.empty(k + 3)
+    backward = np.empty(k + 3)
+    gaps = np.empty(2, dtype=np.int64)
+    n_seg = len(seg_x)
+    seg_gap = np.full(n_seg, -1, dtype=np.int64)
+    seg_dt = np.empty(n_seg)
+    seg_dw = np.empty(n_seg)
+    best_move = np.zeros(6, dtype=np.int64)
+    trial = np.empty(k + 3, dtype=np.int64)
+    best_trial = np.empty(k + 3, dtype=np.int64)
+    width = neighbours.shape[1]
+    for _ in range(max_moves):
+        if length < min_length:
+            return r[:length].copy(), True
+        position[:] = -1
+        for p in range(length - 1, -1, -1):
+            position[r[p]] = p
+        _prefix_times(r, length, forward, backward, times)
+        time, prize = _time_and_prize(r, length, times, edge_prize, node_prize)
+        cost = _cost(time, prize, paper, phi1, phi2, budget)
+        best_cost, best_time, found = cost, time, False
+
+        # rearrangements: 2-opt, a new edge r[i] → v or r[i + 1] → v for a neighbour v
+        for i in range(length - 2):
+            for side in range(2):
+                for c in range(width):
+                    v = neighbours[r[i + side], c]
+                    if v < 0:
+                        break
+                    j = position[v] - side
+                    if side == 1 and tour and v == r[0]:
+                        j = length - 2
+                    if j < i + 2 or j > length - 2:
+                        continue
+                    if not (adjacency[r[i], r[j]] and adjacency[r[i + 1], r[j + 1]]):
+                        continue
+                    dt, dw = two_opt_delta(r, i, j, forward, backward, times, edge_prize)
+                    t = time + dt
+                    if t > budget:
+                        continue
+                    value = _cost(t, prize + dw, paper, phi1, phi2, budget)
+                    if _better(value, t, best_cost, best_time):
+                        best_cost, best_time, found = value, t, True
+                        best_move[0], best_move[1], best_move[2] = TWO_OPT, i, j
+        # or-opt: a stretch of up to MAX_OR_OPT visits to a gap next to a neighbour of its ends
+        for i in range(1, length - 1):
+            for n in range(1, MAX_OR_OPT + 1):
+                if i + n - 1 > length - 2:
+                    break
+                p, q = r[i - 1], r[i + n]
+                if not adjacency[p, q]:
+                    continue
+                for end in range(2):  # the stretch's first (0) or last (1) visit meets v
+                    anchor = r[i] if end == 0 else r[i + n - 1]
+                    for c in range(width):
+                        v = neighbours[anchor, c]
+                        if v < 0:
+                            break
+                        if position[v] < 0:
+                            continue
+                        for reverse in range(2):
+                            # v before the anchor (g at v), or after it (g just before v)
+                            g = position[v] if (end == 0) != (reverse == 1) else position[v] - 1
+                            if g == -1 and tour:
+                                g = length - 2
+                            if g < 0 or g > length - 2 or i - 1 <= g <= i + n - 1:
+                                continue
+                            first = r[i + n - 1] if reverse else r[i]
+                            last = r[i] if reverse else r[i + n - 1]
+                            if not (adjacency[r[g], first] and adjacency[last, r[g + 1]]):
+                                continue
+                            dt, dw = or_opt_delta(r, i, n, g, reverse, forward, backward, times,
+                                                  edge_prize)
+                            t = time + dt
+                            if t > budget:
+                                continue
+                            value = _cost(t, prize + dw, paper, phi1, phi2, budget)
+                            if _better(value, t, best_cost, best_time):
+                                best_cost, best_time, found = value, t, True
+                                best_move[0], best_move[1], best_move[2] = OR_OPT, i, n
+                                best_move[3], best_move[4] = g, reverse
+        # drop one or two visits (frees time; can restore a task edge they split)
+        for i in range(1, length - 1):
+            for n in range(1, 3):
+                if i + n - 1 > length - 2 or length - n < min_length:
+                    break
+                if not adjacency[r[i - 1], r[i + n]]:
+                    continue
+                dt, dw = remove_delta(r, i, n, forward, times, edge_prize, node_prize)
+                t = time + dt
+                value = _cost(t, prize + dw, paper, phi1, phi2, budget)
+                if t <= budget and _better(value, t, best_cost, best_time):
+                    best_cost, best_time, found = value, t, True
+                    best_move[0], best_move[1], best_move[2] = REMOVE, i, n
+        if found:
+            length = apply_move(r, length, best_move)
+            continue
+
+        # insertion of an unvisited segment, best gain per second added (EA4OP's add rule)
+        best_rate = 0.0
+        for s in range(n_seg):
+            x, y = seg_x[s], seg_y[s]
+            seg_gap[s] = -1
+            if position[x] >= 0 or position[y] >= 0:
+                continue
+            tried = 0
+            for end in range(2 if x != y else 1):
+                anchor = x if end == 0 else y
+                for c in range(width):
+                    v = neighbours[anchor, c]
+                    if v < 0:
+                        break
+                    if position[v] < 0:
+                        continue
+                    for h in range(_gaps_near(v, position[v], length, tour, gaps)):
+                        tried += 1
+                        best_rate = _try_insert(r, gaps[h], s, x, y, time, prize, cost, budget, paper,
+                                                phi1, phi2, times, adjacency, edge_prize, node_prize,
+                                                seg_gap, seg_dt, seg_dw, best_rate, best_move)
+            if tried == 0:
+                for g in range(length - 1):
+                    best_rate = _try_insert(r, g, s, x, y, time, prize, cost, budget, paper, phi1, phi2,
+                                            times, adjacency, edge_prize, node_prize, seg_gap, seg_dt,
+                                            seg_dw, best_rate, best_move)
+        if best_rate > 0.0:
+            length = apply_move(r, length, best_move)
+            continue
+
+        # swap one or two visits for an unvisited segment
+        for i in range(1, length - 1):
+            for n in range(1, 3):
+                if i + n - 1 > length - 2:
+                    break
+                p, q = r[i - 1], r[i + n]
+                dt_out, dw_out = remove_delta(r, i, n, forward, times, edge_prize, node_prize)
+                # in place: p → x … y → q, x a neighbour of p or y of q
+                for end in range(2):
+                    anchor = p if end == 0 else q
+                    for c in range(width):
+                        v = neighbours[anchor, c]
+                        if v < 0:
+                            break
+                        if position[v] >= 0:
+                            continue
+                        ptr = by_end_ptr[end]
+                        for e in range(ptr[v], ptr[v + 1]):
+                            s = by_end[end, e]
+                            x, y = seg_x[s], seg_y[s]
+                            if position[x] >= 0 or position[y] >= 0:
+                                continue
+                            if length - n + (1 if x == y else 2) < min_length:
+                                continue
+                            if not (adjacency[p, x] and adjacency[y, q] and (x == y or adjacency[x, y])):
+                                continue
+                            dt, dw = swap_in_place_delta(r, i, n, x, y, forward, times, edge_prize,
+                                                         node_prize)
+                            t = time + dt
+                            if t > budget:
+                                continue
+                            value = _cost(t, prize + dw, paper, phi1, phi2, budget)
+                            if _better(value, t, best_cost, best_time):
+                                best_cost, best_time, found = value, t, True
+                                best_move[0], best_move[1], best_move[2] = SWAP, i, n
+                                best_move[3], best_move[4], best_move[5] = i - 1, x, y
+                # elsewhere: where the segment is cheapest to insert
+                if not adjacency[p, q]:
+                    continue
+                for s in range(n_seg):
+                    g = seg_gap[s]
+                    if g < 0 or i - 1 <= g <= i + n - 1:
+                        continue
+                    m = 1 if seg_x[s] == seg_y[s] else 2
+                    if length - n + m < min_length:
+                        continue
+                    t = time + dt_out + seg_dt[s]
+                    if t > budget:
+                        continue
+                    value = _cost(t, prize + dw_out + seg_dw[s], paper, phi1, phi2, budget)
+                    if _better(value, t, best_cost, best_time):
+                        best_cost, best_time, found = value, t, True
+                        best_move[0], best_move[1], best_move[2] = SWAP, i, n
+                        best_move[3], best_move[4], best_move[5] = g, seg_x[s], seg_y[s]
+        if found:
+            length = apply_move(r, length, best_move)
+            continue
+
+        # insert a segment over the budget, then drop the visits of least prize per second
+        # saved until it fits (EA4OP's add and drop operators as one move)
+        best_length = _insert_and_repair(r, length, time, cost, budget, paper, phi1, phi2, times,
+                                         adjacency, edge_prize, node_prize, seg_x, seg_y, seg_gap,
+                                         seg_dt, seg_dw, min_length, trial, best_trial, forward,
+                                         backward)
+        if best_length < 0:
+            return r[:length].copy(), True
+        length = best_length
+        r[:length] = best_trial[:length]
+    return r[:length].copy(), False
+
+
+@numba.njit(cache=True)
+def _insert_and_repair(r, length, time, cost, budget, paper, phi1, phi2, times, adjacency, edge_prize,
+                       node_prize, seg_x, seg_y, seg_gap, seg_dt, seg_dw, min_length, trial,
+                       best_trial, forward, backward):
+    """The best route (into ``best_trial``) of REPAIR_TRIALS tries: insert one of the
+    unvisited segments of best prize per second at its cheapest gap, then drop single
+    visits of least prize lost per second saved until the route is within the budget.
+    Returns its length, or −1 when no try beats ``(cost, time)``."""
+    n_seg = len(seg_x)
+    rate = np.full(n_seg, -np.inf)
+    for s in range(n_seg):
+        if seg_gap[s] >= 0 and seg_dw[s] > 0.0 and time + seg_dt[s] > budget:
+            rate[s] = seg_dw[s] / max(seg_dt[s], TIME_TOLERANCE)
+    order = np.argsort(-rate)
+    best_cost, best_time, best_length = cost, time, -1
+    for attempt in range(min(REPAIR_TRIALS, n_seg)):
+        s = order[attempt]
+        if rate[s] == -np.inf:
+            break
+        trial[:length] = r[:length]
+        x, y = seg_x[s], seg_y[s]
+        n = _insert(trial, length, seg_gap[s], x, y)
+        while True:
+            _prefix_times(trial, n, forward, backward, times)
+            t_now = forward[n - 1]
+            if t_now <= budget or n <= min_length:
+                break
+            drop, drop_rate = -1, np.inf
+            for i in range(1, n - 1):
+                if trial[i] == x or trial[i] == y or not adjacency[trial[i - 1], trial[i + 1]]:
+                    continue
+                dt, dw = remove_delta(trial, i, 1, forward, times, edge_prize, node_prize)
+                if dt >= 0.0:
+                    continue
+                lost = -dw / -dt
+                if lost < drop_rate:
+                    drop, drop_rate = i, lost
+            if drop < 0:
+                break
+            n = _remove(trial, n, drop, 1)
+        t_now, w_now = _time_and_prize(trial, n, times, edge_prize, node_prize)
+        if t_now > budget or n < min_length:
+            continue
+        value = _cost(t_now, w_now, paper, phi1, phi2, budget)
+        if _better(value, t_now, best_cost, best_time):
+            best_cost, best_time, best_length = value, t_now, n
+            best_trial[:n] = trial[:n]
+    return best_length
+
+
+@numba.njit(cache=True, inline="always")
+def _try_insert(r, g, s, x, y, time, prize, cost, budget, paper, phi1, phi2, times, adjacency,
+                edge_prize, node_prize, seg_gap, seg_dt, seg_dw, best_rate, best_move):
+    """Price inserting segment s in gap g: keep its cheapest gap (for swaps), and the best rate."""
+    if not _insert_ok(r, g, x, y, adjacency):
+        return best_rate
+    dt, dw = insert_delta(r, g, x, y, times, edge_prize, node_prize)
+    if seg_gap[s] < 0 or dt < seg_dt[s]:
+        seg_gap[s], seg_dt[s], seg_dw[s] = g, dt, dw
+    t = time + dt
+    if t > budget:
+        return best_rate
+    gain = cost - _cost(t, prize + dw, paper, phi1, phi2, budget)
+    if not gain > COST_TOLERANCE * (1.0 + abs(cost)):
+        return best_rate
+    rate = gain / max(dt, TIME_TOLERANCE * (1.0 + time))
+    if rate > best_rate:
+        best_move[0], best_move[1], best_move[2], best_move[3] = INSERT, g, x, y
+        return rate
+    return best_rate
+
+
+@dataclasses.dataclass(frozen=True)
+class Neighbourhood:
+    """The arrays :func:`descend` reads, derived once per problem (memory O(k · NEIGHBOURS)).
+
+    ``neighbours[c]`` lists c's ``NEIGHBOURS`` nearest nodes by travel time (either
+    direction) over existing edges, then c's task partners, padded with −1: a task's
+    far end is always a candidate, however far. The segments are every node but the
+    start and end, and every task both ways round (x → y and y → x); ``by_end[0]``
+    holds them grouped by first node, ``by_end[1]`` by last node (CSR, pointers in
+    ``by_end_ptr``).
+    """
+
+    times: np.ndarray
+    adjacency: np.ndarray
+    edge_prize: np.ndarray
+    node_prize: np.ndarray
+    neighbours: np.ndarray
+    seg_x: np.ndarray
+    seg_y: np.ndarray
+    by_end_ptr: np.ndarray
+    by_end: np.ndarray
+    budget: float
+    paper: bool
+    phi1: float
+    phi2: float
+
+    @classmethod
+    def of(cls, problem: Any, size: int = NEIGHBOURS) -> Neighbourhood:
+        cached = _NEIGHBOURHOODS.get(problem)
+        if cached is not None:
+            return cached
+        k = problem.n_nodes
+        times = np.ascontiguousarray(problem.time_matrix, dtype=np.float64)
+        adjacency = np.ascontiguousarray(problem.adjacency)
+        closeness = np.where(adjacency, np.minimum(times, times.T), np.inf)
+        near = np.argsort(closeness, axis=1, kind="stable")[:, :min(size, k)]
+        near = np.where(np.take_along_axis(closeness, near, axis=1) < np.inf, near, -1)
+        tasks = np.argwhere(np.triu(problem.task_matrix))
+        partners: list[list[int]] = [[] for _ in range(k)]
+        for u, v in tasks:
+            partners[u].append(int(v))
+            partners[v].append(int(u))
+        width = near.shape[1] + max(map(len, partners), default=0)
+        neighbours = np.full((k, width), -1, dtype=np.int64)
+        for c in range(k):
+            row = [int(v) for v in near[c] if v >= 0]
+            row += [v for v in partners[c] if v not in row]
+            neighbours[c, :len(row)] = row
+        fixed = {problem.start, problem.end}
+        singles = np.array([c for c in range(k) if c not in fixed], dtype=np.int64)
+        pairs = tasks[~np.isin(tasks, list(fixed)).any(axis=1)]
+        seg_x = np.concatenate([singles, pairs[:, 0], pairs[:, 1]]).astype(np.int64)
+        seg_y = np.concatenate([singles, pairs[:, 1], pairs[:, 0]]).astype(np.int64)
+        by_end_ptr = np.zeros((2, k + 1), dtype=np.int64)
+        by_end = np.zeros((2, len(seg_x)), dtype=np.int64)
+        for side, ends in enumerate((seg_x, seg_y)):
+            by_end[side] = np.argsort(ends, kind="stable")
+            by_end_ptr[side, 1:] = np.cumsum(np.bincount(ends, minlength=k))
+        weights = problem.weights or {"phi1": 0.0, "phi2": 0.0}
+        made = cls(times, adjacency, np.ascontiguousarray(problem.edge_prize_matrix),
+                   np.ascontiguousarray(problem.node_prizes), neighbours, seg_x, seg_y, by_end_ptr,
+                   by_end, float(problem.budget), problem.objective == "paper", float(weights["phi1"]),
+                   float(weights["phi2"]))
+        _NEIGHBOURHOODS[problem] = made
+        return made
+
+    def score(self, route: list[int] | np.ndarray) -> tuple[float, float]:
+        """(cost, time) of a feasible ``route``, what the descent compares."""
+        array = np.asarray(route, dtype=np.int64)
+        time, prize = _time_and_prize(array, len(array), self.times, self.edge_prize, self.node_prize)
+        return _cost(time, prize, self.paper, self.phi1, self.phi2, self.budget), time
+
+    def descend(self, route: np.ndarray, max_moves: int) -> tuple[np.ndarray, bool]:
+        """:func:`descend` from ``route`` for at most ``max_moves`` moves: (route, converged)."""
+        return descend(np.asarray(route, dtype=np.int64), self.times, self.adjacency, self.edge_prize,
+                       self.node_prize, self.neighbours, self.seg_x, self.seg_y, self.by_end_ptr,
+                       self.by_end, self.budget, self.paper, self.phi1, self.phi2, max_moves)
+
+
+_NEIGHBOURHOODS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def improve(problem: Any, route: list[int] | np.ndarray,
+            time_up: Callable[[], bool] | None = None) -> list[int]:
+    """The route after descent, for ``problem`` (a :class:`~riimpii.RouteProblem`).
+
+    ``time_up`` is asked between batches of ``MOVE_BATCH`` moves; when it answers
+    true the descent stops there, with the route improved so far.
+    """
+    neighbourhood = Neighbourhood.of(problem)
+    current = np.asarray(route, dtype=np.int64)
+    while True:
+        current, converged = neighbourhood.descend(current, MOVE_BATCH)
+        if converged or (time_up is not None and time_up()):
+            return [int(v) for v in current]
+
+
+POLISHED_CACHE = 10_000
+"""Routes remembered with their polished form (the oldest forgotten first): at most a few
+tens of MB for routes of hundreds of nodes."""
+
+
+def polish(search: RouteSpace, candidates: np.ndarray, evaluated: Evaluated, index: int,
+           time_up: Callable[[], bool] | None = None, rng: np.random.Generator | None = None,
+           kicks: int = 0) -> int:
+    """Improve individual ``index`` in place; returns the evaluations spent (0 or 1).
+
+    The route descends to a local optimum (remembered, so a route descends once); then
+    ``kicks`` iterated-local-search steps each drop a random stretch of visits from it
+    and descend again, keeping the result when it is better (Vansteenwegen et al.'s ILS
+    for the orienteering problem shakes a route the same way).
+    """
     route = route_of(evaluated.routes[index])
     key = tuple(route)
     cache = search.polished
-    if key not in cache:
-        cache[key] = tuple(improve(search.problem, route))
-    improved = list(cache[key])
+    if key in cache:
+        improved = list(cache[key])
+    else:
+        improved = improve(search.problem, route, time_up)
+        if len(cache) >= POLISHED_CACHE:
+            cache.pop(next(iter(cache)))
+        cache[key] = tuple(improved)
+    if kicks and rng is not None:
+        improved = _kicked(search.problem, improved, rng, kicks, time_up)
     if improved == route:
         return 0
     search.replace(candidates, evaluated, index, improved)
     return 1
+
+
+def _kicked(problem: Any, route: list[int], rng: np.random.Generator, kicks: int,
+            time_up: Callable[[], bool] | None) -> list[int]:
+    """``route`` after ``kicks`` shake-and-descend steps, each kept only when it is better.
+
+    A shake removes 1 to ⌈L/3⌉ consecutive interior visits of the L-node route (where the
+    nodes around the gap are joined by an edge and a tour keeps three other nodes).
+    """
+    nb = Neighbourhood.of(problem)
+    best, best_score = route, nb.score(route)
+    for _ in range(kicks):
+        if time_up is not None and time_up():
+            break
+        interior = len(best) - 2
+        if interior < 1:
+            break
+        count = int(rng.integers(1, max(1, -(-len(best) // 3)) + 1))
+        count = min(count, interior)
+        first = int(rng.integers(1, interior - count + 2))
+        shaken = best[:first] + best[first + count:]
+        if not nb.adjacency[best[first - 1], best[first + count]]:
+            continue
+        if problem.is_tour and len(shaken) < 4:
+            continue
+        candidate = improve(problem, shaken, time_up)
+        score = nb.score(candidate)
+        if _better(score[0], score[1], best_score[0], best_score[1]):
+            best, best_score = candidate, score
+    return best

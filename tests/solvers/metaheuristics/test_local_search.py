@@ -1,0 +1,209 @@
+"""The task-aware local search: O(1) move deltas against full re-evaluation, feasibility of
+every move and of the descent, a far-away task edge found, and the clock checked between
+move batches."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import riimpii
+from riimpii import RouteProblem
+from riimpii.backend import SolveContext
+from riimpii.solvers.metaheuristics import local_search as ls
+from riimpii.solvers.metaheuristics.encodings import RouteSearch, route_of
+
+
+def _problem(rng: np.random.Generator, k: int, tour: bool, sparse: bool, asymmetric: bool,
+             budget: float = 400.0) -> RouteProblem:
+    nodes = rng.uniform(0, 100, size=(k, 2))
+    edges = None
+    if sparse:
+        edges = [[i, j] for i in range(k) for j in range(i + 1, k) if rng.random() < 0.6]
+        edges += [[i, i + 1] for i in range(k - 1)] + [[0, k - 1]]
+    adjacency = np.zeros((k, k), dtype=bool)
+    if edges is None:
+        adjacency[:] = True
+    else:
+        for i, j in edges:
+            adjacency[i, j] = adjacency[j, i] = True
+    np.fill_diagonal(adjacency, False)
+    pairs = np.argwhere(np.triu(adjacency))
+    chosen = pairs[rng.choice(len(pairs), size=min(len(pairs), k // 2), replace=False)]
+    tasks = np.column_stack([chosen, rng.uniform(2, 30, size=len(chosen))])
+    times = rng.uniform(1, 50, size=(k, k)) if asymmetric else None
+    return RouteProblem(nodes=nodes, start=0, end=0 if tour else 1, budget=budget, travel_time=times,
+                        edges=edges, node_prize=rng.uniform(0, 5, size=k), edge_prize=tasks,
+                        edge_prize_default=0.5)
+
+
+def _random_move(rng: np.random.Generator, route: np.ndarray, k: int) -> np.ndarray | None:
+    """A random structurally valid move on ``route`` (edges may be missing: deltas do not care)."""
+    length = len(route)
+    outside = np.setdiff1d(np.arange(k), route)
+    kind = int(rng.integers(5))
+    move = np.zeros(6, dtype=np.int64)
+    move[0] = kind
+    if kind in (ls.INSERT, ls.SWAP) and len(outside) == 0:
+        return None
+    x = y = int(rng.choice(outside)) if len(outside) else 0
+    if len(outside) >= 2 and rng.random() < 0.5:
+        x, y = (int(v) for v in rng.choice(outside, size=2, replace=False))
+    if kind == ls.INSERT:
+        move[1:4] = int(rng.integers(length - 1)), x, y
+        return move
+    if length < 4:
+        return None
+    n = int(rng.integers(1, min(3, length - 2) + 1)) if kind != ls.TWO_OPT else 0
+    if kind == ls.TWO_OPT:
+        i = int(rng.integers(length - 3))
+        move[1:3] = i, int(rng.integers(i + 2, length - 1))
+        return move
+    n = min(n, 2) if kind in (ls.REMOVE, ls.SWAP) else n
+    i = int(rng.integers(1, length - n))
+    if kind == ls.REMOVE:
+        move[1:3] = i, n
+        return move
+    gaps = [g for g in range(length - 1) if not i - 1 <= g <= i + n - 1]
+    if kind == ls.SWAP:
+        gaps.append(i - 1)  # in place
+    if not gaps:
+        return None
+    g = int(rng.choice(gaps))
+    if kind == ls.OR_OPT:
+        move[1:5] = i, n, g, int(rng.integers(2))
+    else:
+        move[1:6] = i, n, g, x, y
+    return move
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_move_deltas_equal_full_re_evaluation_and_moves_keep_routes_elementary(seed):
+    rng = np.random.default_rng(seed)
+    problem = _problem(rng, int(rng.integers(6, 14)), tour=seed % 2 == 0, sparse=seed % 3 == 0,
+                       asymmetric=seed % 4 < 2)
+    nb = ls.Neighbourhood.of(problem)
+    search = RouteSearch(problem, 1.0)
+    checked = 0
+    for row in search.decode(search.random(rng, 30)):
+        route = np.array(route_of(row))
+        for _ in range(20):
+            move = _random_move(rng, route, problem.n_nodes)
+            if move is None:
+                continue
+            before = problem.evaluate(route.tolist())
+            dt, dw = ls.move_delta(route, len(route), move, nb.times, nb.edge_prize, nb.node_prize)
+            moved = np.empty(problem.n_nodes + 3, dtype=np.int64)
+            moved[:len(route)] = route
+            moved = moved[:ls.apply_move(moved, len(route), move)]
+            if problem.is_tour and len(moved) < 4:
+                continue  # s → a → s passes an edge twice: the descent never makes it
+            after = problem.evaluate(moved.tolist())
+            interior = moved[1:-1]
+            assert len(set(interior.tolist())) == len(interior), (move, moved)
+            assert moved[0] == problem.start and moved[-1] == problem.end
+            assert after["time"] == pytest.approx(before["time"] + dt, abs=1e-9), move
+            assert after["prize"] == pytest.approx(before["prize"] + dw, abs=1e-9), move
+            checked += 1
+    assert checked > 100
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**31), st.integers(5, 16), st.booleans(), st.booleans(), st.booleans(),
+       st.floats(60.0, 600.0), st.sampled_from(["prize", "paper"]))
+def test_descent_keeps_routes_feasible_and_never_worse(seed, k, tour, sparse, asymmetric, budget,
+                                                        objective):
+    rng = np.random.default_rng(seed)
+    problem = _problem(rng, k, tour, sparse, asymmetric, budget)
+    if objective == "paper":
+        problem = RouteProblem.from_dict({**problem.to_dict(), "objective": "paper"})
+    search = RouteSearch(problem, 1.0)
+    if search.graph.proven_infeasible():
+        return
+    for row in search.decode(search.random(rng, 4)):
+        route = route_of(row)
+        improved = ls.improve(problem, route)
+        before, after = problem.evaluate(route), problem.evaluate(improved)
+        assert after["feasible"], (route, improved, after["violations"])
+        assert after["cost"] <= before["cost"] + 1e-9
+        assert ls.improve(problem, improved) == improved  # a local optimum is a fixed point
+
+
+def _far_task_problem() -> RouteProblem:
+    """Start and end 10 m apart among a cluster of small node prizes; one task edge of prize
+    100 lies 400 m away. The budget reaches the task or most of the cluster, not both."""
+    cluster = [[float(x), float(y)] for x in range(0, 50, 10) for y in range(0, 50, 10)
+               if (x, y) not in ((0, 0), (10, 0))]
+    nodes = [[0.0, 0.0], [10.0, 0.0], *cluster, [400.0, 0.0], [410.0, 0.0]]
+    k = len(nodes)
+    prizes = np.zeros(k)
+    prizes[2:k - 2] = 2.0
+    return RouteProblem(nodes=nodes, start=0, end=1, budget=830.0, node_prize=prizes,
+                        edge_prize=[[k - 2, k - 1, 100.0]])
+
+
+def test_a_far_away_task_edge_is_inserted_as_an_oriented_pair():
+    problem = _far_task_problem()
+    k = problem.n_nodes
+    improved = ls.improve(problem, [0, 2, 3, 1])
+    assert problem.evaluate(improved)["feasible"]
+    assert problem.evaluate(improved)["tasks"] == 1
+    assert abs(improved.index(k - 2) - improved.index(k - 1)) == 1  # along the task, either way
+
+
+@pytest.mark.parametrize("name", ["ga", "pso", "aco", "bbo"])
+def test_the_memetic_search_finds_the_far_away_task(name):
+    problem = _far_task_problem()
+    result = riimpii.solve(problem, name, seed=0, population=10, max_iter=10, local_search=True)
+    assert result.evaluation["tasks"] == 1
+    assert result.objective >= 100.0
+
+
+def test_the_descent_asks_the_clock_between_move_batches():
+    rng = np.random.default_rng(5)
+    problem = _problem(rng, 60, tour=False, sparse=False, asymmetric=False, budget=2000.0)
+    nb = ls.Neighbourhood.of(problem)
+    route = [problem.start, problem.end]
+    calls = []
+
+    def time_up():
+        calls.append(1)
+        return True
+
+    stopped = ls.improve(problem, route, time_up)
+    assert len(calls) == 1
+    assert stopped == nb.descend(np.array(route), ls.MOVE_BATCH)[0].tolist()
+    assert len(ls.improve(problem, route)) > len(stopped)  # unstopped, it goes on
+
+
+def test_a_memetic_search_stops_within_one_move_batch_when_the_clock_runs_out(monkeypatch):
+    rng = np.random.default_rng(7)
+    nodes = rng.uniform(0, 10_000, size=(400, 2))
+    problem = RouteProblem(nodes=nodes, start=0, end=1, budget=40_000.0,
+                           node_prize=rng.uniform(1, 10, size=400))
+    events = []
+    flip_after = 2
+
+    def time_up(self):
+        answer = sum(1 for event in events if event != "batch") >= flip_after
+        events.append(answer)
+        return answer
+
+    monkeypatch.setattr(SolveContext, "time_up", time_up)
+    real_descend = ls.Neighbourhood.descend
+
+    def counting_descend(self, route, max_moves):
+        events.append("batch")
+        return real_descend(self, route, max_moves)
+
+    monkeypatch.setattr(ls.Neighbourhood, "descend", counting_descend)
+    result = riimpii.solve(problem, "ga", seed=0, population=10, max_iter=10_000, local_search=True,
+                           time_limit=3600)
+    assert result.stop_reason == "time_limit"
+    assert result.evaluation["feasible"]
+    # the engine asks before the polish, the polish after each batch; none runs once it is up
+    assert events[:4] == [False, "batch", False, "batch"]
+    assert "batch" not in events[events.index(True):]
+    assert len(result.history) == 1
