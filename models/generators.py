@@ -33,6 +33,10 @@ def waypoints(
     return np.column_stack([xy, z])
 
 
+TASK_LAYOUTS = ("nearest", "any")
+"""Where :func:`task_edges` puts tasks: on edges between near neighbours, or on any edge."""
+
+
 def task_edges(
     rng: np.random.Generator,
     nodes: np.ndarray,
@@ -40,25 +44,45 @@ def task_edges(
     mean: float = 20.0,
     std: float = 10.0,
     neighbours: int = 6,
+    layout: str = "nearest",
 ) -> np.ndarray:
     """(n_tasks, 3) rows (i, j, w): tasks on distinct edges with w ~ N(mean, std) (Eq. 3).
 
-    A task joins two nearby waypoints (each edge is drawn among a node's ``neighbours``
-    nearest), since a task's start and end are waypoints of one local operation.
+    ``layout`` (one of :data:`TASK_LAYOUTS`) says which edges may hold a task:
+
+    - ``"nearest"``: an edge between two nearby waypoints (drawn among each node's
+      ``neighbours`` nearest), a task's start and end being waypoints of one local
+      operation;
+    - ``"any"``: any edge of the complete waypoint graph, as Eq. 5 allows (a task may
+      join two waypoints across the map).
+
     Weights are redrawn until they exceed 1, the weight of an edge without a task (Eq. 6).
     """
+    if layout not in TASK_LAYOUTS:
+        raise ProblemError(f"task_edges: must be one of {', '.join(TASK_LAYOUTS)}, got {layout!r}")
     k = len(nodes)
-    distance = np.linalg.norm(nodes[:, None, :2] - nodes[None, :, :2], axis=-1)
-    nearest = np.argsort(distance, axis=1)[:, 1 : neighbours + 1]
-    candidates = np.unique(np.sort(np.column_stack(
-        [np.repeat(np.arange(k), nearest.shape[1]), nearest.ravel()]), axis=1), axis=0)
+    if layout == "any":
+        candidates = np.column_stack(np.triu_indices(k, 1))
+    else:
+        distance = np.linalg.norm(nodes[:, None, :2] - nodes[None, :, :2], axis=-1)
+        nearest = np.argsort(distance, axis=1)[:, 1 : neighbours + 1]
+        candidates = np.unique(np.sort(np.column_stack(
+            [np.repeat(np.arange(k), nearest.shape[1]), nearest.ravel()]), axis=1), axis=0)
     if not 0 <= n_tasks <= len(candidates):
         raise ProblemError(f"n_tasks: must lie in 0..{len(candidates)} for {k} nodes, got {n_tasks}")
     chosen = candidates[rng.choice(len(candidates), size=n_tasks, replace=False)]
-    weights = rng.normal(mean, std, size=n_tasks)
+    return np.column_stack([chosen, task_weights(rng, n_tasks, mean, std)])
+
+
+def task_weights(rng: np.random.Generator, size: int, mean: float = 20.0, std: float = 10.0) -> np.ndarray:
+    """(size,) weights w ~ N(mean, std) (Eq. 3), each redrawn until it exceeds 1.
+
+    1 is the weight of an edge without a task (Eq. 6), so a task always outweighs one.
+    """
+    weights = rng.normal(mean, std, size=size)
     while np.any(low := weights <= 1.0):
         weights[low] = rng.normal(mean, std, size=int(low.sum()))
-    return np.column_stack([chosen, weights])
+    return weights
 
 
 def lamb_vortices(

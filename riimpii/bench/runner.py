@@ -11,7 +11,8 @@ process under the same conditions, so the ratios between backends mean something
   ``riimpii solve FILE --backend NAME --seed N`` replays it. A deterministic backend
   (``is_stochastic`` false) runs once, as run 0.
 - **Time limit.** ``time_limit`` goes to the backends whose capabilities support one;
-  the others run to their own budgets.
+  the others run to their own budgets. An instance with a time limit of its own
+  (:attr:`Instance.time_limit`) gets the smaller of the two.
 - **Warm-up.** Before a backend's first timed run, one untimed solve of the same
   instance (one iteration where the backend declares an ``iteration_option``, at most
   a second where it takes a time limit) loads its solver and its compiled kernels, so
@@ -144,7 +145,8 @@ def plan(spec: BenchSpec, instances: Sequence[Instance]) -> tuple[list[Task], li
         tag = f"{instance.name}@{fingerprint(instance)}"
         for backend in chosen:
             for run in range(spec.runs if backend.capabilities.is_stochastic else 1):
-                key = f"{tag}/{backend.name}/run={run}/seed={spec.seed}/time_limit={spec.time_limit}"
+                limit = time_limit(spec, instance)
+                key = f"{tag}/{backend.name}/run={run}/seed={spec.seed}/time_limit={limit}"
                 tasks.append(Task(key, instance, backend.name,
                                   run, run_seed(spec.seed, instance.name, backend.name, run)))
     return tasks, notes
@@ -175,13 +177,18 @@ def run_bench(
     return BenchRun([resumed.rows[task.key] for task in tasks], notes, resumed.ran)
 
 
-def _limit(backend: str, spec: BenchSpec, cap: float | None = None) -> dict[str, float]:
+def time_limit(spec: BenchSpec, instance: Instance) -> float | None:
+    """Seconds a run on ``instance`` may take: the smaller of the bench's and the instance's."""
+    if instance.time_limit is None:
+        return spec.time_limit
+    return instance.time_limit if spec.time_limit is None else min(spec.time_limit, instance.time_limit)
+
+
+def _limit(task: Task, spec: BenchSpec, cap: float | None = None) -> dict[str, float]:
     """``time_limit`` for backends that support one (``cap``: at most this many seconds)."""
-    if spec.time_limit is None and cap is None:
+    limits = [v for v in (time_limit(spec, task.instance), cap) if v is not None]
+    if not limits or not backends()[task.backend].capabilities.supports_time_limit:
         return {}
-    if not backends()[backend].capabilities.supports_time_limit:
-        return {}
-    limits = [v for v in (spec.time_limit, cap) if v is not None]
     return {"time_limit": min(limits)}
 
 
@@ -190,7 +197,7 @@ def _warm_up(task: Task, spec: BenchSpec) -> None:
     options = {} if backend.iteration_option is None else {backend.iteration_option: 1}
     try:
         solve(task.instance.problem, task.backend, seed=0,
-              **_limit(task.backend, spec, WARM_UP_TIME_LIMIT), **options)
+              **_limit(task, spec, WARM_UP_TIME_LIMIT), **options)
     except Exception:  # the timed run records whatever went wrong
         pass
 
@@ -200,13 +207,13 @@ def run_task(task: Task, spec: BenchSpec) -> dict[str, Any]:
     problem = task.instance.problem
     row: dict[str, Any] = {
         "key": task.key, "suite": spec.suite, "instance": task.instance.name, "backend": task.backend,
-        "run": task.run, "seed": task.seed, "time_limit": _limit(task.backend, spec).get("time_limit"),
+        "run": task.run, "seed": task.seed, "time_limit": _limit(task, spec).get("time_limit"),
         "load": os.getloadavg()[0],
     }
     cpu = _cpu_seconds()
     started = time.perf_counter()
     try:
-        result = solve(problem, task.backend, seed=task.seed, **_limit(task.backend, spec))
+        result = solve(problem, task.backend, seed=task.seed, **_limit(task, spec))
     except Exception as error:  # recorded in the store, the bench goes on
         row.update(status="error", stop_reason=None, objective=None, feasible=False, time=None,
                    bound=None, n_evals=0, wall_time=time.perf_counter() - started,

@@ -9,13 +9,22 @@ Route suites (``riimpii bench route``)
     ``chao``
         Chao, Golden & Wasil (1996) sets 64 and 66, 40 instances (64 and 66 points).
     ``paper``
-        Five generated paper scenarios (§2.2, Eq. 3–6): ``paper_route_problem(seed)`` for
-        seeds 1–5 with 30, 35, 40, 45 and 50 nodes, 30 tasks, T_τ = 34,200 s. No value is
+        Fifteen generated paper scenarios (§2.2, Eq. 3–6) for seeds 1–5 with 30, 35, 40,
+        45 and 50 nodes: ``paper_route_problem(seed)`` with 30 tasks between near
+        neighbours and with 30 tasks on any edges (``task_edges="any"``), T_τ = 34,200 s,
+        and ``paper_node_prize_problem(seed)`` with prizes on the waypoints. No value is
         listed: the reference is the optimum an exact backend proves in the run, else
         the best prize any backend finds in it.
 
-    The Tsiligirides and Chao files ship in ``riimpii/data/benchmarks/op`` with their
-    best-known table (source, licence and corrections in the README there).
+    ``oplib``
+        Twelve OPLib (Kobeaga, Merino & Lozano 2018) closed tours through a depot, 48–400
+        nodes, generations 1–3, measured against EA4OP's published route re-evaluated
+        by riimpii (the published score kept beside), each with a time limit of 0.025 s
+        per node.
+
+    The Tsiligirides, Chao and OPLib files ship in ``riimpii/data/benchmarks/op`` with
+    their best-known table and EA4OP solutions (source, licence and corrections in the
+    README there).
 
 Path suites (``riimpii bench path``)
     ``zermelo``
@@ -50,14 +59,14 @@ import numpy as np
 
 from riimpii.bench.zermelo import shear_minimum_time, uniform_minimum_time
 from riimpii.errors import DataError, ProblemError
-from riimpii.io import read_text
+from riimpii.io import MAX_TEXT_BYTES, check_input_file, read_text
 from riimpii.models import generators
 from riimpii.models.currents import LinearCurrent
 from riimpii.models.vehicle import Vehicle
 from riimpii.problems.base import Problem
 from riimpii.problems.files import load_problem
-from riimpii.problems.op_format import read_benchmark
-from riimpii.problems.scenarios import paper_route_problem, paper_trajectory_problem
+from riimpii.problems.op_format import read_benchmark, read_oplib, read_oplib_solution
+from riimpii.problems.scenarios import paper_node_prize_problem, paper_route_problem, paper_trajectory_problem
 from riimpii.problems.trajectory import TrajectoryProblem
 
 KINDS = {"route": "route", "path": "trajectory"}
@@ -79,6 +88,12 @@ class Instance:
     problem: Problem
     best_known: float | None = None
     reference: str | None = None
+    published: float | None = None
+    """The value the instance's source publishes, where ``best_known`` is recomputed
+    from the source's solution rather than copied from it (OPLib's EA4OP scores)."""
+    time_limit: float | None = None
+    """Seconds the suite allows a run on this instance; a run gets the smaller of this
+    and the bench's ``time_limit`` (``None``: the bench's alone)."""
 
 
 def data_folder() -> Path:
@@ -124,13 +139,63 @@ def chao() -> list[Instance]:
     return _op_folders("chao/set64", "chao/set66")
 
 
+OPLIB_FOLDER = "oplib"
+OPLIB_INSTANCES = ("att48-gen1-50", "berlin52-gen2-50", "eil101-gen1-50", "gr137-gen2-50",
+                   "kroA150-gen3-50", "rat195-gen3-50", "kroA200-gen1-50", "tsp225-gen3-50",
+                   "pr264-gen2-50", "a280-gen3-50", "lin318-gen1-50", "rd400-gen2-50")
+"""The shipped OPLib subset (48–400 nodes, generations 1–3, four each), smallest first."""
+OPLIB_SECONDS_PER_NODE = 0.025
+"""An OPLib instance's time limit is this many seconds per node (1.2 s at 48 nodes,
+10 s at 400), rounded up to a tenth of a second."""
+OPLIB_REFERENCE = "EA4OP route re-evaluated by RouteProblem.evaluate"
+
+
+def oplib_time_limit(n_nodes: int) -> float:
+    """The time limit of an OPLib instance of ``n_nodes`` nodes, seconds."""
+    return float(np.ceil(10 * OPLIB_SECONDS_PER_NODE * n_nodes) / 10)
+
+
+def oplib() -> list[Instance]:
+    """Twelve OPLib instances, each measured against its EA4OP route re-evaluated.
+
+    The value is the prize :meth:`~riimpii.problems.route.RouteProblem.evaluate` gives
+    EA4OP's published route (``.sol`` beside the instance), which must be feasible;
+    ``published`` keeps the file's ROUTE_SCORE, which three gen3 files misstate (see
+    the data README).
+    """
+    folder = data_folder() / OPLIB_FOLDER
+    instances = []
+    for name in OPLIB_INSTANCES:
+        problem = read_oplib(folder / f"{name}.oplib")
+        solution = read_oplib_solution(folder / f"{name}.sol")
+        evaluation = problem.evaluate({"route": solution["route"]})
+        if not evaluation["feasible"]:
+            raise DataError(f"{folder / name}.sol: the EA4OP route is not feasible "
+                            f"({evaluation['violations']})")
+        instances.append(Instance(name, problem, evaluation["prize"], OPLIB_REFERENCE,
+                                  published=solution["score"],
+                                  time_limit=oplib_time_limit(problem.n_nodes)))
+    return instances
+
+
 PAPER_ROUTE_SIZES = (30, 35, 40, 45, 50)
 
 
 def paper_routes() -> list[Instance]:
-    """Paper TAMP scenarios, seeds 1–5 with 30–50 nodes and 30 tasks (no listed value)."""
-    return [Instance(f"paper-route-seed{seed}-n{n}", paper_route_problem(seed, n_nodes=n, n_tasks=30))
-            for seed, n in enumerate(PAPER_ROUTE_SIZES, start=1)]
+    """Paper TAMP scenarios, seeds 1–5 with 30–50 nodes, in three forms (no listed value).
+
+    ``paper-route-seed{s}-n{n}``: 30 tasks between near neighbours; ``paper-route-any-…``:
+    30 tasks on any edges (Eq. 5); ``paper-nodes-…``: prizes on the waypoints instead
+    (:func:`~riimpii.problems.scenarios.paper_node_prize_problem`).
+    """
+    sizes = list(enumerate(PAPER_ROUTE_SIZES, start=1))
+    return ([Instance(f"paper-route-seed{seed}-n{n}", paper_route_problem(seed, n_nodes=n, n_tasks=30))
+             for seed, n in sizes]
+            + [Instance(f"paper-route-any-seed{seed}-n{n}",
+                        paper_route_problem(seed, n_nodes=n, n_tasks=30, task_edges="any"))
+               for seed, n in sizes]
+            + [Instance(f"paper-nodes-seed{seed}-n{n}", paper_node_prize_problem(seed, n_nodes=n))
+               for seed, n in sizes])
 
 
 ZERMELO_BOX = {"low": [-1000.0, -3000.0, 0.0], "high": [7000.0, 3500.0, 100.0]}
@@ -198,7 +263,7 @@ def whitsunday() -> list[Instance]:
 
 
 SUITES: dict[str, dict[str, Callable[[], list[Instance]]]] = {
-    "route": {"tsiligirides": tsiligirides, "chao": chao, "paper": paper_routes},
+    "route": {"tsiligirides": tsiligirides, "chao": chao, "oplib": oplib, "paper": paper_routes},
     "path": {"zermelo": zermelo, "vortex": vortex, "whitsunday": whitsunday},
 }
 """Bench command → suite name → the function building its instances."""
@@ -226,9 +291,10 @@ def load_suite(command: str, names: Sequence[str]) -> tuple[str, list[Instance]]
             raise DataError(f"suite: '{name}' is a {other} suite; run 'riimpii bench {other} --suite {name}'")
         if name in suites:
             raise DataError(f"suite: give one suite name or problem files, not both ('{name}')")
-        if not path.is_file():
+        if not path.exists():
             raise DataError(f"suite: unknown suite and no such file '{name}' "
                             f"(suites: {', '.join(suites)}; or give problem files)")
+        check_input_file(path, f"suite: '{name}'", MAX_TEXT_BYTES)
         instance = _with_best_known(Instance(path.stem, _read_problem(path)), table)
         if instance.problem.kind != KINDS[command]:
             raise DataError(f"{path}: a {instance.problem.kind} problem; "

@@ -43,7 +43,8 @@ def sense(instance: Instance) -> str:
 
 
 def references(instances: Sequence[Instance], rows: Sequence[Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
-    """Per instance: its reference value, where it comes from, its sense and budget.
+    """Per instance: its reference value, where it comes from, its sense and budget, and
+    the instance's published value and own time limit (``None`` where it has none).
 
     A listed value wins; else an optimum proven in the run; else the best violation-free
     objective of the run; else none.
@@ -64,7 +65,8 @@ def references(instances: Sequence[Instance], rows: Sequence[Mapping[str, Any]])
         else:
             value, source = None, None
         out[instance.name] = {"name": instance.name, "best_known": value, "reference": source,
-                              "sense": direction, "budget": getattr(instance.problem, "budget", None)}
+                              "sense": direction, "budget": getattr(instance.problem, "budget", None),
+                              "published": instance.published, "time_limit": instance.time_limit}
     return out
 
 

@@ -37,23 +37,57 @@ def paper_route_problem(
     budget: float | None = None,
     objective: str = "prize",
     speed: float = 2.0,
+    task_edges: str = "nearest",
 ) -> RouteProblem:
     """The TAMP problem of §2.2: ``n_nodes`` waypoints in water, ``n_tasks`` tasks.
 
     Waypoints lie in the water of the Whitsunday window (Eq. 4, depth U(0, 100) m),
     the graph is complete, task weights are N(20, 10) (Eq. 3) and any other edge
-    weighs 1 (Eq. 6); start and end are the first two waypoints.
+    weighs 1 (Eq. 6); start and end are the first two waypoints. ``task_edges`` is the
+    task layout of :func:`riimpii.models.generators.task_edges`: ``"nearest"`` (tasks
+    between near neighbours) or ``"any"`` (tasks on any edge, Eq. 5; the name then
+    ends in ``-any``).
     """
     if not 2 <= n_nodes <= MAX_NODES:
         raise ProblemError(f"n_nodes: must lie in 2..{MAX_NODES}, got {n_nodes}")
     rng = np.random.default_rng(seed)
     land = LandMask.whitsunday()
     nodes = generators.waypoints(rng, land, n_nodes)
-    tasks = generators.task_edges(rng, nodes, n_tasks)
+    tasks = generators.task_edges(rng, nodes, n_tasks, layout=task_edges)
     return RouteProblem(
         nodes=nodes, start=0, end=1, budget=PAPER_ROUTE_BUDGET if budget is None else budget,
         speed=speed, edge_prize=tasks, edge_prize_default=1.0, objective=objective,
-        name=f"paper-route-seed{seed}",
+        name=f"paper-route-seed{seed}" + ("" if task_edges == "nearest" else f"-{task_edges}"),
+    )
+
+
+PAPER_NODE_BUDGET_SHARE = 1 / 3
+"""The budget of :func:`paper_node_prize_problem` as a share of T_τ (34,200 s)."""
+
+
+def paper_node_prize_problem(
+    seed: int = DEFAULT_SEED,
+    n_nodes: int = 40,
+    budget: float | None = None,
+    speed: float = 2.0,
+) -> RouteProblem:
+    """The classic orienteering form of the TAMP world: prizes on waypoints, not edges.
+
+    Waypoints as :func:`paper_route_problem` (Eq. 4); each waypoint but the start and the
+    end carries a prize w ~ N(20, 10) redrawn until it exceeds 1 (Eq. 3's weights moved
+    to the nodes); edges carry none. The default budget, a third of T_τ (11,400 s, 22.8 km
+    at 2 m/s), reaches about 16–19 of 40–50 waypoints, so choosing them matters.
+    """
+    if not 2 <= n_nodes <= MAX_NODES:
+        raise ProblemError(f"n_nodes: must lie in 2..{MAX_NODES}, got {n_nodes}")
+    rng = np.random.default_rng(seed)
+    nodes = generators.waypoints(rng, LandMask.whitsunday(), n_nodes)
+    prizes = generators.task_weights(rng, n_nodes)
+    prizes[:2] = 0.0
+    return RouteProblem(
+        nodes=nodes, start=0, end=1, speed=speed, node_prize=prizes,
+        budget=PAPER_ROUTE_BUDGET * PAPER_NODE_BUDGET_SHARE if budget is None else budget,
+        name=f"paper-nodes-seed{seed}",
     )
 
 

@@ -4,7 +4,14 @@ One vehicle from the start depot to the end depot (the same node for a closed to
 every other node sits in its own disjunction, so the search may drop it for a penalty;
 the budget is the capacity of a time dimension over the integer arc times of
 :mod:`riimpii.solvers.route._arc_model` (rounded up, so a returned route meets the true
-budget); non-edges are removed from the successor domains.
+budget); non-edges are removed from the successor domains, except the depot's own
+start → end arc of a tour: that is the empty tour (the start alone), feasible on every
+instance, which the first-solution strategies build on (without it a tour has no first
+solution). When the strategy still finds no route — on a sparse s–t graph the
+constructive strategies can fail although a route exists — the search starts again
+from :func:`fallback_route` (the start alone, or a fastest start→end path), which is
+feasible whenever any route is; so the backend returns a feasible route on every
+instance that has one.
 
 Prizes become costs exactly: with M the largest scaled edge prize, an arc i→j costs
 M − w_ij and dropping node v costs p_v + M. A route visiting m of the N optional nodes
@@ -57,11 +64,11 @@ GUIDE_STEPS = 1000
 """Arc costs add the arc's time in thousandths of the budget, below one prize unit, to
 guide the local search (among routes of equal prize it prefers the faster)."""
 SEARCH_STARTUP = 0.05
+"""Seconds kept back from the limit for building the model and reading the route."""
 LNS_OPERATORS = ("use_inactive_lns", "use_path_lns", "use_extended_swap_active",
                  "use_relocate_and_make_active")
 """Neighbourhoods off by default that insert several dropped nodes at once (which a
 sparse graph needs: a lone node often has no edge to both neighbours)."""
-"""Seconds kept back from the limit for building the model and reading the route."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -114,27 +121,57 @@ class Routing(Backend):
         operators = parameters.local_search_operators
         for name in LNS_OPERATORS:
             setattr(operators, name, BOOL_TRUE)
-        parameters.time_limit.FromMilliseconds(max(1, round(1000 * seconds)))
+        deadline = context.elapsed() + options.search_time
+        if context.time_limit is not None:
+            deadline = min(deadline, context.time_limit - SEARCH_STARTUP)
+
+        def search(inner: list[int] | None) -> Any:
+            """Search from the first-solution strategy (``inner`` None) or from a given route."""
+            left = deadline - context.elapsed()
+            if left <= 0:
+                return None
+            parameters.time_limit.FromMilliseconds(max(1, round(1000 * left)))
+            if inner is None:
+                return routing.SolveWithParameters(parameters)
+            initial = routing.ReadAssignmentFromRoutes([[manager.NodeToIndex(v) for v in inner]], True)
+            return None if initial is None else routing.SolveFromAssignmentWithParameters(initial, parameters)
+
         assignment = None
         if context.warm_start is not None:
-            inner = problem.route_array(context.warm_start).tolist()[1:-1]
-            initial = routing.ReadAssignmentFromRoutes([[manager.NodeToIndex(v) for v in inner]], True)
-            if initial is not None:
-                assignment = routing.SolveFromAssignmentWithParameters(initial, parameters)
+            assignment = search(problem.route_array(context.warm_start).tolist()[1:-1])
         if assignment is None:
-            assignment = routing.SolveWithParameters(parameters)
+            assignment = search(None)
+        fallback = fallback_route(problem)
+        used_fallback = assignment is None and fallback is not None
+        if used_fallback:
+            assignment = search(fallback[1:-1])
         native = status_name(routing.status())
-        raw = {"n_arcs": arcs.n_arcs, "routing_status": int(routing.status()), "native_status": native}
-        solution = None
-        if assignment is not None:
-            route = [manager.IndexToNode(index) for index in _indices(routing, assignment)]
-            if problem.is_tour and len(route) == 3:  # start -> v -> start passes an edge twice
-                route = [problem.start]
-            solution = {"route": route}
-            context.evaluate(problem, solution)
-        status, stop_reason = native_claim(STATUS_MAP, native, has_solution=solution is not None,
-                                           time_limited=True)
+        raw = {"n_arcs": arcs.n_arcs, "routing_status": int(routing.status()), "native_status": native,
+               "started_from_fallback": used_fallback}
+        if assignment is None:
+            if used_fallback and context.evaluate(problem, {"route": fallback})["feasible"]:
+                # The search ran out of time before it read the fallback route in.
+                return Outcome(status="feasible", stop_reason="time_limit",
+                               solution={"route": fallback}, raw=raw)
+            status, stop_reason = native_claim(STATUS_MAP, native, has_solution=False, time_limited=True)
+            return Outcome(status=status, stop_reason=stop_reason, solution=None, raw=raw)
+        route = [manager.IndexToNode(index) for index in _indices(routing, assignment)]
+        if problem.is_tour and len(route) <= 3:  # the empty tour, or start -> v -> start (an edge twice)
+            route = [problem.start]
+        solution = {"route": route}
+        context.evaluate(problem, solution)
+        status, stop_reason = native_claim(STATUS_MAP, native, has_solution=True, time_limited=True)
         return Outcome(status=status, stop_reason=stop_reason, solution=solution, raw=raw)
+
+
+def fallback_route(problem: RouteProblem) -> list[int] | None:
+    """A route that is feasible whenever any is: the start alone for a tour, else a fastest path.
+
+    The search starts from it when the first-solution strategy finds no route (with a
+    sparse graph or a tight budget a constructive strategy can fail although a route
+    exists). ``None`` when no start→end path exists over the allowed edges.
+    """
+    return [problem.start] if problem.is_tour else problem.fastest_path()
 
 
 def status_name(code: int) -> str:
@@ -171,11 +208,12 @@ def _add_costs_and_budget(routing: Any, manager: Any, problem: RouteProblem, arc
     for node in range(k):
         if node not in (problem.start, problem.end):
             routing.AddDisjunction([manager.NodeToIndex(node)], weight * (int(arcs.node_prize[node]) + top))
+    empty = (routing.Start(0), routing.End(0)) if problem.is_tour else None
     for index in range(routing.Size()):
         node = manager.IndexToNode(index)
         successors = routing.NextVar(index)
         for other in range(routing.Size() + routing.vehicles()):
-            if other != index and not usable[node, manager.IndexToNode(other)]:
+            if other != index and not usable[node, manager.IndexToNode(other)] and (index, other) != empty:
                 successors.RemoveValue(other)
 
 

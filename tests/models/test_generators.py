@@ -110,3 +110,35 @@ def test_obstacles_keep_start_and_goal_clear(land):
         assert np.all(obstacles.clearance(keep, t) > 0)
     moving = [o for o in obstacles.obstacles if any(o.velocity)]
     assert len(moving) == 3
+
+
+def _neighbour_rank(nodes: np.ndarray, tasks: np.ndarray) -> np.ndarray:
+    """Per task, how near its two ends are: the smaller of j's rank among i's nearest and i's among j's."""
+    distance = np.linalg.norm(nodes[:, None, :2] - nodes[None, :, :2], axis=-1)
+    rank = np.argsort(np.argsort(distance, axis=1), axis=1)  # rank[i, j]: j is i's rank-th nearest
+    i, j = tasks[:, 0].astype(int), tasks[:, 1].astype(int)
+    return np.minimum(rank[i, j], rank[j, i])
+
+
+def test_task_layout_any_joins_far_waypoints_and_nearest_does_not():
+    nodes = np.random.default_rng(0).uniform(0, 10_000, size=(40, 3))
+    near = generators.task_edges(np.random.default_rng(3), nodes, 30)
+    anywhere = generators.task_edges(np.random.default_rng(3), nodes, 30, layout="any")
+    assert _neighbour_rank(nodes, near).max() <= 6
+    assert (_neighbour_rank(nodes, anywhere) > 6).sum() >= 15  # most pairs are not near neighbours
+    again = generators.task_edges(np.random.default_rng(3), nodes, 30, layout="any")
+    other = generators.task_edges(np.random.default_rng(4), nodes, 30, layout="any")
+    assert np.array_equal(anywhere, again) and not np.array_equal(anywhere, other)
+    pairs = {tuple(sorted(map(int, row[:2]))) for row in anywhere}
+    assert len(pairs) == 30 and all(i != j for i, j in pairs) and np.all(anywhere[:, 2] > 1.0)
+
+
+def test_task_layout_any_can_fill_every_edge_and_bad_layouts_are_refused():
+    nodes = np.random.default_rng(1).uniform(0, 100, size=(6, 3))
+    every = generators.task_edges(np.random.default_rng(0), nodes, 15, layout="any")
+    assert {tuple(sorted(map(int, row[:2]))) for row in every} == {
+        (i, j) for i in range(6) for j in range(i + 1, 6)}
+    with pytest.raises(ProblemError, match=r"^n_tasks: must lie in 0\.\.15 for 6 nodes, got 16$"):
+        generators.task_edges(np.random.default_rng(0), nodes, 16, layout="any")
+    with pytest.raises(ProblemError, match=r"^task_edges: must be one of nearest, any, got 'far'$"):
+        generators.task_edges(np.random.default_rng(0), nodes, 3, layout="far")

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import csv
 import functools
+import json
 import math
 import re
 from pathlib import Path
@@ -304,3 +305,40 @@ def test_missing_file_and_bad_solution(tmp_path: Path) -> None:
     path.write_text(path.read_text().replace("1\n3\n-1", "2\n3\n-1"))
     with pytest.raises(DataError, match="the route must start at the depot 1"):
         read_oplib_solution(path)
+
+
+# -- benchmark files are problem files ----------------------------------------------------
+
+
+def test_load_problem_reads_benchmark_files_by_suffix_and_by_content(tmp_path: Path) -> None:
+    from riimpii.bench.suites import data_folder
+    from riimpii.problems.files import load_problem, load_solution, problem_format
+
+    oplib = data_folder() / "oplib" / "kroA150-gen3-50.oplib"
+    chao = data_folder() / "chao" / "set64" / "chao_set_64_1_15.txt"
+    assert load_problem(oplib).to_dict() == read_oplib(oplib).to_dict()
+    assert load_problem(chao).to_dict() == read_op_instance(chao).to_dict()
+    for source, expected in ((oplib, "oplib"), (chao, "op-text")):
+        renamed = tmp_path / f"{source.stem}.dat"
+        renamed.write_bytes(source.read_bytes())
+        assert problem_format(renamed.read_text()) == expected
+        assert load_problem(renamed).time_matrix.tolist() == load_problem(source).time_matrix.tolist()
+    json_problem = tmp_path / "route.txt"
+    json_problem.write_text(json.dumps(RouteProblem(nodes=[[0, 0], [3, 4]], start=0, end=1,
+                                                    budget=6.0).to_dict()))
+    assert load_problem(json_problem).budget == 6.0
+    route = load_solution(oplib.with_suffix(".sol"))["route"]
+    assert route == read_oplib_solution(oplib.with_suffix(".sol"))["route"]
+    assert load_problem(oplib).evaluate({"route": route})["prize"] == 5019
+
+
+def test_a_broken_benchmark_file_names_its_line_through_load_problem(tmp_path: Path) -> None:
+    from riimpii.problems.files import load_problem
+
+    path = tmp_path / "broken.dat"
+    path.write_text("NAME : x\nTYPE : TSP\nDIMENSION : 2\n")
+    with pytest.raises(DataError, match=r"broken\.dat: line 2: TYPE is TSP, expected OP"):
+        load_problem(path)
+    path.write_text("10 1\n0 0 0\n1 x 0\n")
+    with pytest.raises(DataError, match=r"broken\.dat: line 3: expected a number, got 'x'"):
+        load_problem(path)

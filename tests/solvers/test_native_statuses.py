@@ -13,6 +13,7 @@ from riimpii.models.currents import LinearCurrent
 from riimpii.registry import is_installed
 from riimpii.result import STATUSES, STOP_REASONS
 from riimpii.solvers._status import UNMAPPED, native_claim
+from riimpii.solvers.route import routing
 
 ROUTE = RouteProblem(nodes=[[0, 0], [10, 0], [5, 3], [5, -3], [2, 6]], start=0, end=1, budget=30.0,
                      node_prize=[0, 0, 4, 3, 5])
@@ -177,6 +178,7 @@ def test_routing_fail_is_unknown_and_an_error_not_a_time_limit(monkeypatch):
 
     monkeypatch.setattr(pywrapcp.RoutingModel, "status", lambda self: 3)  # ROUTING_FAIL
     monkeypatch.setattr(pywrapcp.RoutingModel, "SolveWithParameters", lambda self, parameters: None)
+    monkeypatch.setattr(routing, "fallback_route", lambda problem: None)  # no route to restart from
     result = riimpii.solve(ROUTE, "routing", seed=0, search_time=0.1)
     assert (result.status, result.stop_reason) == ("unknown", "error")
     assert result.raw["native_status"] == "ROUTING_FAIL"
