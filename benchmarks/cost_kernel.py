@@ -24,7 +24,12 @@ shared, also of this thread's CPU time (``time.thread_time``), which other proce
 inflate less. The kernel is serial (one thread): a ``prange`` variant measured no
 faster on one thread and far slower on two busy cores.
 
-Run: ``python benchmarks/cost_kernel.py [--repeats 400] [--seed 3] [--cold]``
+``--current grid4d`` replaces the vortices by a gridded current on time × depth × y × x
+(24 × 10 × 100 × 100: hourly frames, 0–100 m, over the leg's box, a few cells NaN as land)
+that the vehicle samples at each chord's depth and time, to measure the kernel's
+interpolation against Eq. 8.
+
+Run: ``python benchmarks/cost_kernel.py [--repeats 400] [--seed 3] [--cold] [--current lamb|grid4d]``
 """
 
 from __future__ import annotations
@@ -48,6 +53,8 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=400, help="timed batches per measurement")
     parser.add_argument("--seed", type=int, default=3, help="scenario and population seed")
     parser.add_argument("--cold", action="store_true", help="compile into an empty numba cache")
+    parser.add_argument("--current", choices=("lamb", "grid4d"), default="lamb",
+                        help="the current: 10 Lamb vortices, or a 24 x 10 x 100 x 100 grid")
     args = parser.parse_args()
     if args.cold:
         os.environ["NUMBA_CACHE_DIR"] = tempfile.mkdtemp(prefix="riimpii-numba-")
@@ -59,6 +66,8 @@ def main() -> None:
 
     import_time = time.perf_counter() - started
     problem = kernel_problem(args.seed)
+    if args.current == "grid4d":
+        problem = with_grid_current(problem, np.random.default_rng(args.seed))
     rng = np.random.default_rng(args.seed)
     population = population_at_200_samples(problem, rng)
     reference = numpy_reference(problem)
@@ -95,7 +104,7 @@ def main() -> None:
     import numba
 
     print(f"case: {problem.name}: {np.linalg.norm(problem.goal - problem.start):.0f} m leg, "
-          f"{SAMPLES} samples, {len(problem.current.vortices)} Lamb vortices, "
+          f"{SAMPLES} samples, {describe(problem.current)}, "
           f"{len(problem.obstacles)} obstacles ({moving(problem)} moving), Whitsunday coast")
     print(f"population: {BATCH} individuals; violations active in it: {active_terms(problem, population)}")
     print(f"numba {numba.__version__}, threads {numba.get_num_threads()}, "
@@ -131,6 +140,30 @@ def kernel_problem(seed: int):
     problem = dataclasses.replace(problem, sample_spacing=1.5 * distance / (SAMPLES - 1.5))
     assert problem._base_samples() == SAMPLES
     return problem
+
+
+def with_grid_current(problem, rng):
+    """``problem`` in a 4-D gridded current (time, depth, y, x) over its box instead of vortices."""
+    import dataclasses
+
+    import numpy as np
+
+    from riimpii.models.currents import GridCurrent
+
+    (x0, y0, _), (x1, y1, _) = problem.bounds_low, problem.bounds_high
+    x, y = np.linspace(x0, x1, 100), np.linspace(y0, y1, 100)
+    depth = np.linspace(0.0, 100.0, 10)
+    time = problem.start_time + 3600.0 * np.arange(24)
+    shape = (len(time), len(depth), len(y), len(x))
+    u, v = rng.uniform(-0.4, 0.4, shape), rng.uniform(-0.4, 0.4, shape)
+    u[:, :, :5, :5] = v[:, :, :5, :5] = np.nan
+    return dataclasses.replace(problem, current=GridCurrent(x, y, u, v, time=time, depth=depth))
+
+
+def describe(current) -> str:
+    if hasattr(current, "vortices"):
+        return f"{len(current.vortices)} Lamb vortices"
+    return "a grid of " + " x ".join(map(str, current.u.shape)) + " (time x depth x y x x)"
 
 
 def numpy_reference(problem):

@@ -2,9 +2,10 @@
 
 A :class:`CurrentField` maps horizontal positions ``xy`` (metres, x east, y north) and
 times ``t`` (seconds, the mission clock) to the water velocity there. Currents are
-horizontal and act at every depth. Every field is an immutable, picklable frozen
-dataclass; ``velocity`` is fully vectorised because it is the hot path of every path
-evaluation (population x samples, ~10^5 points a call).
+horizontal; they act at every depth unless the field :attr:`~CurrentField.varies_with_depth`
+(a grid with a depth axis), whose ``velocity`` then also takes depths. Every field is
+an immutable, picklable frozen dataclass; ``velocity`` is fully vectorised because it is
+the hot path of every path evaluation (population x samples, ~10^5 points a call).
 
 The JSON form of each field (``to_dict`` / :func:`current_from_dict`) is the
 ``current`` entry of the trajectory problem in ``FORMATS.md``; ``None`` is still water.
@@ -38,6 +39,7 @@ from riimpii.validation import (
     check_keys,
     finite_array,
     finite_number,
+    instances,
     integer,
     mapping,
     positive,
@@ -46,6 +48,7 @@ from riimpii.validation import (
 __all__ = [
     "CurrentField",
     "GridCurrent",
+    "GridTerm",
     "KernelTerms",
     "LambVortex",
     "LambVortexField",
@@ -108,11 +111,32 @@ class CurrentField(ABC):
     def is_steady(self) -> bool:
         """True when the field does not depend on time."""
 
+    @property
+    def varies_with_depth(self) -> bool:
+        """True when the field depends on depth; its ``velocity`` then takes ``depth=``.
+
+        False by default: the field acts the same at every depth, and ``velocity`` is
+        called with positions and times only.
+        """
+        return False
+
+    def velocity_at(self, xy: np.ndarray, t: float | np.ndarray = 0.0,
+                    depth: float | np.ndarray | None = None) -> np.ndarray:
+        """Water velocity at positions ``xy``, times ``t`` and depths ``depth`` (m, ≥ 0 down).
+
+        ``velocity(xy, t, depth=depth)`` for a field that :attr:`varies_with_depth`,
+        else ``velocity(xy, t)`` (the same numbers at every depth). ``depth`` broadcasts
+        like ``t``; ``None`` is the surface (depth 0).
+        """
+        if depth is None or not self.varies_with_depth:
+            return self.velocity(xy, t)
+        return self.velocity(xy, t, depth=depth)
+
     def kernel_terms(self) -> KernelTerms | None:
         """This field as the terms the compiled flight kernel evaluates, or ``None``.
 
         :class:`KernelTerms` are plain arrays of the few forms the kernel compiles
-        (linear fields, Lamb vortices, schedules of terms), summed in order; they must
+        (linear fields, Lamb vortices, grids, schedules of terms), summed in order; they must
         give the same velocity as :meth:`velocity` (to rounding). ``None`` means no
         compiled form: paths in this field are flown by the numpy reference evaluator,
         the same numbers several times slower per path (about ten times for the
@@ -122,8 +146,8 @@ class CurrentField(ABC):
         without it) has no compiled form, and its first use warns once per class with
         :class:`~riimpii.errors.PerformanceWarning`: a slowdown that nobody chose
         should be seen, while a class that defines this method and returns
-        ``None`` (as :class:`GridCurrent` does) has made that choice and says why in
-        its own docstring. The warning is not an error because the numbers are right.
+        ``None`` has made that choice (and should say why in its own docstring). The
+        warning is not an error because the numbers are right.
         """
         if type(self) not in _WARNED:
             _WARNED.add(type(self))
@@ -270,22 +294,66 @@ class ScheduleTerm:
 
 
 @dataclass(frozen=True, eq=False)
+class GridTerm:
+    """A gridded field on (time, depth, y, x), a term of :class:`KernelTerms`.
+
+    Linear in each axis between grid values (quadrilinear), clamped to the edge values
+    outside, exactly as :class:`GridCurrent` interpolates. With three channels the third
+    is the valid-data weight (1 in water, 0 in a NaN cell, whose u and v are stored as
+    0): the velocity is the blend of the first two over the blend of the third, 0 where
+    that is 0 (see :class:`GridCurrent`).
+
+    Parameters
+    ----------
+    axes : tuple of four array_like
+        Strictly increasing time (s), depth (m), y and x (m) coordinates; a time or depth
+        axis of one value means the field does not vary along it.
+    values : array_like (nt, nz, ny, nx, c)
+        u, v (m/s) and, when c = 3, the valid-data weight.
+    """
+
+    axes: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+    values: np.ndarray
+    steps: np.ndarray = field(init=False, repr=False)
+
+    _NAMES: ClassVar[tuple[str, ...]] = ("time", "depth", "y", "x")
+
+    def __post_init__(self) -> None:
+        axes = tuple(self.axes)
+        if len(axes) != 4:
+            raise ProblemError(f"axes: expected 4 (time, depth, y, x), got {len(axes)}")
+        checked = []
+        for name, axis in zip(self._NAMES, axes, strict=True):
+            axis = finite_array(axis, name, shape=(None,))
+            if axis.size < (2 if name in ("y", "x") else 1) or np.any(np.diff(axis) <= 0):
+                raise ProblemError(f"{name}: must be strictly increasing")
+            checked.append(_readonly(axis))
+        values = np.asarray(self.values, dtype=float)
+        shape = tuple(a.size for a in checked)
+        if values.shape[:4] != shape or values.ndim != 5 or values.shape[4] not in (2, 3):
+            raise ProblemError(f"values: expected shape {(*shape, '2 or 3')}, got {values.shape}")
+        object.__setattr__(self, "axes", tuple(checked))
+        object.__setattr__(self, "values", _readonly(values))
+        object.__setattr__(self, "steps", _readonly([_uniform_step(a) for a in checked]))
+
+
+@dataclass(frozen=True, eq=False)
 class KernelTerms:
     """A current field as the compiled flight kernel evaluates it: the sum of ``terms``.
 
     The terms are added in their order (the kernel's sums round as the field's own do),
-    each a :class:`LinearTerm`, :class:`VortexTerm` or :class:`ScheduleTerm`. No terms:
-    still water. ``a + b`` is the sum of two fields' terms.
+    each a :class:`LinearTerm`, :class:`VortexTerm`, :class:`GridTerm` or
+    :class:`ScheduleTerm`. No terms: still water. ``a + b`` is the sum of two fields' terms.
     """
 
-    terms: tuple[LinearTerm | VortexTerm | ScheduleTerm, ...] = ()
+    terms: tuple[LinearTerm | VortexTerm | GridTerm | ScheduleTerm, ...] = ()
 
     def __post_init__(self) -> None:
         terms = tuple(self.terms)
         for i, term in enumerate(terms):
-            if not isinstance(term, (LinearTerm, VortexTerm, ScheduleTerm)):
-                raise ProblemError(f"terms[{i}]: expected a LinearTerm, VortexTerm or ScheduleTerm, "
-                                   f"got {type(term).__name__}")
+            if not isinstance(term, (LinearTerm, VortexTerm, GridTerm, ScheduleTerm)):
+                raise ProblemError(f"terms[{i}]: expected a LinearTerm, VortexTerm, GridTerm or "
+                                   f"ScheduleTerm, got {type(term).__name__}")
         object.__setattr__(self, "terms", terms)
 
     def __add__(self, other: KernelTerms) -> KernelTerms:
@@ -499,11 +567,7 @@ class LambVortexField(CurrentField, type_name="lamb"):
 
 
     def __post_init__(self) -> None:
-        vortices = tuple(self.vortices)
-        for i, vortex in enumerate(vortices):
-            if not isinstance(vortex, LambVortex):
-                raise ProblemError(f"vortices[{i}]: expected a LambVortex, got "
-                                   f"{type(vortex).__name__}")
+        vortices = instances(self.vortices, LambVortex, "vortices")
         object.__setattr__(self, "vortices", vortices)
         object.__setattr__(self, "_center",
                            _readonly(np.reshape([v.center for v in vortices], (-1, 2))))
@@ -577,6 +641,17 @@ class LambVortexField(CurrentField, type_name="lamb"):
 # ------------------------------------------------------------------- gridded fields
 
 
+def _uniform_step(grid: np.ndarray) -> float:
+    """The spacing of an evenly spaced axis (located by index arithmetic), else 0.
+
+    0 also for an axis of one value. Uneven axes are located by binary search.
+    """
+    if grid.size < 2:
+        return 0.0
+    spacing = np.diff(grid)
+    return float(spacing[0]) if np.allclose(spacing, spacing[0], rtol=1e-9, atol=0.0) else 0.0
+
+
 @dataclass(frozen=True)
 class _Axis:
     """A strictly increasing grid coordinate that locates values for interpolation.
@@ -590,10 +665,8 @@ class _Axis:
     _step: float = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        spacing = np.diff(self.grid)
-        uniform = np.allclose(spacing, spacing[0], rtol=1e-9, atol=0.0)
-        object.__setattr__(self, "_spacing", _readonly(spacing))
-        object.__setattr__(self, "_step", float(spacing[0]) if uniform else 0.0)
+        object.__setattr__(self, "_spacing", _readonly(np.diff(self.grid)))
+        object.__setattr__(self, "_step", _uniform_step(self.grid))
 
     def locate(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Cell index i and weight w in [0, 1] of each of the 1-D ``values``.
@@ -619,12 +692,25 @@ class _Axis:
 
 _SPEED_UNITS = {"m/s": 1.0, "ms-1": 1.0, "cm/s": 0.01, "cms-1": 0.01}
 _LENGTH_UNITS = {"m", "meter", "meters", "metre", "metres"}
+_DEGREE_UNITS = {
+    "x": {"degrees_east", "degree_east", "degrees_e", "degree_e", "degreese", "degreee"},
+    "y": {"degrees_north", "degree_north", "degrees_n", "degree_n", "degreesn", "degreen"},
+}
 _TIME_UNITS = {
     **dict.fromkeys(("s", "sec", "secs", "second", "seconds"), 1.0),
     **dict.fromkeys(("min", "mins", "minute", "minutes"), 60.0),
     **dict.fromkeys(("h", "hr", "hrs", "hour", "hours"), 3600.0),
     **dict.fromkeys(("d", "day", "days"), 86400.0),
 }
+_STANDARD_NAMES = {
+    "u": ("eastward_sea_water_velocity", "surface_eastward_sea_water_velocity"),
+    "v": ("northward_sea_water_velocity", "surface_northward_sea_water_velocity"),
+}
+"""CF standard names that identify the velocity components when they are not named."""
+_CF_AXES = {"x": ("X", "longitude"), "y": ("Y", "latitude"), "depth": ("Z", "vertical"),
+            "time": ("T", "time")}
+"""cf-xarray's axis and coordinate keys that identify each grid axis when it is not named."""
+_STANDARD_CALENDARS = {"standard", "gregorian", "proleptic_gregorian"}
 
 
 def _speed_scale(units: str, field: str) -> float:
@@ -640,42 +726,79 @@ def _speed_scale(units: str, field: str) -> float:
     return _SPEED_UNITS[text]
 
 
-def _time_scale(units: str, field: str) -> float:
-    """Factor to seconds of ``seconds`` / ``hours since <epoch>`` (the epoch is t = 0)."""
-    match = re.fullmatch(r"\s*(\w+)(\s+since\s+.*)?", units.lower())
+def _time_units(units: str, field: str) -> tuple[float, np.datetime64 | None]:
+    """Factor to seconds of ``seconds`` / ``hours since <epoch>``, and the epoch (UTC) if any."""
+    match = re.fullmatch(r"\s*(\w+)(?:\s+since\s+(.*))?", units.lower())
     if match is None or match.group(1) not in _TIME_UNITS:
         raise DataError(f"{field}: units {units!r} are not seconds, minutes, hours or days")
-    return _TIME_UNITS[match.group(1)]
+    epoch = None
+    if match.group(2) is not None:
+        epoch = _instant(match.group(2), field, f"the epoch of units {units!r}")
+    return _TIME_UNITS[match.group(1)], epoch
 
 
-def _check_length_units(units: str, field: str) -> None:
+def _instant(text: str, field: str, what: str) -> np.datetime64:
+    """A CF/ISO 8601 date-time (``1950-01-01``, ``1970-01-01 00:00:00``, ``...T12:00Z``), UTC."""
+    cleaned = re.sub(r"(?i)\s*(z|utc|gmt|\+00:?00)$", "", text.strip()).replace(" ", "T", 1)
+    try:
+        return np.datetime64(cleaned, "us")
+    except ValueError:
+        raise DataError(f"{field}: {what}, {text!r}, is not a date-time "
+                        "(YYYY-MM-DD[THH:MM:SS], UTC)") from None
+
+
+def _length_kind(units: str | None, field: str) -> str:
+    """``"m"`` or ``"deg"`` for a coordinate's units (no units: metres)."""
+    if units is None:
+        return "m"
     text = units.strip().lower()
     if text.startswith("deg"):
-        raise DataError(f"{field}: units {units!r} are geographic; project the grid to "
-                        "metres (x east, y north) first")
+        return "deg"
     if text not in _LENGTH_UNITS:
         raise DataError(f"{field}: units {units!r} are not metres")
+    return "m"
+
+
+def _check_degrees(units: dict[str, str], request: _GridRequest) -> None:
+    """x in degrees east and y in degrees north, with an origin to map them from."""
+    for key in ("x", "y"):
+        if request.origin is None:
+            raise DataError(f"{request.field}.{key}: units {units[key]!r} are geographic; project "
+                            "the grid to metres (x east, y north) first, or give \"origin_lonlat\": "
+                            "[lon0, lat0] to map it to the local frame there")
+        if units[key].strip().lower() not in _DEGREE_UNITS[key]:
+            raise DataError(f"{request.field}.{key}: units {units[key]!r} are not degrees "
+                            f"{'east' if key == 'x' else 'north'}")
 
 
 @dataclass(frozen=True, eq=False)
 class GridCurrent(CurrentField, type_name="grid"):
-    """A gridded current, bilinear in x/y and linear in time.
+    """A gridded current, linear between grid values in x, y, depth and time.
 
     Built from arrays, or from a NetCDF file with :meth:`from_dict` (the ``"grid"``
     form). Decreasing coordinates are flipped to increasing at construction. Outside
-    the grid the field takes its nearest edge value (clamping), in space and in time:
-    before the first time the first map applies, after the last the last one.
+    the grid the field takes its nearest edge value (clamping), in space, depth and
+    time: before the first time the first map applies, after the last the last one;
+    above the shallowest level that level's value.
+
+    NaN cells are missing data (land, or below the sea floor): a point takes the blend
+    of its valid corners with their weights renormalised to one, and still water where
+    no corner is valid (``docs/physics.md``, "Gridded currents"). Without NaN cells
+    this is plain bilinear (quadrilinear) interpolation.
 
     Parameters
     ----------
     x, y : array_like, shape (nx,), (ny,)
         Strictly monotonic cell-centre coordinates, metres; at least 2 each.
-    u, v : array_like, shape (ny, nx) or (nt, ny, nx)
-        East and north velocity, m/s, finite.
+    u, v : array_like, shape ([nt,] [nz,] ny, nx)
+        East and north velocity, m/s, finite or NaN (missing); the time axis first and
+        the depth axis next, each present when its coordinate is given.
     time : array_like, shape (nt,), optional
         Strictly monotonic times, seconds on the mission clock (a time-varying field).
     source : tuple of (key, value) pairs, optional
         The JSON form the field was read from (returned by ``to_dict``).
+    depth : array_like, shape (nz,), optional
+        Strictly monotonic depths, metres, positive down (a field that varies with depth).
     """
 
     x: np.ndarray
@@ -684,17 +807,17 @@ class GridCurrent(CurrentField, type_name="grid"):
     v: np.ndarray
     time: np.ndarray | None = None
     source: tuple[tuple[str, Any], ...] | None = None
+    depth: np.ndarray | None = None
     _axes: tuple[_Axis, ...] = field(init=False, repr=False)
+    _values: np.ndarray = field(init=False, repr=False)
     _flat: np.ndarray = field(init=False, repr=False)
+    _term: list = field(init=False, repr=False)
 
     _KEYS: ClassVar[tuple[str, ...]] = ("u", "v", "x", "y")
 
     def __post_init__(self) -> None:
-        axes = [finite_array(self.y, "y", shape=(None,)), finite_array(self.x, "x", shape=(None,))]
-        names = ["y", "x"]
-        if self.time is not None:
-            axes.insert(0, finite_array(self.time, "time", shape=(None,)))
-            names.insert(0, "time")
+        names = [name for name in ("time", "depth", "y", "x") if getattr(self, name) is not None]
+        axes = [finite_array(getattr(self, name), name, shape=(None,)) for name in names]
         shape = tuple(a.size for a in axes)
         data = []
         for name in ("u", "v"):
@@ -702,10 +825,8 @@ class GridCurrent(CurrentField, type_name="grid"):
             if values.shape != shape:
                 raise ProblemError(f"{name}: expected shape {shape} from "
                                    f"({', '.join(names)}), got {values.shape}")
-            bad = int(np.count_nonzero(~np.isfinite(values)))
-            if bad:
-                raise DataError(f"{name}: {bad} NaN or infinite cells; give \"fill_nan\" "
-                                "(e.g. 0.0 for still water over land) to replace them")
+            if np.isinf(values).any():
+                raise DataError(f"{name}: {int(np.count_nonzero(np.isinf(values)))} infinite cells")
             data.append(values)
         stacked = np.stack(data, axis=-1)
         for dim, (name, axis) in enumerate(zip(names, axes, strict=True)):
@@ -715,35 +836,69 @@ class GridCurrent(CurrentField, type_name="grid"):
             if steps[0] < 0:
                 axes[dim] = axis[::-1]
                 stacked = np.flip(stacked, axis=dim)
-        stacked = _readonly(stacked if self.time is not None else stacked[None])
+        stacked = _readonly(stacked)
         for name, axis in zip(names, axes, strict=True):
             object.__setattr__(self, name, _readonly(axis))
-        view = stacked if self.time is not None else stacked[0]
-        object.__setattr__(self, "u", view[..., 0])
-        object.__setattr__(self, "v", view[..., 1])
+        object.__setattr__(self, "u", stacked[..., 0])
+        object.__setattr__(self, "v", stacked[..., 1])
+        values = stacked.reshape((*self._full_shape(), 2))
+        missing = np.isnan(values).any(axis=-1)
+        if missing.any():  # u and v 0 where missing, and the valid-data weight
+            values = np.concatenate([np.where(missing[..., None], 0.0, values),
+                                     (~missing)[..., None].astype(float)], axis=-1)
+            values = _readonly(values)
         object.__setattr__(self, "_axes", tuple(_Axis(getattr(self, name)) for name in names))
-        object.__setattr__(self, "_flat", stacked.reshape(-1, 2))
+        object.__setattr__(self, "_values", values)
+        object.__setattr__(self, "_flat", values.reshape(-1, values.shape[-1]))
+        object.__setattr__(self, "_term", [])
         if self.source is not None:
             object.__setattr__(self, "source", tuple((str(k), v) for k, v in self.source))
 
-    def velocity(self, xy: np.ndarray, t: float | np.ndarray = 0.0) -> np.ndarray:
+    def _full_shape(self) -> tuple[int, int, int, int]:
+        """(nt, nz, ny, nx), 1 for an absent time or depth axis."""
+        return (1 if self.time is None else self.time.size, 1 if self.depth is None else self.depth.size,
+                self.y.size, self.x.size)
+
+    def velocity(self, xy: np.ndarray, t: float | np.ndarray = 0.0,
+                 depth: float | np.ndarray | None = None) -> np.ndarray:
+        """Velocity at ``xy`` (m) and times ``t`` (s); ``depth`` (m, positive down) where
+        the field varies with depth (``None``: the surface)."""
         xy = _points(xy)
         points = xy.reshape(-1, 2)
-        ny, nx = self.u.shape[-2:]
+        nz, ny, nx = self._full_shape()[1:]
+        plane = ny * nx
         i, wx = self._axes[-1].locate(points[:, 0])
         j, wy = self._axes[-2].locate(points[:, 1])
         base = j * nx
         base += i
         wx = wx[:, None]
         wy = wy[:, None]
+        wz = None
+        if self.depth is not None:
+            z = np.zeros(len(points)) if depth is None else _times(depth, xy.shape[:-1]).reshape(-1)
+            kz, wz = self._axes[-3].locate(z)
+            base += kz * plane
+            wz = wz[:, None]
         if self.time is None:
-            return self._bilinear(base, nx, wx, wy).reshape(xy.shape)
-        k, wt = self._axes[0].locate(_times(t, xy.shape[:-1]).reshape(-1))
-        base += k * (ny * nx)
-        out = self._bilinear(base, nx, wx, wy)
-        base += ny * nx
-        out += wt[:, None] * (self._bilinear(base, nx, wx, wy) - out)
+            out = self._in_level(base, nx, plane, wx, wy, wz)
+        else:
+            k, wt = self._axes[0].locate(_times(t, xy.shape[:-1]).reshape(-1))
+            base += k * (nz * plane)
+            out = self._in_level(base, nx, plane, wx, wy, wz)
+            base += nz * plane
+            out += wt[:, None] * (self._in_level(base, nx, plane, wx, wy, wz) - out)
+        if out.shape[1] == 3:  # renormalise over the valid corners; none valid: still water
+            weight = out[:, 2:]
+            out = np.divide(out[:, :2], weight, out=np.zeros((len(out), 2)), where=~(weight <= 0.0))
         return out.reshape(xy.shape)
+
+    def _in_level(self, base: np.ndarray, nx: int, plane: int, wx: np.ndarray, wy: np.ndarray,
+                  wz: np.ndarray | None) -> np.ndarray:
+        """Bilinear at depth level ``base``, blended with the next level by ``wz`` (if any)."""
+        out = self._bilinear(base, nx, wx, wy)
+        if wz is not None:
+            out += wz * (self._bilinear(base + plane, nx, wx, wy) - out)
+        return out
 
     def _bilinear(self, base: np.ndarray, nx: int, wx: np.ndarray, wy: np.ndarray,
                   ) -> np.ndarray:
@@ -762,15 +917,23 @@ class GridCurrent(CurrentField, type_name="grid"):
     def is_steady(self) -> bool:
         return self.time is None
 
-    def kernel_terms(self) -> None:
-        """None: no compiled form; paths are flown by the numpy reference evaluator.
+    @property
+    def varies_with_depth(self) -> bool:
+        return self.depth is not None
 
-        The kernel compiles the analytic forms only. A gridded field's lookup (cell
-        search on possibly non-uniform axes, bilinear in space, linear in time) stays
-        with :meth:`velocity`, so a path flown in it has exactly the numbers of the
-        reference evaluator, at its speed (several times slower per path).
+    def kernel_terms(self) -> KernelTerms:
+        """One :class:`GridTerm`: the kernel interpolates as :meth:`velocity` does.
+
+        Its cell search, quadrilinear blend and renormalisation over valid corners are
+        this method's, in the same order; the numbers agree to rounding (fused
+        multiply-adds).
         """
-        return None
+        if not self._term:
+            zero = np.zeros(1)
+            axes = (zero if self.time is None else self.time, zero if self.depth is None else self.depth,
+                    self.y, self.x)
+            self._term.append(GridTerm(axes, self._values))
+        return KernelTerms((self._term[0],))
 
     def to_dict(self) -> dict:
         if self.source is None:
@@ -781,25 +944,51 @@ class GridCurrent(CurrentField, type_name="grid"):
     @classmethod
     def from_dict(cls, value: Mapping, base_dir: str | Path | None = None,
                   field: str = "current") -> GridCurrent:
-        """Read the ``"grid"`` form: ``{"type": "grid", "path": "file.nc", "u": "u",
-        "v": "v", "x": "x", "y": "y", "time": null, "fill_nan": null}``.
+        """Read the ``"grid"`` form: ``{"type": "grid", "path": "file.nc", "u": ..., "v": ...,
+        "x": ..., "y": ..., "time": ..., "depth": ..., "origin_lonlat": [lon0, lat0],
+        "time_origin": "2024-05-01T00:00:00", "fill_nan": null}``.
 
         A relative ``path`` is resolved against ``base_dir`` (the problem file's
-        directory). ``time`` names a time coordinate (seconds, or minutes/hours/days,
-        optionally ``since`` an epoch that is taken as t = 0). Length-1 extra dimensions
-        (a single depth level) are dropped. ``fill_nan`` replaces NaN cells (land).
+        directory). Each of ``u``, ``v``, ``x``, ``y`` names a variable; when not given,
+        the variable of that name (``"u"``, ...) if the file has one, else the one that
+        CF metadata identifies (read by cf-xarray): u and v by their standard names
+        (``eastward_sea_water_velocity``, ``northward_sea_water_velocity``), x and y as
+        the X/Y axes or longitude/latitude. ``time`` and ``depth`` name a coordinate,
+        ``null`` for none; when not given, the T or Z axis that CF metadata identifies
+        among the velocity's dimensions, if any. Times are in seconds, minutes, hours or
+        days, optionally ``since`` an epoch; t = 0 on the mission clock is
+        ``time_origin`` (an ISO 8601 UTC date-time, or ``"first"``: the file's first
+        time), else the epoch. Depths are metres, positive down (a ``positive: up``
+        axis is negated). Length-1 extra dimensions (a single depth level) are dropped.
+
+        x and y in degrees (``degrees_east``/``degrees_north``) need ``origin_lonlat``:
+        they are mapped to metres by the equirectangular local tangent plane there
+        (``riimpii.models.coastline.LocalTangentProjection``), the frame the coast uses.
+        ``fill_nan`` replaces NaN cells; without it they are missing data (land).
         """
-        check_keys(value, field, ("type", *cls._KEYS, "time", "fill_nan"), required=("path",))
-        names = {key: _text(value.get(key, key), f"{field}.{key}") for key in cls._KEYS}
-        time_name = value.get("time")
-        if time_name is not None:
-            time_name = _text(time_name, f"{field}.time")
+        check_keys(value, field, ("type", *cls._KEYS, "time", "depth", "fill_nan", "origin_lonlat",
+                                  "time_origin"), required=("path",))
+        names: dict[str, str | None] = {}
+        for key in (*cls._KEYS, "time", "depth"):
+            given = value.get(key)
+            names[key] = None if given is None else _text(given, f"{field}.{key}")
         fill = value.get("fill_nan")
         if fill is not None:
             fill = finite_number(fill, f"{field}.fill_nan")
+        origin = value.get("origin_lonlat")
+        if origin is not None:
+            origin = finite_array(origin, f"{field}.origin_lonlat", shape=(2,))
+            if not (-180.0 <= origin[0] <= 360.0 and -90.0 < origin[1] < 90.0):
+                raise ProblemError(f"{field}.origin_lonlat: expected [lon, lat] in degrees with "
+                                   f"-180 <= lon <= 360 and -90 < lat < 90, got {origin.tolist()}")
+        time_origin = value.get("time_origin")
+        if time_origin is not None:
+            time_origin = _text(time_origin, f"{field}.time_origin")
         shown = _text(value["path"], f"{field}.path")
         path = Path(base_dir or ".") / shown
-        arrays = _read_netcdf(path, shown, names, time_name, field)
+        request = _GridRequest(names, [key for key in ("time", "depth") if key in value], origin,
+                               time_origin, field, shown)
+        arrays = _read_netcdf(path, request)
         if fill is not None:
             for key in ("u", "v"):
                 arrays[key][np.isnan(arrays[key])] = fill
@@ -808,9 +997,23 @@ class GridCurrent(CurrentField, type_name="grid"):
             return cls(**arrays, source=tuple(value.items()))
 
 
-def _read_netcdf(path: Path, shown: str, names: dict[str, str], time_name: str | None,
-                 field: str) -> dict[str, np.ndarray | None]:
-    """Load u, v, x, y (and time) of a NetCDF file into numpy, checking names and units."""
+@dataclass(frozen=True)
+class _GridRequest:
+    """What a ``"grid"`` entry asks of its file: variable names (``None``: find them),
+    the axes named explicitly (``explicit``: ``null`` there means none), the lon/lat
+    origin and t = 0, and the field path and file name for messages."""
+
+    names: dict[str, str | None]
+    explicit: list[str]
+    origin: np.ndarray | None
+    time_origin: str | None
+    field: str
+    shown: str
+
+
+def _read_netcdf(path: Path, request: _GridRequest) -> dict[str, np.ndarray | None]:
+    """Load u, v, x, y (and time, depth) of a NetCDF file into numpy, checking names and units."""
+    field, shown = request.field, request.shown
     try:
         import xarray
     except ImportError:
@@ -818,6 +1021,9 @@ def _read_netcdf(path: Path, shown: str, names: dict[str, str], time_name: str |
                         "pip install 'riimpii[netcdf]'") from None
     if not path.exists():
         raise DataError(f"{field}.path: file {shown!r} not found (looked for {str(path)!r})")
+    if path.is_dir():
+        raise DataError(f"{field}.path: {shown!r} is a folder (a Zarr store?); the \"grid\" current "
+                        "reads NetCDF files: convert it with xarray.open_zarr(...).to_netcdf(...)")
     check_input_file(path, f"{field}.path: cannot read {shown!r}")
     try:
         dataset = xarray.open_dataset(path, decode_times=False, decode_timedelta=False)
@@ -825,37 +1031,152 @@ def _read_netcdf(path: Path, shown: str, names: dict[str, str], time_name: str |
         reason = str(error).splitlines()[0] if str(error) else type(error).__name__
         raise DataError(f"{field}.path: cannot read {shown!r} as NetCDF: {reason}") from None
     with dataset:
-        coords = {"x": names["x"], "y": names["y"]}
-        if time_name is not None:
-            coords["time"] = time_name
-        arrays: dict[str, np.ndarray | None] = {"time": None}
-        dims = []
-        for key, name in coords.items():
-            var = _variable(dataset, name, f"{field}.{key}", shown)
-            if var.ndim != 1:
-                raise DataError(f"{field}.{key}: coordinate {name!r} must be 1-D, "
-                                f"has dimensions {var.dims}")
-            units = var.attrs.get("units")
-            scale = 1.0
-            if key == "time":
-                scale = 1.0 if units is None else _time_scale(str(units), f"{field}.time")
-            elif units is not None:
-                _check_length_units(str(units), f"{field}.{key}")
-            if not np.issubdtype(var.dtype, np.number):
-                raise DataError(f"{field}.{key}: coordinate {name!r} is not numeric")
-            arrays[key] = np.asarray(var.values, dtype=float) * scale
-            dims.append(var.dims[0])
-        order = (dims[2], dims[1], dims[0]) if time_name is not None else (dims[1], dims[0])
-        for key in ("u", "v"):
-            var = _variable(dataset, names[key], f"{field}.{key}", shown)
-            var = var.squeeze([d for d in var.dims if d not in order and var.sizes[d] == 1])
-            if set(var.dims) != set(order) or var.ndim != len(order):
-                raise DataError(f"{field}.{key}: dimensions {var.dims} of {names[key]!r} must "
-                                f"be {order} (set \"time\" for a time dimension)")
-            units = var.attrs.get("units")
-            scale = 1.0 if units is None else _speed_scale(str(units), f"{field}.{key}")
-            arrays[key] = np.asarray(var.transpose(*order).values, dtype=float) * scale
+        return _grid_arrays(dataset, request)
+
+
+def _grid_arrays(dataset: Any, request: _GridRequest) -> dict[str, np.ndarray | None]:
+    """The arrays of :class:`GridCurrent` from an open xarray dataset."""
+    field, shown = request.field, request.shown
+    speeds = {key: _velocity_variable(dataset, key, request) for key in ("u", "v")}
+    dims = speeds["u"].dims
+    arrays: dict[str, np.ndarray | None] = {"time": None, "depth": None}
+    axis_dims: dict[str, str] = {}
+    kinds: dict[str, str] = {}
+    degrees: dict[str, str] = {}
+    seen: set[str] = set()
+    for key in ("x", "y", "time", "depth"):
+        name = _axis_name(dataset, key, dims, request)
+        if name is None:
+            continue
+        var = _variable(dataset, name, f"{field}.{key}", shown)
+        if var.ndim != 1:
+            raise DataError(f"{field}.{key}: coordinate {name!r} must be 1-D, "
+                            f"has dimensions {var.dims}")
+        if not np.issubdtype(var.dtype, np.number):
+            raise DataError(f"{field}.{key}: coordinate {name!r} is not numeric")
+        seen.add(key)
+        if key in ("time", "depth") and var.size == 1 and key not in request.explicit:
+            continue  # a single level or frame: the field does not vary along it
+        values = np.asarray(var.values, dtype=float)
+        units = var.attrs.get("units")
+        if key == "time":
+            values = _clock_seconds(values, var.attrs, request)
+        elif key == "depth":
+            if units is not None and str(units).strip().lower() not in _LENGTH_UNITS:
+                raise DataError(f"{field}.depth: units {str(units)!r} are not metres")
+            if str(var.attrs.get("positive", "down")).strip().lower() == "up":
+                values = -values
+        else:
+            kinds[key] = _length_kind(None if units is None else str(units), f"{field}.{key}")
+            degrees[key] = str(units)
+        arrays[key] = values
+        axis_dims[key] = var.dims[0]
+    order = [axis_dims[key] for key in ("time", "depth", "y", "x") if key in axis_dims]
+    if request.time_origin is not None and "time" not in seen:
+        raise DataError(f"{field}.time_origin: the grid in {shown!r} has no time axis")
+    if "deg" in kinds.values():
+        if set(kinds.values()) != {"deg"}:
+            raise DataError(f"{field}.x: x and y must both be metres or both degrees "
+                            f"(x in {degrees['x']!r}, y in {degrees['y']!r})")
+        _check_degrees(degrees, request)
+        arrays["x"], arrays["y"] = _lonlat_to_metres(arrays["x"], arrays["y"], request)
+    elif request.origin is not None:
+        raise DataError(f"{field}.origin_lonlat: the grid's x and y are metres; "
+                        "origin_lonlat is for a grid in degrees")
+    for key, var in speeds.items():
+        var = var.squeeze([d for d in var.dims if d not in order and var.sizes[d] == 1])
+        if set(var.dims) != set(order) or var.ndim != len(order):
+            raise DataError(f"{field}.{key}: dimensions {var.dims} of {var.name!r} must "
+                            f"be {tuple(order)} (set \"time\" for a time dimension)")
+        units = var.attrs.get("units")
+        scale = 1.0 if units is None else _speed_scale(str(units), f"{field}.{key}")
+        arrays[key] = np.asarray(var.transpose(*order).values, dtype=float) * scale
     return arrays
+
+
+def _velocity_variable(dataset: Any, key: str, request: _GridRequest) -> Any:
+    """u or v: by its given name, else ``key`` itself, else by CF standard name."""
+    field, shown = f"{request.field}.{key}", request.shown
+    name = request.names[key]
+    if name is not None or key in dataset.variables:
+        return _variable(dataset, name or key, field, shown)
+    found = [str(var) for standard in _STANDARD_NAMES[key]
+             for var in _cf(dataset).standard_names.get(standard, ())]
+    if not found:
+        known = ", ".join(sorted(map(str, dataset.variables)))
+        raise DataError(f"{field}: variable {key!r} not in file {shown!r}, nor one with "
+                        f"standard_name {_STANDARD_NAMES[key][0]!r} (has: {known})")
+    return dataset[found[0]]
+
+
+def _axis_name(dataset: Any, key: str, dims: tuple, request: _GridRequest) -> str | None:
+    """The coordinate of grid axis ``key``: given, else by name (x, y) or CF metadata."""
+    if key in request.explicit:
+        return request.names[key]
+    if key in ("x", "y") and key in dataset.variables:
+        return key
+    cf = _cf(dataset)
+    axis, coordinate = _CF_AXES[key]
+    candidates = [*cf.axes.get(axis, ()), *cf.coordinates.get(coordinate, ())]
+    if key == "time":  # a coordinate in "<units> since <epoch>" is a time axis (CF §4.4)
+        candidates += [str(name) for name, var in dataset.coords.items()
+                       if " since " in str(var.attrs.get("units", ""))]
+    for name in candidates:
+        if name in dims:
+            return str(name)
+    if key in ("x", "y"):
+        return key  # reported as missing by the caller
+    return None
+
+
+def _cf(dataset: Any) -> Any:
+    """The dataset's cf-xarray accessor (CF axes, coordinates and standard names)."""
+    try:
+        import cf_xarray  # noqa: F401  (registers the .cf accessor)
+    except ImportError:
+        raise DataError("current: finding variables by CF metadata needs cf-xarray; "
+                        "pip install 'riimpii[netcdf]', or name them (u, v, x, y)") from None
+    return dataset.cf
+
+
+def _clock_seconds(values: np.ndarray, attrs: Mapping, request: _GridRequest) -> np.ndarray:
+    """A time coordinate as seconds on the mission clock (t = 0 at ``time_origin`` or the epoch)."""
+    field = f"{request.field}.time"
+    units = attrs.get("units")
+    if units is None:
+        scale, epoch = 1.0, None
+    else:
+        scale, epoch = _time_units(str(units), field)
+    seconds = values * scale
+    origin = request.time_origin
+    if origin is None:
+        return seconds
+    if origin == "first":
+        return seconds - seconds.min(initial=np.inf)
+    if epoch is None:
+        raise DataError(f"{field}: time_origin needs units '<unit> since <epoch>', got {units!r}")
+    calendar = str(attrs.get("calendar", "standard")).strip().lower()
+    if calendar not in _STANDARD_CALENDARS:
+        raise DataError(f"{field}: calendar {calendar!r} is not the standard one; "
+                        "time_origin needs a standard calendar (or give \"first\")")
+    start = _instant(origin, f"{request.field}.time_origin", "the time origin")
+    offset = (start - epoch) / np.timedelta64(1, "us") * 1e-6
+    return seconds - offset
+
+
+def _lonlat_to_metres(lon: np.ndarray, lat: np.ndarray, request: _GridRequest,
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """Longitudes and latitudes (degrees) as x and y metres in the tangent plane at the origin."""
+    from riimpii.models.coastline import LocalTangentProjection
+
+    lon0, lat0 = request.origin
+    if np.any(np.abs(lat) >= 90.0):
+        raise DataError(f"{request.field}.y: latitudes must be within (-90, 90)")
+    east = (lon - lon0 + 180.0) % 360.0 - 180.0  # the nearest way round
+    projection = LocalTangentProjection(float(lon0), float(lat0))
+    x, _ = projection.forward(lon0 + east, np.full_like(east, lat0))
+    _, y = projection.forward(np.full_like(lat, lon0), lat)
+    return x, y
 
 
 def _variable(dataset: Any, name: str, field: str, shown: str) -> Any:
@@ -908,21 +1229,28 @@ class ScheduledCurrent(CurrentField, type_name="schedule"):
         index = np.searchsorted(self._times, t, side="right") - 1
         return (np.maximum(index, 0) == np.arange(n).reshape((n,) + (1,) * t.ndim)).astype(float)
 
-    def velocity(self, xy: np.ndarray, t: float | np.ndarray = 0.0) -> np.ndarray:
+    def velocity(self, xy: np.ndarray, t: float | np.ndarray = 0.0,
+                 depth: float | np.ndarray | None = None) -> np.ndarray:
         xy = _points(xy)
         t = _times(t, xy.shape[:-1])
+        z = None if depth is None else _times(depth, xy.shape[:-1])
         out = np.zeros(xy.shape)
         for sub, weight in zip(self.fields, self._weights(t), strict=True):
             used = weight != 0.0
             if used.all():
-                out += weight[..., None] * sub.velocity(xy, t)
+                out += weight[..., None] * sub.velocity_at(xy, t, z)
             elif used.any():
-                out[used] += weight[used, None] * sub.velocity(xy[used], t[used])
+                out[used] += weight[used, None] * sub.velocity_at(
+                    xy[used], t[used], None if z is None else z[used])
         return out
 
     @property
     def is_steady(self) -> bool:
         return len(self.fields) == 1 and self.fields[0].is_steady
+
+    @property
+    def varies_with_depth(self) -> bool:
+        return any(sub.varies_with_depth for sub in self.fields)
 
     def kernel_terms(self) -> KernelTerms | None:
         """One :class:`ScheduleTerm` of the fields' terms; ``None`` if some field has none."""
@@ -954,16 +1282,21 @@ class SumCurrent(CurrentField, type_name="sum"):
     def __post_init__(self) -> None:
         object.__setattr__(self, "fields", _field_tuple(self.fields))
 
-    def velocity(self, xy: np.ndarray, t: float | np.ndarray = 0.0) -> np.ndarray:
+    def velocity(self, xy: np.ndarray, t: float | np.ndarray = 0.0,
+                 depth: float | np.ndarray | None = None) -> np.ndarray:
         xy = _points(xy)
         out = np.zeros(xy.shape)
         for sub in self.fields:
-            out += sub.velocity(xy, t)
+            out += sub.velocity_at(xy, t, depth)
         return out
 
     @property
     def is_steady(self) -> bool:
         return all(sub.is_steady for sub in self.fields)
+
+    @property
+    def varies_with_depth(self) -> bool:
+        return any(sub.varies_with_depth for sub in self.fields)
 
     def kernel_terms(self) -> KernelTerms | None:
         """The fields' terms in order; ``None`` if some field has none."""
@@ -980,11 +1313,7 @@ class SumCurrent(CurrentField, type_name="sum"):
 
 
 def _field_tuple(value: Any) -> tuple[CurrentField, ...]:
-    subfields = tuple(value)
-    for i, sub in enumerate(subfields):
-        if not isinstance(sub, CurrentField):
-            raise ProblemError(f"fields[{i}]: expected a CurrentField, got {type(sub).__name__}")
-    return subfields
+    return instances(value, CurrentField, "fields")
 
 
 def _fields_from_list(value: Any, base_dir: str | Path | None, field: str,

@@ -12,6 +12,7 @@ file, and round-trip to the trajectory problem's ``"land"`` field (FORMATS.md).
 from __future__ import annotations
 
 import copy
+import functools
 import math
 import os
 from collections.abc import Mapping, Sequence
@@ -140,21 +141,77 @@ class LandMask:
         xy = np.asarray(xy, dtype=float)
         if xy.ndim == 0 or xy.shape[-1] != 2:
             raise ProblemError(f"xy: expected shape (..., 2), got {xy.shape}")
-        points = xy.reshape(-1, 2)
-        xmin, ymin, _, _ = self.bounds
-        # (row, col) in cell units with the cell centres on integers.
-        coords = np.empty((2, len(points)))
-        for axis, (column, low) in enumerate(((1, ymin), (0, xmin))):
-            np.subtract(points[:, column], low, out=coords[axis])
-            coords[axis] /= self.resolution
-            coords[axis] -= 0.5
-        values = ndimage.map_coordinates(self.distance, coords, order=1, mode="nearest")
+        values, coords = self._clamped_distance(xy.reshape(-1, 2))
         (ny, nx), (rows, cols) = self.land.shape, coords
         outside = ~((rows >= -0.5) & (rows <= ny - 0.5) & (cols >= -0.5) & (cols <= nx - 0.5))
         if outside.any():
             unknown = np.isnan(rows[outside] + cols[outside])
             values[outside] = np.where(unknown, np.nan, self.outside_distance)
         return values.reshape(xy.shape[:-1])
+
+    def _clamped_distance(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Bilinear raster value at points (k, 2), the raster extended by its edge values.
+
+        Returns the values (metres) and the (row, col) cell coordinates, cell centres
+        on integers. This extension is continuous, never above :meth:`signed_distance`
+        (outside the raster that reads :attr:`outside_distance`, which no cell exceeds)
+        and changes by at most :attr:`slope_bound` per metre.
+        """
+        xmin, ymin, _, _ = self.bounds
+        coords = np.empty((2, len(points)))
+        for axis, (column, low) in enumerate(((1, ymin), (0, xmin))):
+            np.subtract(points[:, column], low, out=coords[axis])
+            coords[axis] /= self.resolution
+            coords[axis] -= 0.5
+        return ndimage.map_coordinates(self.distance, coords, order=1, mode="nearest"), coords
+
+    @functools.cached_property
+    def slope_bound(self) -> float:
+        """Largest gradient of the bilinear signed distance, metres per metre.
+
+        In a cell the x-derivative is a convex combination of the two horizontal
+        differences of its corners over the resolution, and likewise in y, so
+        sqrt(Dx² + Dy²), with Dx and Dy the largest such differences of the raster,
+        bounds |∇| everywhere (√2 for a distance transform at most; 0 without shore).
+        """
+        steps = [float(np.abs(np.diff(self.distance, axis=axis)).max(initial=0.0))
+                 for axis in (0, 1)]
+        return math.hypot(*steps) / self.resolution
+
+    def chord_penetration(self, start: Any, end: Any, known: Any = 0.0) -> np.ndarray:
+        """Deepest point on land along straight chords from ``start`` to ``end`` (..., 2), metres.
+
+        Each chord is read at points at most ``resolution / 4`` apart (its ends and the
+        2^k − 1 points that cut it into the fewest equal pieces that short); the
+        result is the largest −:meth:`signed_distance` there, or 0 where all are in
+        water. Between two points on the raster the value cannot fall below the mean of
+        their values less ``slope_bound`` times half their distance, so a chord whose
+        ends bound it above 0 is clear without reading its inside, and a graze shallower
+        than ``slope_bound · resolution / 8`` between two points is the most missed.
+        ``known`` (metres, broadcast over the chords) is a depth already found elsewhere:
+        a chord that provably holds nothing deeper is not read inside, and reads the
+        deeper of its ends.
+        """
+        start, end = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
+        shape = np.broadcast_shapes(start.shape, end.shape)[:-1]
+        first = np.broadcast_to(start, (*shape, 2)).reshape(-1, 2)
+        last = np.broadcast_to(end, (*shape, 2)).reshape(-1, 2)
+        bound_first, _ = self._clamped_distance(first)
+        bound_last, _ = self._clamped_distance(last)
+        length = np.hypot(*(last - first).T)
+        deepest = np.maximum(-np.minimum(self.signed_distance(first), self.signed_distance(last)), 0.0)
+        known = np.maximum(np.broadcast_to(known, shape).ravel(), 0.0)
+        unclear = np.flatnonzero(bound_first + bound_last - self.slope_bound * length
+                                 < -2.0 * np.maximum(known, deepest))
+        if len(unclear):
+            pieces = chord_pieces(length[unclear], self.resolution / 4)
+            inner = pieces - 1
+            chord = np.repeat(unclear, inner)
+            within = np.arange(len(chord)) - np.repeat(np.cumsum(inner) - inner, inner) + 1
+            step = within / np.repeat(pieces, inner)
+            points = first[chord] + (last[chord] - first[chord]) * step[:, None]
+            np.maximum.at(deepest, chord, -self.signed_distance(points))
+        return deepest.reshape(shape)
 
     def is_land(self, xy: Any) -> np.ndarray:
         """Whether points ``xy`` (..., 2) metres are on land: ``signed_distance(xy) < 0``."""
@@ -433,6 +490,14 @@ def _path(value: Any) -> str:
     if not isinstance(value, str) or not value:
         raise ProblemError(f"{FIELD}.path: expected a file name, got {value!r:.40}")
     return value
+
+
+def chord_pieces(length: np.ndarray, longest: float) -> np.ndarray:
+    """The fewest pieces, a power of two, that cut chords of ``length`` into pieces ≤ ``longest``."""
+    pieces = np.ones(np.shape(length), dtype=np.int64)
+    while np.any(too_long := (length > longest * pieces) & (pieces < 2**30)):
+        pieces[too_long] *= 2
+    return pieces
 
 
 def _signed_distance(land: np.ndarray, resolution: float) -> np.ndarray:

@@ -20,13 +20,14 @@ from riimpii.validation import (
     check_keys,
     clock_time,
     finite_array,
+    instances,
     mapping,
     non_negative,
     positive,
     within,
 )
 
-__all__ = ["SHAPES", "Obstacle", "ObstacleSet"]
+__all__ = ["SHAPES", "Obstacle", "ObstacleSet", "closest_approach"]
 
 SHAPES = ("disc", "sphere")
 """``"disc"``: a vertical cylinder through all depths (horizontal distance only, the
@@ -114,11 +115,7 @@ class ObstacleSet:
     _time: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        obstacles = tuple(self.obstacles)
-        for i, obstacle in enumerate(obstacles):
-            if not isinstance(obstacle, Obstacle):
-                raise ProblemError(f"obstacles[{i}]: expected an Obstacle, got "
-                                   f"{type(obstacle).__name__}")
+        obstacles = instances(self.obstacles, Obstacle, "obstacles")
         object.__setattr__(self, "obstacles", obstacles)
         columns = {
             "_center": np.reshape([o.center for o in obstacles], (-1, 3)),
@@ -189,6 +186,49 @@ class ObstacleSet:
             np.minimum(best, distance, out=best)
         return best
 
+    def chord_clearance(self, start: np.ndarray, end: np.ndarray, t0: np.ndarray,
+                        t1: np.ndarray) -> np.ndarray:
+        """Smallest clearance along straight chords, each flown at constant velocity.
+
+        The vehicle goes from ``start`` (..., 3) at ``t0`` to ``end`` at ``t1`` (seconds,
+        shape ``start.shape[:-1]``) in a straight line at constant speed while every
+        obstacle's centre moves linearly and its radius grows linearly from its
+        reference time. With s ∈ [0, 1] the chord's fraction, the offset from a centre
+        d(s) = e + s·Δ is affine and the radius ρ + G·s is affine on each side of the
+        reference time, so the clearance |d(s)| − ρ − G·s is convex there and its
+        minimum is in closed form (:func:`closest_approach`). Returns that minimum over
+        obstacles and the chord, metres (negative: the penetration depth); +inf for an
+        empty set. At s = 0 and 1 it is :meth:`clearance` at the chord's ends. A chord
+        that provably keeps clear of an obstacle (both ends farther from it than its
+        radius at the chord's end plus half of |Δ|, the most a point of the chord's
+        relative motion lies from the nearer end) reads the clearance of its nearer end
+        there, which is positive.
+        """
+        start, end = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
+        t0, t1 = np.asarray(t0, dtype=float), np.asarray(t1, dtype=float)
+        best = np.full(start.shape[:-1], np.inf)
+        span = t1 - t0
+        for obstacle in self.obstacles:
+            axes = 3 if obstacle.shape == "sphere" else 2
+            center, velocity = np.array(obstacle.center[:axes]), np.array(obstacle.velocity[:axes])
+            offset = start[..., :axes] - velocity * (t0 - obstacle.time)[..., None] - center
+            delta = end[..., :axes] - start[..., :axes] - velocity * span[..., None]
+            ends = np.minimum(np.linalg.norm(offset, axis=-1), np.linalg.norm(offset + delta, axis=-1))
+            reach = obstacle.radius + obstacle.growth * np.maximum(t1 - obstacle.time, 0.0)
+            near = ends < reach + 0.5 * np.linalg.norm(delta, axis=-1)
+            found = ends - reach
+            if near.any():
+                offset, delta, t0_near, span_near = offset[near], delta[near], t0[near], span[near]
+                split = np.clip(np.divide(obstacle.time - t0_near, span_near, out=np.zeros(span_near.shape),
+                                          where=span_near > 0), 0.0, 1.0)
+                before = closest_approach(offset, delta, obstacle.radius, np.zeros(span_near.shape), split)
+                radius = obstacle.radius + obstacle.growth * np.maximum(t0_near - obstacle.time, 0.0)
+                after = closest_approach(offset + split[..., None] * delta, delta, radius,
+                                         obstacle.growth * span_near, 1.0 - split)
+                found[near] = np.minimum(before, after)
+            np.minimum(best, found, out=best)
+        return best
+
     def columns(self) -> np.ndarray:
         """Every obstacle as one row, shape (k, 10), for compiled evaluators.
 
@@ -225,3 +265,31 @@ class ObstacleSet:
                 raise ProblemError(f"{path}.{error}") from None
         return cls(tuple(obstacles))
 
+
+
+def closest_approach(offset: np.ndarray, delta: np.ndarray, radius: float | np.ndarray,
+                     growth: np.ndarray, span: np.ndarray) -> np.ndarray:
+    """min over σ ∈ [0, span] of |offset + σ·delta| − radius − growth·σ, in closed form.
+
+    ``offset`` and ``delta`` (..., 2 or 3) are metres (the relative position and its
+    change per unit σ), ``growth`` metres per unit σ (≥ 0). The function is convex;
+    with a = |Δ|², b = e·Δ and D = |e × Δ|² (so a|d(σ)|² = (aσ + b)² + D) its slope
+    (aσ + b)/|d| − G vanishes at aσ + b = G·sqrt(D / (a − G²)) when a > G², and is
+    negative everywhere otherwise (the minimum is at σ = span). The stationary point is
+    clipped to the interval and the clearance evaluated there.
+    """
+    a = np.einsum("...k,...k->...", delta, delta)
+    b = np.einsum("...k,...k->...", offset, delta)
+    cross = offset[..., 0] * delta[..., 1] - offset[..., 1] * delta[..., 0]
+    cross2 = cross * cross
+    if offset.shape[-1] == 3:
+        cross_x = offset[..., 1] * delta[..., 2] - offset[..., 2] * delta[..., 1]
+        cross_y = offset[..., 2] * delta[..., 0] - offset[..., 0] * delta[..., 2]
+        cross2 = cross2 + cross_x * cross_x + cross_y * cross_y
+    gap = a - growth * growth
+    turning = gap > 0
+    root = growth * np.sqrt(np.divide(cross2, gap, out=np.zeros(gap.shape), where=turning))
+    sigma = np.divide(root - b, a, out=np.array(span, dtype=float, copy=True), where=turning)
+    sigma = np.clip(sigma, 0.0, span)
+    point = offset + sigma[..., None] * delta
+    return np.sqrt(np.einsum("...k,...k->...", point, point)) - radius - growth * sigma

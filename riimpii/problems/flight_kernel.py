@@ -3,7 +3,8 @@
 One numba kernel flies a whole batch of paths (a loop over individuals and samples),
 fusing what the numpy reference does in ~40 array passes: B-spline sampling (Eq. 9)
 with the chord-length check of the sampling ladder, chord tangents and headings,
-currents at chord midpoints (Eq. 8 and linear fields, sums and schedules of them),
+currents at chord midpoints (Eq. 8, linear and gridded fields, sums and schedules of
+them; a grid at the chord's depth and time),
 ground speed, times (fixed-point passes in unsteady currents), surge, sway, yaw rate,
 depth, land and obstacle clearance, and the Eq. 10 cost. The rule a path is flown by
 is the one ``riimpii.problems.trajectory`` documents; results agree with its numpy path to
@@ -36,10 +37,14 @@ clearance) are computed, since the collision term is the largest penetration and
 starts at 0, so a sample is looked up in the land raster only where the smallest
 raster value of its block of cells is negative (bilinear weights are non-negative: a
 block without land cannot read a negative distance), an obstacle whose swept
-uncertainty disc misses the bounding box cannot be entered, and an obstacle's clearance
-(with its square root) is computed only when some sample's squared distance is within
-1e-9 relative of its squared radius; a turn's ``atan2`` only where ``|cross| / dot``
-(an upper bound of the turn angle) could raise the largest yaw-rate excess so far.
+uncertainty disc misses the bounding box cannot be entered, an obstacle's clearance
+(with its square root) is computed only when some sample's or chord's squared distance
+is within 1e-9 relative of its squared reach (for a chord: its radius at the chord's
+end plus half the chord's relative motion), a chord's closed-form closest approach only
+on such chords, its land points only where the raster's slope bound cannot show them
+shallower than the deepest penetration so far; a turn's ``atan2`` only where
+``|cross| / dot`` (an upper bound of the turn angle) could raise the largest yaw-rate
+excess so far, or at a polyline corner.
 
 Samples and per-chord quantities are rows of one scratch block, and each loop writes
 few rows, so that LLVM vectorises it: its runtime checks that rows do not overlap grow
@@ -52,7 +57,7 @@ for later processes); importing this module imports numba but compiles nothing, 
 ``riimpii.problems.trajectory`` imports it only when a path is first evaluated. A current
 field describes itself to the kernel through ``CurrentField.kernel_terms`` (the plain
 arrays of ``riimpii.models.currents.KernelTerms``); one without a compiled form
-(``GridCurrent``, or a subclass that defines none) makes :func:`flight_world` return
+(a subclass that defines none, or returns ``None``) makes :func:`flight_world` return
 ``None``, and the caller keeps the numpy path.
 """
 from __future__ import annotations
@@ -72,7 +77,14 @@ from numba.extending import intrinsic
 from riimpii import _numba_cache  # noqa: F401  (numba's cache folder: set before any @njit(cache=True))
 from riimpii.errors import ProblemError
 from riimpii.models.bspline import MAX_DEGREE, basis_matrix
-from riimpii.models.currents import CurrentField, KernelTerms, LinearTerm, ScheduleTerm, VortexTerm
+from riimpii.models.currents import (
+    CurrentField,
+    GridTerm,
+    KernelTerms,
+    LinearTerm,
+    ScheduleTerm,
+    VortexTerm,
+)
 from riimpii.models.land import LandMask
 from riimpii.models.obstacles import ObstacleSet
 from riimpii.models.vehicle import Vehicle
@@ -84,8 +96,11 @@ OUTPUT_COLUMNS = ("depth", "surge", "sway", "yaw_rate", "collision", "current",
 """Columns of the per-path output row: the six violations in ``VIOLATIONS`` order, travel
 time (s), length (m), weighted violation and Eq. 10 cost (s)."""
 
-_LINEAR, _LAMB = 0, 1
+_LINEAR, _LAMB, _GRID = 0, 1, 2
 """Node kinds of a flattened current field."""
+
+_GRID_COLUMNS = 6
+"""``grid_shape`` row: nt, nz, ny, nx, channels, offset of the grid's values in ``grid_values``."""
 
 _FAR_EXPONENT = -40.0
 """expm1(q) rounds to exactly −1 for q ≤ −38: clamping Eq. 8's −r²/l² here is exact."""
@@ -117,9 +132,15 @@ _CONTRACT = {"contract"}
 # (min and max depth m, max surge and sway m/s, max yaw rate rad/s), six Eq. 10 weights.
 _START, _SPEED_V, _PASSES, _MIN_DEPTH, _MAX_DEPTH, _MAX_SURGE, _MAX_SWAY, _MAX_YAW, _PENALTY = range(9)
 
-_SCRATCH_ROWS = 20
+_SCRATCH_ROWS = 21
 (_PX, _PY, _PZ, _LENGTH, _TX, _TY, _TZ, _MX, _MY, _MT, _CU, _CV, _NU, _NV, _CHORD_TIME, _SPEED,
- _HX, _HY, _TIMES, _DISTANCE2) = range(_SCRATCH_ROWS)
+ _HX, _HY, _TIMES, _DISTANCE2, _LAND) = range(_SCRATCH_ROWS)
+
+_MAX_CORNER_TANGENT = 1e6
+"""``trajectory.MAX_CORNER_TANGENT``: cap on tan(θ/2) of a polyline corner."""
+
+_LAND_PIECE = 0.25
+"""``LandMask.chord_penetration``: chords are read at points at most this many cells apart."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -149,6 +170,10 @@ class FlightWorld:
     schedule_times: np.ndarray
     schedule_count: np.ndarray
     schedule_linear: np.ndarray
+    grid_shape: np.ndarray
+    grid_axes: np.ndarray
+    grid_steps: np.ndarray
+    grid_values: np.ndarray
     land_distance: np.ndarray
     land_frame: np.ndarray
     land_block_min: np.ndarray
@@ -179,31 +204,37 @@ def flight_world(current: CurrentField, land: LandMask | None, obstacles: Obstac
     linear: list[bool] = []
     _flatten(terms, -1, nodes, gates, schedules, linear)
     integers = {"dtype": np.int64}
-    counts = [len(rows) for _, _, rows in nodes]
+    grids = [payload for kind, _, payload in nodes if kind == _GRID]
+    node_rows = [np.zeros((0, 6)) if kind == _GRID else payload for kind, _, payload in nodes]
+    counts = [len(rows) for rows in node_rows]
+    node_first = np.cumsum([0, *counts[:-1]], **integers)[:len(nodes)]
+    node_first[[kind == _GRID for kind, _, _ in nodes]] = np.arange(len(grids))  # a grid's number
     width = max(map(len, schedules), default=1)
     schedule_times = np.full((len(schedules), width), np.inf)
     for row, times in zip(schedule_times, schedules, strict=True):
         row[:len(times)] = times
     if land is None:
-        land_distance, land_frame = np.zeros((1, 1)), np.full(4, np.nan)
+        land_distance, land_frame = np.zeros((1, 1)), np.full(5, np.nan)
     else:
         land_distance = land.distance
-        land_frame = np.array([land.bounds[0], land.bounds[1], land.resolution, land.outside_distance])
+        land_frame = np.array([land.bounds[0], land.bounds[1], land.resolution, land.outside_distance,
+                               land.slope_bound])
     settings = [start_time, vehicle.speed, passes, vehicle.min_depth, vehicle.max_depth,
                 vehicle.max_surge, vehicle.max_sway, vehicle.max_yaw_rate, *penalty]
     return FlightWorld(
         settings=np.array(settings, dtype=float),
         node_kind=np.array([kind for kind, _, _ in nodes], **integers),
-        node_first=np.cumsum([0, *counts[:-1]], **integers)[:len(nodes)],
+        node_first=node_first,
         node_count=np.array(counts, **integers),
         node_gate=np.array([gate for _, gate, _ in nodes], **integers),
-        params=np.vstack([np.zeros((0, 6)), *(rows for _, _, rows in nodes)]),
+        params=np.vstack([np.zeros((0, 6)), *node_rows]),
         gate_schedule=np.array([g[0] for g in gates], **integers),
         gate_position=np.array([g[1] for g in gates], **integers),
         gate_parent=np.array([g[2] for g in gates], **integers),
         schedule_times=schedule_times,
         schedule_count=np.array([len(times) for times in schedules], **integers),
         schedule_linear=np.array(linear, dtype=np.bool_),
+        **_grid_arrays(grids),
         land_distance=land_distance, land_frame=land_frame,
         land_block_min=np.zeros((1, 1)) if land is None else _land_blocks(land),
         obstacles=np.ascontiguousarray(obstacles.columns()),
@@ -250,8 +281,37 @@ def _flatten(terms: KernelTerms, gate: int, nodes: list, gates: list, schedules:
                 rows = np.column_stack([term.center, term.neg_inv_l2, term.neg_coef,
                                         np.zeros((len(term.center), 2))])
                 nodes.append((_LAMB, gate, rows))
+        elif isinstance(term, GridTerm):
+            nodes.append((_GRID, gate, term))
         else:
             _flatten_schedule(term, gate, nodes, gates, schedules, linear)
+
+
+def _grid_arrays(grids: Sequence[GridTerm]) -> dict[str, np.ndarray]:
+    """The ``grid_*`` arrays of :class:`FlightWorld` for the grid terms, in node order.
+
+    ``grid_axes`` rows 4g … 4g + 3 are grid g's time, depth, y and x coordinates (padded
+    with +inf), ``grid_steps`` their even spacing (0: uneven, located by binary search),
+    ``grid_values`` the grids' values, flattened one after another (a single grid's
+    read-only array is passed as it is, without a copy).
+    """
+    width = max((axis.size for grid in grids for axis in grid.axes), default=1)
+    axes = np.full((4 * len(grids), width), np.inf)
+    shape = np.zeros((len(grids), _GRID_COLUMNS), dtype=np.int64)
+    offset = 0
+    for g, grid in enumerate(grids):
+        for a, axis in enumerate(grid.axes):
+            axes[4 * g + a, :axis.size] = axis
+        shape[g] = (*grid.values.shape, offset)
+        offset += grid.values.size
+    if len(grids) == 1:
+        values = grids[0].values.reshape(-1)
+    else:
+        values = np.concatenate([np.zeros(0), *(grid.values.reshape(-1) for grid in grids)])
+    values.flags.writeable = False  # one kernel type (read-only) whether or not it is a view
+    return {"grid_shape": shape, "grid_axes": axes,
+            "grid_steps": np.array([grid.steps for grid in grids]).reshape(-1, 4),
+            "grid_values": values}
 
 
 def _flatten_schedule(term: ScheduleTerm, gate: int, nodes: list, gates: list, schedules: list,
@@ -265,8 +325,12 @@ def _flatten_schedule(term: ScheduleTerm, gate: int, nodes: list, gates: list, s
         _flatten(part, len(gates) - 1, nodes, gates, schedules, linear)
 
 
-def fly_samples(world: FlightWorld, samples: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def fly_samples(world: FlightWorld, samples: np.ndarray, reach: np.ndarray | None = None,
+                ) -> tuple[np.ndarray, np.ndarray]:
     """Fly given sampled paths (pop, n, 3).
+
+    ``reach`` (pop, n): a polyline's corner reach at each sample, metres (+inf: no
+    corner; ``TrajectoryProblem._polyline_samples``); ``None`` for paths without corners.
 
     Returns
     -------
@@ -278,8 +342,9 @@ def fly_samples(world: FlightWorld, samples: np.ndarray) -> tuple[np.ndarray, np
     samples = np.require(samples, float, ("C", "W"))  # the kernel's type for them; only read
     pop, n = samples.shape[:2]
     rows, done, times = np.empty((pop, len(OUTPUT_COLUMNS))), np.empty(pop, np.bool_), np.empty((pop, n))
+    corners = np.full((1, n), np.inf) if reach is None else np.require(reach, float, ("C", "W"))
     _fly_batch(np.zeros((0, 0, 3)), np.zeros((0, n)), np.zeros(0, np.int64), np.zeros(1, np.int64),
-               n, np.inf, True, False, True, *world.arrays(), rows, done, samples, times)
+               n, np.inf, True, False, True, *world.arrays(), corners, rows, done, samples, times)
     return rows, times
 
 
@@ -307,7 +372,7 @@ def fly_splines(world: FlightWorld, polygons: np.ndarray, n_samples: int, spacin
     rows, done = np.empty((pop, len(OUTPUT_COLUMNS))), np.empty(pop, np.bool_)
     samples, times = np.empty((pop, kept, 3)), np.empty((pop, kept))
     _fly_batch(polygons, band, span_first, span_start, n_samples, float(spacing), bool(final), True,
-               keep, *world.arrays(), rows, done, samples, times)
+               keep, *world.arrays(), np.full((1, n_samples), np.inf), rows, done, samples, times)
     return rows, done, samples, times
 
 
@@ -335,17 +400,22 @@ def _banded_basis(n_points: int, n_samples: int) -> tuple[np.ndarray, np.ndarray
 def _fly_batch(polygons, band, span_first, span_start, n, spacing, final, from_splines, keep, settings,
                node_kind, node_first, node_count, node_gate, params,
                gate_schedule, gate_position, gate_parent, schedule_times, schedule_count,
-               schedule_linear, land_distance, land_frame, land_block_min, obstacles,
+               schedule_linear, grid_shape, grid_axes, grid_steps, grid_values,
+               land_distance, land_frame, land_block_min, obstacles, corners,
                rows, done, samples, times):
     """The batch: one path after another, each in one scratch block (samples as rows x, y, z).
 
     ``samples`` are read (given samples, not ``from_splines``) or written (spline samples
-    when ``keep``); ``times`` are written when ``keep``.
+    when ``keep``); ``times`` are written when ``keep``; ``corners`` (pop, n) are the
+    polylines' corner reaches, or one row of +inf for every path.
     """
     pop, m = rows.shape[0], n - 1
     scratch = np.empty((_SCRATCH_ROWS, n))
     path_times = scratch[_TIMES]
     start_time = settings[_START]
+    timed = len(gate_schedule) > 0  # some weight or grid depends on the midpoints' times
+    for g in range(grid_shape.shape[0]):
+        timed = timed or grid_shape[g, 0] > 1
     for p in range(pop):
         if from_splines:
             _spline_samples(polygons[p], band, span_first, span_start, scratch)
@@ -358,10 +428,11 @@ def _fly_batch(polygons, band, span_first, span_start, n, spacing, final, from_s
         if not done[p]:
             continue
         for _ in range(int(settings[_PASSES])):
-            if len(gate_schedule):
+            if timed:
                 _midpoint_times(start_time, scratch, m)
             _currents(node_kind, node_first, node_count, node_gate, params, gate_schedule,
                       gate_position, gate_parent, schedule_times, schedule_count, schedule_linear,
+                      grid_shape, grid_axes, grid_steps, grid_values,
                       scratch, m, xmin, xmax, ymin, ymax)
             _ground_speed(settings[_SPEED_V], scratch, m)
         travel_time = _sample_times(start_time, scratch, n)
@@ -373,7 +444,7 @@ def _fly_batch(polygons, band, span_first, span_start, n, spacing, final, from_s
         out = rows[p]
         # max over samples of min_depth − z and z − max_depth: rounding is monotone
         out[0] = max(settings[_MIN_DEPTH] - zmin, zmax - settings[_MAX_DEPTH])
-        _chord_violations(settings, scratch, m, out)
+        _chord_violations(settings, scratch, m, corners[p % len(corners)], out)
         _sample_violations(land_distance, land_frame, land_block_min, obstacles,
                            scratch, n, xmin, xmax, ymin, ymax, out)
         out[6] = travel_time
@@ -576,9 +647,10 @@ def _lamb_factor(dx, dy, neg_inv_l2, neg_coef, far):
 
 @numba.njit(cache=True, fastmath=_CONTRACT)
 def _currents(node_kind, node_first, node_count, node_gate, params, gate_schedule, gate_position,
-              gate_parent, schedule_times, schedule_count, schedule_linear, scratch, m,
+              gate_parent, schedule_times, schedule_count, schedule_linear,
+              grid_shape, grid_axes, grid_steps, grid_values, scratch, m,
               xmin, xmax, ymin, ymax):
-    """Current (u, v) at every chord midpoint and its time: Σ nodes w(t)·f(x, y)."""
+    """Current (u, v) at every chord midpoint, its depth and time: Σ nodes w(t)·f(x, y, z, t)."""
     mx, my = scratch[_MX], scratch[_MY]
     cu, cv, nu, nv = scratch[_CU], scratch[_CV], scratch[_NU], scratch[_NV]
     cu[:m] = 0.0
@@ -591,6 +663,8 @@ def _currents(node_kind, node_first, node_count, node_gate, params, gate_schedul
             for j in range(m):
                 nu[j] = mx[j] * gxx + my[j] * gxy + u0
                 nv[j] = mx[j] * gyx + my[j] * gyy + v0
+        elif node_kind[node] == _GRID:
+            _grid_currents(first, grid_shape, grid_axes, grid_steps, grid_values, scratch, m)
         else:
             nu[:m] = 0.0
             nv[:m] = 0.0
@@ -612,6 +686,95 @@ def _currents(node_kind, node_first, node_count, node_gate, params, gate_schedul
                                       gate_parent, schedule_times, schedule_count, schedule_linear)
                 cu[j] += weight * nu[j]
                 cv[j] += weight * nv[j]
+
+
+@numba.njit(cache=True, fastmath=_CONTRACT, inline="always")
+def _locate(axis, count, step, value):
+    """Cell index and weight in [0, 1] of ``value`` on a grid axis, as ``GridCurrent``'s ``_Axis``.
+
+    Edge-clamped; an axis of one value gives (0, 0).
+    """
+    if count == 1:
+        return 0, 0.0
+    last = count - 2
+    if step > 0.0:
+        w = (value - axis[0]) / step
+        i = min(max(math.floor(w), 0.0), last)
+        w -= i
+        index = int(i)
+    else:  # binary search: the last grid value ≤ value (np.searchsorted, side="right", − 1)
+        low, high = 0, count
+        while low < high:
+            middle = (low + high) // 2
+            if axis[middle] <= value:
+                low = middle + 1
+            else:
+                high = middle
+        index = min(max(low - 1, 0), last)
+        w = (value - axis[index]) / (axis[index + 1] - axis[index])
+    return index, min(max(w, 0.0), 1.0)
+
+
+@numba.njit(cache=True, fastmath=_CONTRACT, inline="always")
+def _grid_bilinear(values, base, nx, channels, c, wx, wy):
+    """Bilinear blend of channel c over the cell whose lower corner is at flat index ``base``."""
+    row = nx * channels
+    low = values[base + c]
+    low = low + wx * (values[base + channels + c] - low)
+    high = values[base + row + c]
+    high = high + wx * (values[base + row + channels + c] - high)
+    return low + (high - low) * wy
+
+
+@numba.njit(cache=True, fastmath=_CONTRACT)
+def _grid_currents(grid, grid_shape, grid_axes, grid_steps, grid_values, scratch, m):
+    """Grid ``grid``'s current at each chord midpoint (x, y, its depth, its time) into NU, NV.
+
+    Quadrilinear in the order of ``GridCurrent.velocity`` (bilinear in x, y; then depth;
+    then time), renormalised over valid corners when the grid has a third channel.
+    """
+    nt, nz, ny, nx = grid_shape[grid, 0], grid_shape[grid, 1], grid_shape[grid, 2], grid_shape[grid, 3]
+    channels, offset = grid_shape[grid, 4], grid_shape[grid, 5]
+    taxis, zaxis, yaxis, xaxis = grid_axes[4 * grid], grid_axes[4 * grid + 1], grid_axes[4 * grid + 2], \
+        grid_axes[4 * grid + 3]
+    tstep, zstep, ystep, xstep = grid_steps[grid, 0], grid_steps[grid, 1], grid_steps[grid, 2], \
+        grid_steps[grid, 3]
+    plane = ny * nx * channels
+    level = nz * plane
+    depth_stride = plane if nz > 1 else 0
+    time_stride = level if nt > 1 else 0
+    pz, mt = scratch[_PZ], scratch[_MT]
+    mx, my, nu, nv = scratch[_MX], scratch[_MY], scratch[_NU], scratch[_NV]
+    for j in range(m):
+        i, wx = _locate(xaxis, nx, xstep, mx[j])
+        k, wy = _locate(yaxis, ny, ystep, my[j])
+        kz, wz = _locate(zaxis, nz, zstep, 0.5 * (pz[j + 1] + pz[j]))
+        kt, wt = _locate(taxis, nt, tstep, mt[j] if nt > 1 else 0.0)
+        base = offset + kt * level + kz * plane + (k * nx + i) * channels
+        u = v = weight = 0.0
+        for c in range(channels):
+            a = _grid_bilinear(grid_values, base, nx, channels, c, wx, wy)
+            if nz > 1:
+                a = a + wz * (_grid_bilinear(grid_values, base + depth_stride, nx, channels, c, wx, wy) - a)
+            if nt > 1:
+                b = _grid_bilinear(grid_values, base + time_stride, nx, channels, c, wx, wy)
+                if nz > 1:
+                    b = b + wz * (_grid_bilinear(grid_values, base + time_stride + depth_stride, nx,
+                                                 channels, c, wx, wy) - b)
+                a = a + wt * (b - a)
+            if c == 0:
+                u = a
+            elif c == 1:
+                v = a
+            else:
+                weight = a
+        if channels == 3:
+            if weight > 0.0:
+                u, v = u / weight, v / weight
+            else:
+                u = v = 0.0
+        nu[j] = u
+        nv[j] = v
 
 
 @numba.njit(cache=True, fastmath=_CONTRACT)
@@ -669,8 +832,14 @@ def _sample_times(start_time, scratch, n):
 
 
 @numba.njit(cache=True, fastmath=_CONTRACT)
-def _chord_violations(settings, scratch, m, out):
-    """Largest surge, sway, yaw-rate and current excess over the chords (out[1:4], out[5])."""
+def _chord_violations(settings, scratch, m, reach, out):
+    """Largest surge, sway, yaw-rate and current excess over the chords and turns (out[1:4], out[5]).
+
+    A turn between chords sweeps the headings between theirs in both chords' currents
+    (:func:`_swept_sway`); at a polyline corner (``reach`` finite at its sample) the
+    yaw rate is also that of the tightest arc within the reach
+    (``trajectory._corner_yaw_rate``).
+    """
     speed = settings[_SPEED_V]
     max_surge, max_sway, max_yaw = settings[_MAX_SURGE], settings[_MAX_SWAY], settings[_MAX_YAW]
     surge = sway = yaw = current = 0.0
@@ -693,6 +862,16 @@ def _chord_violations(settings, scratch, m, out):
             hx1, hy1 = scratch[_HX, j + 1], scratch[_HY, j + 1]
             cross = hx * hy1 - hy * hx1
             dot = hx * hx1 + hy * hy1
+            if moving:
+                sway = max(sway, _swept_sway(cu, cv, hx, hy, hx1, hy1) - max_sway)
+            if scratch[_LENGTH, j + 1] > 0.0:
+                sway = max(sway, _swept_sway(scratch[_CU, j + 1], scratch[_CV, j + 1],
+                                             hx, hy, hx1, hy1) - max_sway)
+            total_time = scratch[_CHORD_TIME, j + 1] + scratch[_CHORD_TIME, j]
+            if reach[j + 1] < math.inf and total_time > 0.0 and not (cross == 0.0 and dot > 0.0):
+                mean_speed = (scratch[_LENGTH, j + 1] + scratch[_LENGTH, j]) / total_time
+                tangent = min(math.tan(0.5 * abs(math.atan2(cross, dot))), _MAX_CORNER_TANGENT)
+                yaw = max(yaw, mean_speed * tangent / reach[j + 1] - max_yaw)
             # atan2(|cross|, dot) ≤ |cross|/dot for dot > 0: skip the turns whose excess
             # surely stays under the largest so far (which starts at 0).
             if turn_time > 0.0 and not (dot > 0.0 and abs(cross) < (1.0 - 1e-12) * (max_yaw + yaw)
@@ -704,15 +883,30 @@ def _chord_violations(settings, scratch, m, out):
     out[5] = current
 
 
+@numba.njit(cache=True, fastmath=_CONTRACT, inline="always")
+def _swept_sway(cu, cv, hx, hy, hx1, hy1):
+    """``trajectory._swept_sway``: largest |c × h| over the headings from h to h1 in current c."""
+    if (cu * hx + cv * hy) * (cu * hx1 + cv * hy1) <= 0.0:
+        return math.sqrt(cu * cu + cv * cv)
+    return max(abs(cu * hy - cv * hx), abs(cu * hy1 - cv * hx1))
+
+
 @numba.njit(cache=True, fastmath=_CONTRACT)
 def _sample_violations(land_distance, land_frame, land_block_min, obstacles, scratch, n,
                        xmin, xmax, ymin, ymax, out):
-    """Largest collision penetration into land or an obstacle over the samples (out[4])."""
+    """Largest collision penetration into land or an obstacle at the samples and along the chords (out[4]).
+
+    An obstacle's chords are searched only where some chord could reach its disc: a
+    point of a chord's relative motion is within half its length, at most
+    (chord length + |v|·chord time) / 2, of one end, and the radius there is at most
+    the radius at the chord's end.
+    """
     px, py, pz, times = scratch[_PX], scratch[_PY], scratch[_PZ], scratch[_TIMES]
-    distance2 = scratch[_DISTANCE2]
+    distance2, length = scratch[_DISTANCE2], scratch[_LENGTH]
     collision = 0.0
     if not math.isnan(land_frame[0]):
-        collision = _land_penetration(px, py, n, land_distance, land_frame, land_block_min)
+        collision = _land_penetration(px, py, n, land_distance, land_frame, land_block_min, length,
+                                      scratch[_LAND])
     t0, t1 = times[0], times[n - 1]
     for k in range(obstacles.shape[0]):
         cx, cy, cz = obstacles[k, 0], obstacles[k, 1], obstacles[k, 2]
@@ -725,6 +919,7 @@ def _sample_violations(land_distance, land_frame, land_block_min, obstacles, scr
                 or min(y0, y1) - reach > ymax or max(y0, y1) + reach < ymin):
             continue  # its uncertainty disc never reaches the path's bounding box
         spherical = sphere > 0.0
+        speed = math.sqrt(vx * vx + vy * vy + vz * vz)
         near = 0
         for j in range(n):  # reach − sqrt(d²) > 0 needs d² < reach²
             elapsed = times[j] - time
@@ -733,41 +928,97 @@ def _sample_violations(land_distance, land_frame, land_block_min, obstacles, scr
             distance2[j] = ox * ox + oy * oy + oz * oz
             reach_now = radius + growth * max(elapsed, 0.0)
             near += 1 if distance2[j] < _REACH_MARGIN * (reach_now * reach_now) else 0
-        if near:
-            for j in range(n):
-                reach_now = radius + growth * max(times[j] - time, 0.0)
-                collision = max(collision, reach_now - math.sqrt(distance2[j]))
+        for j in range(n - 1):
+            bound = (radius + growth * max(times[j + 1] - time, 0.0)
+                     + 0.5 * (length[j] + speed * (times[j + 1] - times[j])))
+            near += 1 if min(distance2[j], distance2[j + 1]) < _REACH_MARGIN * (bound * bound) else 0
+        if not near:
+            continue
+        for j in range(n):
+            reach_now = radius + growth * max(times[j] - time, 0.0)
+            collision = max(collision, reach_now - math.sqrt(distance2[j]))
+        for j in range(n - 1):
+            bound = (radius + growth * max(times[j + 1] - time, 0.0)
+                     + 0.5 * (length[j] + speed * (times[j + 1] - times[j])))
+            if min(distance2[j], distance2[j + 1]) < _REACH_MARGIN * (bound * bound):
+                collision = max(collision, -_chord_clearance(
+                    px[j], py[j], pz[j] if spherical else 0.0, px[j + 1], py[j + 1],
+                    pz[j + 1] if spherical else 0.0, times[j], times[j + 1],
+                    cx, cy, cz if spherical else 0.0, vx, vy, vz if spherical else 0.0,
+                    radius, growth, time))
     out[4] = collision
 
 
 @numba.njit(cache=True, fastmath=_CONTRACT)
-def _land_penetration(px, py, n, distance, frame, block_min):
-    """Largest −``LandMask.signed_distance`` over the samples, or 0 when all are in water.
+def _chord_clearance(x0, y0, z0, x1, y1, z1, t0, t1, cx, cy, cz, vx, vy, vz, radius, growth, time):
+    """``ObstacleSet.chord_clearance`` of one chord and one obstacle (z terms 0 for a disc).
 
-    Bilinear, edge-clamped, ``frame[3]`` outside the raster; a sample whose block has
-    no negative value reads a distance ≥ 0 and is skipped. Cell coordinates are taken
-    with the reciprocal of the resolution (the bilinear value is continuous in them),
-    except within 1e-9 cells of the raster's edge, where inside or outside is decided by
-    the reference's division.
+    The piece before the obstacle's reference time (constant radius) and the piece
+    after it (growing radius) are each searched only where they are not empty.
+    """
+    span = t1 - t0
+    ex = x0 - vx * (t0 - time) - cx
+    ey = y0 - vy * (t0 - time) - cy
+    ez = z0 - vz * (t0 - time) - cz
+    dx, dy, dz = x1 - x0 - vx * span, y1 - y0 - vy * span, z1 - z0 - vz * span
+    split = min(max((time - t0) / span, 0.0), 1.0) if span > 0.0 else 0.0
+    best = math.inf
+    if split > 0.0:
+        best = _closest_approach(ex, ey, ez, dx, dy, dz, radius, 0.0, split)
+    if split < 1.0:
+        grown = radius + growth * max(t0 - time, 0.0)
+        best = min(best, _closest_approach(ex + split * dx, ey + split * dy, ez + split * dz,
+                                           dx, dy, dz, grown, growth * span, 1.0 - split))
+    return best
+
+
+@numba.njit(cache=True, fastmath=_CONTRACT, inline="always")
+def _closest_approach(ex, ey, ez, dx, dy, dz, radius, growth, span):
+    """``obstacles.closest_approach``: min over σ ∈ [0, span] of |e + σΔ| − radius − growth·σ."""
+    a = dx * dx + dy * dy + dz * dz
+    b = ex * dx + ey * dy + ez * dz
+    cross_z = ex * dy - ey * dx
+    cross_x = ey * dz - ez * dy
+    cross_y = ez * dx - ex * dz
+    cross2 = cross_z * cross_z + cross_x * cross_x + cross_y * cross_y
+    gap = a - growth * growth
+    sigma = (growth * math.sqrt(cross2 / gap) - b) / a if gap > 0.0 else span
+    sigma = min(max(sigma, 0.0), span)
+    px, py, pz = ex + sigma * dx, ey + sigma * dy, ez + sigma * dz
+    return math.sqrt(px * px + py * py + pz * pz) - radius - growth * sigma
+
+
+@numba.njit(cache=True, fastmath=_CONTRACT)
+def _land_penetration(px, py, n, distance, frame, block_min, length, bound):
+    """Largest −``LandMask.signed_distance`` at the samples and along the chords, or 0 when all is water.
+
+    ``LandMask.chord_penetration``'s points. ``bound`` gets, at each sample, a lower bound
+    of the edge-extended raster value: the value itself where its block holds land, else
+    the block's smallest value, replaced by the value where that does not clear a chord.
+    A chord is read at points a quarter cell apart only where its ends' bounds, less
+    ``slope_bound`` times its length, could fall below the deepest penetration so far.
     """
     ny, nx = distance.shape
     x0, y0, resolution, outside = frame[0], frame[1], frame[2], frame[3]
     inverse = 1.0 / resolution
     low, top, right = -0.5 + 1e-9, ny - 0.5 - 1e-9, nx - 0.5 - 1e-9
     worst = 0.0
-    for j in range(n):
+    for j in range(n):  # _land_lookup written out: this loop is the hot one
         rows = (py[j] - y0) * inverse - 0.5
         cols = (px[j] - x0) * inverse - 0.5
+        inside = True
         if not (rows > low and rows < top and cols > low and cols < right):
             rows = (py[j] - y0) / resolution - 0.5
             cols = (px[j] - x0) / resolution - 0.5
-            if not (rows >= -0.5 and rows <= ny - 0.5 and cols >= -0.5 and cols <= nx - 0.5):
+            inside = rows >= -0.5 and rows <= ny - 0.5 and cols >= -0.5 and cols <= nx - 0.5
+            if not inside:
                 worst = max(worst, -outside)
-                continue
         rows = min(max(rows, 0.0), ny - 1.0)
         cols = min(max(cols, 0.0), nx - 1.0)
         r0, c0 = int(rows), int(cols)  # floor: both are ≥ 0
-        if block_min[r0 // _LAND_BLOCK, c0 // _LAND_BLOCK] >= 0.0:
+        least = block_min[r0 // _LAND_BLOCK, c0 // _LAND_BLOCK]
+        bound[j] = least
+        if least >= 0.0:
             continue
         wr, wc = rows - r0, cols - c0
         r1, c1 = min(r0 + 1, ny - 1), min(c0 + 1, nx - 1)
@@ -775,5 +1026,65 @@ def _land_penetration(px, py, n, distance, frame, block_min):
         value += distance[r0, c1] * (1.0 - wr) * wc
         value += distance[r1, c0] * wr * (1.0 - wc)
         value += distance[r1, c1] * wr * wc
-        worst = max(worst, -value)
+        bound[j] = value
+        if inside:
+            worst = max(worst, -value)
+    unclear = 0  # chords the bound cannot clear with the samples' deepest (it only grows)
+    for j in range(n - 1):
+        unclear += 1 if bound[j] + bound[j + 1] - frame[4] * length[j] < -2.0 * worst else 0
+    if not unclear:
+        return worst
+    piece = _LAND_PIECE * frame[2]
+    for j in range(n - 1):
+        if bound[j] + bound[j + 1] - frame[4] * length[j] >= -2.0 * worst:
+            continue  # no point of the chord is deeper than the deepest so far
+        for end in (j, j + 1):
+            bound[end], _ = _land_lookup(px[end], py[end], distance, frame, block_min, inverse, math.inf,
+                                         ny, nx)
+        if bound[j] + bound[j + 1] - frame[4] * length[j] >= -2.0 * worst:
+            continue
+        dx, dy = px[j + 1] - px[j], py[j + 1] - py[j]
+        horizontal = math.hypot(dx, dy)
+        pieces = 1
+        while horizontal > piece * pieces and pieces < 2**30:
+            pieces *= 2
+        for i in range(1, pieces):
+            step = i / pieces
+            _, value = _land_lookup(px[j] + dx * step, py[j] + dy * step, distance, frame, block_min,
+                                    inverse, 0.0, ny, nx)
+            worst = max(worst, -value)
     return worst
+
+
+@numba.njit(cache=True, fastmath=_CONTRACT, inline="always")
+def _land_lookup(x, y, distance, frame, block_min, inverse, enough, ny, nx):
+    """(bound, value) at a point: the edge-extended raster value and the signed distance.
+
+    Bilinear, edge-clamped (that is the bound), ``frame[3]`` outside the raster; where
+    the point's block has no value below ``enough`` (≥ 0) that block minimum stands for
+    both (+inf: always the value). Cell coordinates are taken with the reciprocal of the resolution (the
+    bilinear value is continuous in them), except within 1e-9 cells of the raster's
+    edge, where inside or outside is decided by the reference's division.
+    """
+    x0, y0, resolution, outside = frame[0], frame[1], frame[2], frame[3]
+    rows = (y - y0) * inverse - 0.5
+    cols = (x - x0) * inverse - 0.5
+    inside = True
+    if not (rows > -0.5 + 1e-9 and rows < ny - 0.5 - 1e-9 and cols > -0.5 + 1e-9
+            and cols < nx - 0.5 - 1e-9):
+        rows = (y - y0) / resolution - 0.5
+        cols = (x - x0) / resolution - 0.5
+        inside = rows >= -0.5 and rows <= ny - 0.5 and cols >= -0.5 and cols <= nx - 0.5
+    rows = min(max(rows, 0.0), ny - 1.0)
+    cols = min(max(cols, 0.0), nx - 1.0)
+    r0, c0 = int(rows), int(cols)  # floor: both are ≥ 0
+    least = block_min[r0 // _LAND_BLOCK, c0 // _LAND_BLOCK]
+    if least >= enough:
+        return least, least if inside else outside
+    wr, wc = rows - r0, cols - c0
+    r1, c1 = min(r0 + 1, ny - 1), min(c0 + 1, nx - 1)
+    value = distance[r0, c0] * (1.0 - wr) * (1.0 - wc)
+    value += distance[r0, c1] * (1.0 - wr) * wc
+    value += distance[r1, c0] * wr * (1.0 - wc)
+    value += distance[r1, c1] * wr * wc
+    return value, value if inside else outside

@@ -10,8 +10,10 @@ the path is sampled at points at most ``sample_spacing`` metres apart and flown 
 by chord. On each chord with unit tangent t̂ the ground speed s solves
 ``|s t̂ − c| = V`` with c the current at the chord's midpoint at the time the vehicle is
 there (``riimpii.models.kinematics.ground_speed``). Surge, sway and yaw rate are
-taken in the body frame aligned with the path (Eq. 1); depth, land and obstacles are
-checked at every sample at its time. Each violation is the largest excess over the
+taken in the body frame aligned with the path (Eq. 1), the sway also over the headings
+a turn between chords sweeps, and a polyline's corner must fit the arc its yaw rate
+allows; depth is checked at every sample, land and obstacles along every chord, each
+obstacle at the time the vehicle is there. Each violation is the largest excess over the
 path, in its own unit (m, m/s, rad/s); the Eq. 10 cost is
 C = T + Σ ε_k · violation_k with the weights ``penalty``.
 """
@@ -19,7 +21,6 @@ C = T + Σ ε_k · violation_k with the weights ``penalty``.
 from __future__ import annotations
 
 import dataclasses
-import itertools
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -33,8 +34,10 @@ from riimpii.models.currents import CurrentField, StillWater, current_from_dict
 from riimpii.models.kinematics import ground_speed
 from riimpii.models.land import LandMask
 from riimpii.models.obstacles import ObstacleSet
+from riimpii.models.projection import Projection, as_projection
 from riimpii.models.vehicle import Vehicle
 from riimpii.problems.base import BatchEvaluation, Problem
+from riimpii.problems.geo import localise_trajectory
 from riimpii.validation import (
     at_most,
     check_keys,
@@ -80,12 +83,14 @@ MAX_SAMPLE_SPACING = 50.0
 """Largest ``sample_spacing``, metres: the evaluation's samples are at most 50 m apart
 (``FORMATS.md``), dense enough to check a path independently and to see a small
 obstacle or island that a sparser sampling would step over."""
+MAX_CORNER_TANGENT = 1e6
+"""Cap on tan(θ/2) of a polyline corner's turn θ: a reversal's arc has radius 0."""
 STALLED_SPEED_FRACTION = 0.05
 """Where the current cannot be beaten, the chord's time is charged at this fraction
 of the vehicle's speed (the path is infeasible anyway; the time stays finite)."""
 
 _FIELDS = ("kind", "start", "goal", "start_time", "vehicle", "current", "land", "obstacles",
-           "bounds", "n_control", "penalty", "sample_spacing", "name")
+           "bounds", "n_control", "penalty", "sample_spacing", "name", "crs", "projection")
 _REQUIRED = ("start", "goal")
 
 
@@ -118,6 +123,9 @@ class TrajectoryProblem(Problem):
         Eq. 10 weights ε per violation (see ``DEFAULT_PENALTY``).
     sample_spacing
         Largest distance between evaluated samples, metres, at most ``MAX_SAMPLE_SPACING``.
+    projection
+        The frame that maps x/y metres to lon/lat (a file given in lon/lat records it;
+        ``riimpii.problems.geo``), or ``None``.
     """
 
     start: np.ndarray
@@ -132,6 +140,7 @@ class TrajectoryProblem(Problem):
     penalty: Mapping[str, float] | None = None
     sample_spacing: float = 25.0
     name: str | None = None
+    projection: Projection | None = None
 
     kind = "trajectory"
 
@@ -166,6 +175,7 @@ class TrajectoryProblem(Problem):
         set_(self, "penalty", _penalty(self.penalty))
         if self.name is not None and not isinstance(self.name, str):
             raise ProblemError("name: expected a string")
+        set_(self, "projection", as_projection(self.projection))
         vehicle = self.vehicle
         if vehicle.speed > vehicle.max_surge:
             raise ProblemError(
@@ -231,7 +241,7 @@ class TrajectoryProblem(Problem):
         """Whether paths are flown by the compiled flight kernel (else by the numpy reference).
 
         False when the current field has no compiled form (``CurrentField.kernel_terms``
-        returns ``None``, e.g. a ``GridCurrent``): the numbers are the same to rounding,
+        returns ``None``, e.g. a subclass of one's own): the numbers are the same to rounding,
         several times slower per path. Asking builds the kernel's arrays (imports numba).
         """
         return self._flight_world() is not None
@@ -285,8 +295,8 @@ class TrajectoryProblem(Problem):
             flight, samples = self._fly_splines(points[None], keep_samples=True)
             samples = samples[0]
         else:
-            samples = self._polyline_samples(points)
-            flight = self._fly(samples[None])
+            samples, reach = self._polyline_samples(points)
+            flight = self._fly(samples[None], reach[None])
         violations = {name: float(flight[name][0]) for name in VIOLATIONS}
         times = flight["times"][0]
         return {
@@ -424,32 +434,52 @@ class TrajectoryProblem(Problem):
         for j in np.unique(level):
             yield indices[level == j], int(counts[j])
 
-    def _polyline_samples(self, waypoints: np.ndarray) -> np.ndarray:
+    def _polyline_samples(self, waypoints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Samples (n, 3) of the polyline start, waypoints, goal, and each sample's corner reach.
+
+        Each segment is cut into ⌈length / sample_spacing⌉ equal chords. The reach (n,)
+        is, at a vertex, how far along each of its segments the corner's turn may extend
+        (metres): half of a segment it shares with another corner, all of one that
+        ends at the start or the goal, the smaller of the two sides; +inf at every
+        other sample. Repeated vertices count as one.
+        """
         vertices = np.vstack([self.start, waypoints, self.goal])
+        segment = np.linalg.norm(np.diff(vertices, axis=0), axis=1)
+        counts = np.maximum(1, np.ceil(segment / self.sample_spacing)).astype(np.int64)
         pieces = [vertices[:1]]
-        for a, b in itertools.pairwise(vertices):
-            count = max(1, math.ceil(float(np.linalg.norm(b - a)) / self.sample_spacing))
-            fractions = np.arange(1, count + 1)[:, None] / count
-            pieces.append(a + fractions * (b - a))
-        return np.vstack(pieces)
+        for a, b, count in zip(vertices[:-1], vertices[1:], counts, strict=True):
+            pieces.append(a + (np.arange(1, count + 1)[:, None] / count) * (b - a))
+        distinct = segment[segment > 0]  # distinct segment g joins distinct vertices g and g + 1
+        share = np.full(len(distinct), 0.5)
+        share[[0, -1] if len(distinct) else []] = 1.0
+        half = share * distinct
+        vertex_reach = np.full(len(distinct) + 1, np.inf)
+        vertex_reach[1:-1] = np.minimum(half[:-1], half[1:])
+        group = np.concatenate([[0], np.cumsum(segment > 0)])  # each vertex's distinct vertex
+        index = np.concatenate([[0], np.cumsum(counts)])  # each vertex's sample
+        reach = np.full(index[-1] + 1, np.inf)
+        reach[index] = vertex_reach[group]
+        return np.vstack(pieces), reach
 
     def _currents(self, points: np.ndarray, times: np.ndarray) -> np.ndarray:
-        horizontal = self.current.velocity(points[..., :2], times)
+        horizontal = self.current.velocity_at(points[..., :2], times, points[..., 2])
         return np.concatenate([horizontal, np.zeros((*horizontal.shape[:-1], 1))], axis=-1)
 
-    def _fly(self, samples: np.ndarray) -> dict[str, np.ndarray]:
+    def _fly(self, samples: np.ndarray, reach: np.ndarray | None = None) -> dict[str, np.ndarray]:
         """Fly sampled paths (pop, n, 3): times, violations and cost per path.
 
-        The compiled kernel of ``riimpii.problems.flight_kernel`` where it covers the current
-        field, else the numpy reference :meth:`_fly_numpy`; both follow the rule in
-        this module's docstring and agree to rounding.
+        ``reach`` (pop, n), for polylines, is each sample's corner reach
+        (:meth:`_polyline_samples`). The compiled kernel of
+        ``riimpii.problems.flight_kernel`` where it covers the current field, else the
+        numpy reference :meth:`_fly_numpy`; both follow the rule in this module's
+        docstring and agree to rounding.
         """
         world = self._flight_world()
         if world is None:
-            return self._fly_numpy(samples)
+            return self._fly_numpy(samples, reach)
         from riimpii.problems import flight_kernel
 
-        rows, times = flight_kernel.fly_samples(world, samples)
+        rows, times = flight_kernel.fly_samples(world, samples, reach)
         out = dict(zip(flight_kernel.OUTPUT_COLUMNS, rows.T, strict=True))
         out["feasible"] = out["violation"] == 0
         out["times"] = times
@@ -467,7 +497,7 @@ class TrajectoryProblem(Problem):
             object.__setattr__(self, "_world", world)
         return self.__dict__["_world"]
 
-    def _fly_numpy(self, samples: np.ndarray) -> dict[str, np.ndarray]:
+    def _fly_numpy(self, samples: np.ndarray, reach: np.ndarray | None = None) -> dict[str, np.ndarray]:
         """The numpy reference of :meth:`_fly`, for every current field."""
         vehicle = self.vehicle
         speed = vehicle.speed
@@ -504,14 +534,19 @@ class TrajectoryProblem(Problem):
         turn = np.abs(np.angle(np.exp(1j * np.diff(heading, axis=1))))
         turn_time = 0.5 * (chord_time[:, 1:] + chord_time[:, :-1])
         yaw_rate = np.divide(turn, turn_time, out=np.zeros_like(turn), where=turn_time > 0)
+        if reach is not None:
+            yaw_rate = np.maximum(yaw_rate, _corner_yaw_rate(turn, lengths, chord_time, reach[:, 1:-1]))
+        unit = np.stack([np.cos(heading), np.sin(heading)], axis=-1)
+        swept = [np.where(moving[:, side], _swept_sway(current[:, side, :2], unit[:, :-1], unit[:, 1:]), 0.0)
+                 for side in (slice(None, -1), slice(1, None))]
 
         depth = samples[..., 2]
         excess = {
             "depth": np.maximum(vehicle.min_depth - depth, depth - vehicle.max_depth),
             "surge": surge - vehicle.max_surge,
-            "sway": np.where(moving, np.abs(sway), 0.0) - vehicle.max_sway,
+            "sway": np.concatenate([np.where(moving, np.abs(sway), 0.0), *swept], axis=1) - vehicle.max_sway,
             "yaw_rate": yaw_rate - vehicle.max_yaw_rate,
-            "collision": -self._clearance(samples, times),
+            "collision": self._penetration(samples, times),
             "current": current_excess,
         }
         out: dict[str, np.ndarray] = {}
@@ -529,13 +564,24 @@ class TrajectoryProblem(Problem):
         out["times"] = times
         return out
 
-    def _clearance(self, samples: np.ndarray, times: np.ndarray) -> np.ndarray:
+    def _penetration(self, samples: np.ndarray, times: np.ndarray) -> np.ndarray:
+        """Penetration into land or an obstacle at each sample and along each chord (pop, 2n − 1), m.
+
+        The samples' are −clearance; the chords' come from ``ObstacleSet.chord_clearance``
+        (continuous, closed form) and ``LandMask.chord_penetration`` (points ≤ a quarter
+        cell apart where the raster's slope bound cannot clear the chord).
+        """
         clearance = np.full(samples.shape[:-1], np.inf)
+        chords = np.zeros((len(samples), samples.shape[1] - 1))
         if self.land is not None:
             clearance = self.land.signed_distance(samples[..., :2])
+            chords = self.land.chord_penetration(samples[:, :-1, :2], samples[:, 1:, :2],
+                                                 -clearance.min(axis=1, keepdims=True))
         if len(self.obstacles):
             clearance = np.minimum(clearance, self.obstacles.clearance(samples, times))
-        return clearance
+            chords = np.maximum(chords, -self.obstacles.chord_clearance(
+                samples[:, :-1], samples[:, 1:], times[:, :-1], times[:, 1:]))
+        return np.concatenate([-clearance, chords], axis=1)
 
     # -- files ------------------------------------------------------------------------
 
@@ -556,6 +602,8 @@ class TrajectoryProblem(Problem):
         }
         if self.name is not None:
             data["name"] = self.name
+        if self.projection is not None:
+            data["projection"] = self.projection.to_dict()
         return data
 
     @classmethod
@@ -566,6 +614,7 @@ class TrajectoryProblem(Problem):
         check_keys(data, "", allowed=_FIELDS, required=_REQUIRED)
         if data.get("kind", "trajectory") != "trajectory":
             raise ProblemError(f"kind: expected 'trajectory', got {data.get('kind')!r}")
+        data = localise_trajectory(data)
         start_time = clock_time(data.get("start_time", 0.0), "start_time")
         values = {key: value for key, value in data.items()
                   if key not in ("kind", "vehicle", "current", "land", "obstacles")}
@@ -599,6 +648,38 @@ def _penalty(value: Mapping[str, float] | None) -> dict[str, float]:
     for name, weight in value.items():
         merged[name] = positive(weight, f"penalty.{name}")
     return merged
+
+
+def _swept_sway(current: np.ndarray, before: np.ndarray, after: np.ndarray) -> np.ndarray:
+    """Largest |sway| while the heading turns from ``before`` to ``after`` (unit (..., 2)) in ``current``.
+
+    |sway| = |c × h| = |c|·|sin(ψ − φ)| over the headings swept the shorter way (less
+    than π): it reaches |c| exactly where c·h changes sign between the two headings
+    (the sweep passes a heading across the current; of a reversal either way does),
+    and is otherwise largest at an end.
+    """
+    ends = [np.abs(current[..., 0] * h[..., 1] - current[..., 1] * h[..., 0]) for h in (before, after)]
+    along = [np.einsum("...k,...k->...", current, h) for h in (before, after)]
+    return np.where(along[0] * along[1] <= 0.0, np.hypot(current[..., 0], current[..., 1]),
+                    np.maximum(*ends))
+
+
+def _corner_yaw_rate(turn: np.ndarray, lengths: np.ndarray, chord_time: np.ndarray,
+                     reach: np.ndarray) -> np.ndarray:
+    """Yaw rate (rad/s) of the tightest circular arc that turns a polyline corner within its reach.
+
+    An arc tangent to both segments at distance L (``reach``, m) from the vertex has
+    radius L / tan(θ/2) for the turn θ (rad); flown at the mean ground speed of the two
+    chords at the vertex its yaw rate is s̄·tan(θ/2) / L. tan(θ/2) is capped at
+    ``MAX_CORNER_TANGENT`` (a turn within 2 µrad of a reversal reads as one), so the
+    rate stays finite. 0 where there is no corner (infinite reach).
+    """
+    total_time = chord_time[:, 1:] + chord_time[:, :-1]
+    corner = np.isfinite(reach) & (total_time > 0)
+    speed = np.divide(lengths[:, 1:] + lengths[:, :-1], total_time, out=np.zeros_like(total_time),
+                      where=corner)
+    tangent = np.minimum(np.tan(0.5 * turn), MAX_CORNER_TANGENT)
+    return np.divide(speed * tangent, reach, out=np.zeros_like(total_time), where=corner)
 
 
 def _filled_heading(tangent: np.ndarray) -> np.ndarray:

@@ -50,9 +50,11 @@ status:
   apart along it keep δ·√2/2 clearance: no point between them can then touch.
 - **Sway and yaw rate.** With ``sway_limit`` a link is dropped where the cross-current
   exceeds the vehicle's ``max_sway`` (the evaluator's sway, riimpii's reading of
-  Eq. 1–2). The path has corners; the evaluator measures the yaw rate as the turn
-  between consecutive chords over their time, which lattice corners between links of
-  a grid spacing or more rarely exceed; when they do, the status says so.
+  Eq. 1–2). The path has corners, which the graph does not see: the evaluator flies
+  each as an arc within half of its segments and checks the sway over the headings it
+  sweeps (``docs/physics.md``, Turns). The refinement drops and moves the vertices
+  under that check, so a sharp zigzag between sway-safe headings straightens or stays
+  flagged.
 """
 
 from __future__ import annotations

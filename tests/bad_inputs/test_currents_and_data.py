@@ -51,6 +51,12 @@ BAD_DATA = {
     "netcdf_coordinates_in_degrees": (
         {"coordinate_units": "degrees_east"}, {"current": GRID},
         "current.x: units 'degrees_east' are geographic"),
+    "netcdf_origin_for_a_metres_grid": (
+        {}, {"current": {**GRID, "origin_lonlat": [148.9, -20.3]}},
+        "current.origin_lonlat: the grid's x and y are metres"),
+    "netcdf_time_origin_without_time": (
+        {}, {"current": {**GRID, "time_origin": "2024-05-01"}},
+        "current.time_origin: the grid in 'current.nc' has no time axis"),
     "netcdf_not_netcdf": ("text", {"current": GRID}, "current.path: cannot read 'current.nc' as NetCDF"),
     # called feasible: the ground speed overflowed
     "netcdf_current_faster_than_any_ocean": (

@@ -243,7 +243,6 @@ def test_grid_accepts_metres_per_second_spellings(tmp_path, units) -> None:
         ({"coord_units": "degrees_east"}, {}, r"^current\.x: units 'degrees_east' are "
                                               r"geographic; project the grid to metres"),
         ({"coord_units": "km"}, {}, r"^current\.x: units 'km' are not metres$"),
-        ({"nan_cells": 3}, {}, r"^current\.u: 3 NaN or infinite cells; give \"fill_nan\""),
         ({"extra_dim": None, "times": [0.0, 1.0]}, {},
          r"^current\.u: dimensions \('time', 'y', 'x'\) of 'u' must be \('y', 'x'\)"),
         ({}, {"path": "missing.nc"}, r"^current\.path: file 'missing\.nc' not found"),
@@ -275,6 +274,239 @@ def test_grid_built_from_arrays_has_no_json_form() -> None:
         field.to_dict()
     with pytest.raises(ProblemError, match=r"^x: must be strictly monotonic"):
         GridCurrent([0.0, 1.0, 1.0], [0.0, 1.0], np.zeros((2, 3)), np.zeros((2, 3)))
+
+
+# ------------------------------------------------- CF grids: lon/lat, depth, time, land
+
+ORIGIN = [-4.5, 48.3]  # lon, lat of the local frame's origin, degrees
+EPOCH_2024 = (np.datetime64("2024-05-01T00:00:00") - np.datetime64("1970-01-01T00:00:00")) \
+    / np.timedelta64(1, "s")
+
+
+def write_cf(path, u, v=None, *, layout="copernicus", depth=(0.0,), hours=(0.0,), lat_step=0.05,
+             lon_step=0.05, overrides=None):
+    """``u``/``v`` (time, depth, lat, lon) written as a Copernicus Marine or HYCOM file.
+
+    Copernicus: ``uo``/``vo`` float32 with NaN fill, ``longitude``/``latitude``/``depth``/
+    ``time`` (seconds since 1970, t = 0 at 2024-05-01). HYCOM: ``water_u``/``water_v``
+    packed in int16 (scale 0.001, fill -30000), ``lon`` in 0–360, ``lat``, ``depth``,
+    ``time`` in hours since 2000. The grid is centred on ``ORIGIN``; ``overrides``
+    replace coordinate attributes (``{"depth": {"units": "km"}}``).
+    """
+    xarray = pytest.importorskip("xarray")
+    u = np.asarray(u, dtype=float)
+    v = np.zeros_like(u) if v is None else np.asarray(v, dtype=float)
+    ny, nx = u.shape[2:]
+    lon = ORIGIN[0] + lon_step * (np.arange(nx) - (nx - 1) / 2)
+    lat = ORIGIN[1] + lat_step * (np.arange(ny) - (ny - 1) / 2)
+    seconds = 3600.0 * np.asarray(hours, dtype=float)
+    if layout == "copernicus":
+        names = {"u": "uo", "v": "vo", "x": "longitude", "y": "latitude"}
+        time = EPOCH_2024 + seconds
+        time_attrs = {"standard_name": "time", "axis": "T", "calendar": "gregorian",
+                      "units": "seconds since 1970-01-01 00:00:00"}
+        speed = {"units": "m s-1"}
+        encoding = {"dtype": "float32", "_FillValue": np.float32(np.nan)}
+    else:
+        names = {"u": "water_u", "v": "water_v", "x": "lon", "y": "lat"}
+        lon = lon % 360.0
+        time = (EPOCH_2024 - 946684800.0 + seconds) / 3600.0
+        time_attrs = {"long_name": "Valid Time", "units": "hours since 2000-01-01 00:00:00"}
+        speed = {"units": "m/s"}
+        encoding = {"dtype": "int16", "scale_factor": 0.001, "add_offset": 0.0, "_FillValue": -30000}
+    attrs = {
+        "x": {"standard_name": "longitude", "units": "degrees_east", "axis": "X"},
+        "y": {"standard_name": "latitude", "units": "degrees_north", "axis": "Y"},
+        "depth": {"standard_name": "depth", "units": "m", "positive": "down", "axis": "Z"},
+        "time": time_attrs,
+    }
+    for key, changes in (overrides or {}).items():
+        attrs[key] = {**attrs[key], **changes}
+    dims = ("time", "depth", names["y"], names["x"])
+    data = xarray.Dataset(
+        {names["u"]: (dims, u, {"standard_name": "eastward_sea_water_velocity", **speed}),
+         names["v"]: (dims, v, {"standard_name": "northward_sea_water_velocity", **speed})},
+        coords={names["x"]: (names["x"], lon, attrs["x"]), names["y"]: (names["y"], lat, attrs["y"]),
+                "depth": ("depth", np.asarray(depth, dtype=float), attrs["depth"]),
+                "time": ("time", time, attrs["time"])})
+    for name in (names["u"], names["v"]):
+        data[name].encoding.update(encoding)
+    data.to_netcdf(path, engine="h5netcdf")
+    return path
+
+
+def cf_grid(tmp_path, u, v=None, entry=None, **writer) -> GridCurrent:
+    write_cf(tmp_path / "cf.nc", u, v, **writer)
+    return current_from_dict({"type": "grid", "path": "cf.nc", "origin_lonlat": ORIGIN,
+                              "time_origin": "2024-05-01T00:00:00", **(entry or {})},
+                             base_dir=tmp_path)
+
+
+def leg_time(current: CurrentField, goal, depth: float = 20.0, start_time: float = 0.0) -> float:
+    """Straight-leg travel time from (0, 0) to ``goal`` at ``depth``, by the kernel; the
+    numpy reference must give the same."""
+    from riimpii import TrajectoryProblem
+
+    problem = TrajectoryProblem(start=[0.0, 0.0, depth], goal=[*goal, depth], current=current,
+                                start_time=start_time)
+    assert problem.uses_compiled_kernel
+    solution = problem.straight_control_points()
+    time = problem.evaluate(solution)["time"]
+    twin = dataclasses.replace(problem)
+    object.__setattr__(twin, "_world", None)
+    assert twin.evaluate(solution)["time"] == pytest.approx(time, rel=1e-12)
+    return time
+
+
+@pytest.mark.parametrize("layout", ["copernicus", "hycom"])
+def test_uniform_current_on_a_lonlat_grid_gives_the_closed_form_crossing(tmp_path, layout) -> None:
+    """0.5 m/s east, V = 2 m/s: with the current s = V + c, across it s = sqrt(V² − c²) (Zermelo)."""
+    pytest.importorskip("h5py")
+    grid = cf_grid(tmp_path, np.full((1, 1, 9, 11), 0.5), layout=layout)
+    assert grid.is_steady and not grid.varies_with_depth
+    # The grid is centred on the origin: the tangent plane maps it to x, y about 0.
+    assert abs(grid.x[5]) < 1e-6 and abs(grid.y[4]) < 1e-6
+    assert grid.x[1] - grid.x[0] == pytest.approx(6_371_008.8 * math.radians(0.05)
+                                                  * math.cos(math.radians(48.3)), rel=1e-12)
+    assert leg_time(grid, [6000.0, 0.0]) == pytest.approx(6000.0 / 2.5, rel=1e-12)
+    assert leg_time(grid, [0.0, 6000.0]) == pytest.approx(6000.0 / math.sqrt(4.0 - 0.25), rel=1e-12)
+
+
+def test_depth_varying_current_slows_a_deeper_leg_as_by_hand(tmp_path) -> None:
+    """u = 0.5 m/s at the surface, 0 at 100 m, linear: a leg at 50 m sees 0.25 m/s."""
+    pytest.importorskip("h5py")
+    u = np.stack([np.full((9, 11), 0.5), np.zeros((9, 11))])[None]
+    grid = cf_grid(tmp_path, u, depth=(0.0, 100.0))
+    assert grid.varies_with_depth and grid.kernel_terms().terms[0].values.shape == (1, 2, 9, 11, 2)
+    np.testing.assert_allclose(grid.velocity_at([[0.0, 0.0]] * 3, 0.0, [0.0, 50.0, 150.0]),
+                               [[0.5, 0.0], [0.25, 0.0], [0.0, 0.0]], atol=1e-15)
+    np.testing.assert_allclose(grid.velocity([0.0, 0.0]), [0.5, 0.0])  # no depth: the surface
+    assert leg_time(grid, [6000.0, 0.0], depth=50.0) == pytest.approx(6000.0 / 2.25, rel=1e-12)
+    assert leg_time(grid, [6000.0, 0.0], depth=100.0) == pytest.approx(3000.0, rel=1e-12)
+
+
+def test_time_varying_grid_is_linear_between_frames(tmp_path) -> None:
+    """u = 0 at 00:00 and 1 m/s at 01:00 (t = 3600 s); an eastward leg from t = 0 covers
+    x(t) = 2t + t²/7200, so 6000 m takes 3600 (√(22/3) − 2) s."""
+    pytest.importorskip("h5py")
+    u = np.stack([np.zeros((9, 11)), np.ones((9, 11))])[:, None]
+    grid = cf_grid(tmp_path, u, hours=(0.0, 1.0))
+    assert not grid.is_steady
+    np.testing.assert_allclose(grid.velocity([[0.0, 0.0]] * 4, [-60.0, 900.0, 1800.0, 7200.0]),
+                               [[0.0, 0.0], [0.25, 0.0], [0.5, 0.0], [1.0, 0.0]], atol=1e-15)
+    exact = 3600.0 * (math.sqrt(22.0 / 3.0) - 2.0)
+    assert leg_time(grid, [6000.0, 0.0]) == pytest.approx(exact, rel=2e-3)
+    # "first": t = 0 at the file's first frame, the same clock here.
+    first = cf_grid(tmp_path, u, hours=(0.0, 1.0), entry={"time_origin": "first"})
+    np.testing.assert_array_equal(first.time, grid.time)
+
+
+def test_hycom_and_copernicus_layouts_read_the_same_field(tmp_path) -> None:
+    pytest.importorskip("h5py")
+    rng = np.random.default_rng(8)
+    u = np.round(rng.uniform(-0.5, 0.5, (2, 3, 9, 11)), 3)  # HYCOM's int16 packing is 1 mm/s
+    v = np.round(rng.uniform(-0.5, 0.5, (2, 3, 9, 11)), 3)
+    fields = []
+    for layout in ("copernicus", "hycom"):
+        (tmp_path / layout).mkdir()
+        fields.append(cf_grid(tmp_path / layout, u, v, layout=layout, depth=(0.0, 10.0, 50.0),
+                              hours=(0.0, 6.0)))
+    xy = rng.uniform(-15000.0, 15000.0, (50, 2))
+    t, z = rng.uniform(0.0, 21600.0, 50), rng.uniform(0.0, 60.0, 50)
+    copernicus, hycom = (f.velocity_at(xy, t, z) for f in fields)
+    np.testing.assert_allclose(hycom, copernicus, atol=1e-6)  # float32 against 1e-3-scaled int16
+    np.testing.assert_allclose(fields[0].x, fields[1].x, atol=1e-6)  # HYCOM's 355.5 E is 4.5 W
+
+
+def test_nan_cells_are_land_valid_corners_are_renormalised(tmp_path) -> None:
+    """A cell with one NaN corner blends its three valid corners; a cell of NaN only is still
+    water; a path over NaN cells is flown (the coast, not the current, marks land)."""
+    pytest.importorskip("h5py")
+    u = np.full((1, 1, 9, 11), 0.4)
+    u[..., :4, :5] = np.nan  # the south-west corner is land
+    grid = cf_grid(tmp_path, u)
+    dx, dy = grid.x[1] - grid.x[0], grid.y[1] - grid.y[0]
+    inside = [grid.x[1] + 0.5 * dx, grid.y[1] + 0.5 * dy]  # all four corners NaN
+    edge = [grid.x[4] + 0.25 * dx, grid.y[3] + 0.25 * dy]  # corner (3, 4) NaN, three valid
+    np.testing.assert_allclose(grid.velocity([inside, edge]), [[0.0, 0.0], [0.4, 0.0]], atol=1e-15)
+    assert np.isnan(grid.u).sum() == 20
+    time = leg_time(grid, [grid.x[0] + 5.0, grid.y[0] + 5.0])
+    assert math.isfinite(time)
+    filled = cf_grid(tmp_path, u, entry={"fill_nan": 0.0})  # zero-filled: corner weight lost
+    np.testing.assert_allclose(filled.velocity(edge), [0.4 * (1 - 0.75 * 0.75), 0.0], atol=1e-15)
+    with pytest.raises(DataError, match=r"^u: 1 infinite cells$"):
+        GridCurrent([0.0, 1.0], [0.0, 1.0], [[np.inf, 0.0], [0.0, 0.0]], np.zeros((2, 2)))
+
+
+def test_shipped_copernicus_sample_is_a_4d_field() -> None:
+    pytest.importorskip("h5py")
+    from importlib.resources import files
+
+    path = files("riimpii") / "data" / "copernicus_sample.nc"
+    assert path.is_file() and path.stat().st_size < 200_000
+    grid = current_from_dict({"type": "grid", "path": str(path), "origin_lonlat": ORIGIN,
+                              "time_origin": "first"})
+    assert not grid.is_steady and grid.varies_with_depth
+    assert grid.u.shape == (9, 23, 8, 13) and grid.time[-1] == 48 * 3600.0
+    assert np.isnan(grid.u).any()  # land and sea floor
+    surface, deep = grid.velocity_at([[0.0, 0.0]] * 2, 0.0, [0.0, 80.0])
+    assert 0.0 < np.hypot(*deep) < np.hypot(*surface) < 1.0
+
+
+@pytest.mark.parametrize(
+    ("writer", "entry", "message"),
+    [
+        ({"overrides": {"depth": {"units": "km"}}}, {}, r"^current\.depth: units 'km' are not metres$"),
+        ({"overrides": {"time": {"units": "fortnights since 2000-01-01"}}}, {},
+         r"^current\.time: units 'fortnights since 2000-01-01' are not seconds"),
+        ({"overrides": {"y": {"units": "degrees_east"}}}, {},
+         r"^current\.y: units 'degrees_east' are not degrees north$"),
+        ({}, {"origin_lonlat": None}, r"^current\.x: units 'degrees_east' are geographic; project"),
+        ({}, {"time_origin": "soon"},
+         r"^current\.time_origin: the time origin, 'soon', is not a date-time"),
+        ({}, {"u": "water_u"}, r"^current\.u: variable 'water_u' not in file 'cf\.nc' \(has: "),
+        ({"overrides": {"time": {"calendar": "noleap"}}}, {},
+         r"^current\.time: calendar 'noleap' is not the standard one"),
+        ({}, {"time": None, "time_origin": None},
+         r"^current\.u: dimensions \('time', 'depth', 'latitude', 'longitude'\) "
+         r"of 'uo' must be \('depth', 'latitude', 'longitude'\)"),
+    ],
+)
+def test_cf_grid_errors_are_one_line_and_name_the_field(tmp_path, writer, entry, message) -> None:
+    pytest.importorskip("h5py")
+    with pytest.raises(DataError, match=message) as info:
+        cf_grid(tmp_path, np.zeros((2, 2, 3, 4)), depth=(0.0, 10.0), hours=(0.0, 1.0),
+                entry=entry, **writer)
+    assert "\n" not in str(info.value)
+
+
+def test_cf_grid_without_velocity_names_or_with_a_folder_is_refused(tmp_path) -> None:
+    xarray = pytest.importorskip("xarray")
+    xarray.Dataset({"speed_e": (("y", "x"), np.zeros((2, 2)))},
+                   coords={"x": [0.0, 1.0], "y": [0.0, 1.0]}).to_netcdf(tmp_path / "c.nc")
+    with pytest.raises(DataError, match=r"^current\.u: variable 'u' not in file 'c\.nc', nor one with "
+                                        r"standard_name 'eastward_sea_water_velocity' \(has: "):
+        current_from_dict({"type": "grid", "path": "c.nc"}, base_dir=tmp_path)
+    (tmp_path / "c.zarr").mkdir()
+    with pytest.raises(DataError, match=r"^current\.path: 'c\.zarr' is a folder \(a Zarr store\?\)"):
+        current_from_dict({"type": "grid", "path": "c.zarr"}, base_dir=tmp_path)
+    write_grid(tmp_path / "m.nc")
+    with pytest.raises(DataError, match=r"^current\.origin_lonlat: the grid's x and y are metres"):
+        current_from_dict({"type": "grid", "path": "m.nc", "origin_lonlat": ORIGIN}, base_dir=tmp_path)
+    with pytest.raises(DataError, match=r"^current\.time_origin: the grid in 'm\.nc' has no time axis$"):
+        current_from_dict({"type": "grid", "path": "m.nc", "time_origin": "first"}, base_dir=tmp_path)
+
+
+def test_non_monotonic_lonlat_axis_names_the_field(tmp_path) -> None:
+    xarray = pytest.importorskip("xarray")
+    write_cf(tmp_path / "cf.nc", np.zeros((1, 1, 3, 4)))
+    with xarray.open_dataset(tmp_path / "cf.nc") as data:
+        data = data.load()
+    data = data.assign_coords(latitude=("latitude", [48.3, 48.2, 48.4], data.latitude.attrs))
+    data.to_netcdf(tmp_path / "bad.nc")
+    with pytest.raises(ProblemError, match=r"^current\.y: must be strictly monotonic"):
+        current_from_dict({"type": "grid", "path": "bad.nc", "origin_lonlat": ORIGIN},
+                          base_dir=tmp_path)
 
 
 # ----------------------------------------------------------------- schedule, sum
@@ -451,8 +683,8 @@ def test_kernel_terms_are_validated_and_summed_in_order() -> None:
     doubled = SumCurrent((SHEAR, StillWater(), SHEAR)).kernel_terms().terms
     assert [(t.offset.tolist(), t.gradient.tolist()) for t in doubled] == [
         ([0.1, -0.2], [[0.0, 2e-4], [-1e-4, 0.0]])] * 2
-    with pytest.raises(ProblemError, match=r"^terms\[1\]: expected a LinearTerm, VortexTerm or "
-                                           r"ScheduleTerm, got str$"):
+    with pytest.raises(ProblemError, match=r"^terms\[1\]: expected a LinearTerm, VortexTerm, "
+                                           r"GridTerm or ScheduleTerm, got str$"):
         KernelTerms((*shear.terms, "vortex"))
     with pytest.raises(ProblemError, match=r"^gradient: expected shape \(2, 2\), got \(2,\)$"):
         LinearTerm((0.0, 0.0), (1.0, 0.0))

@@ -20,10 +20,12 @@ from riimpii.models.bspline import evaluate_curves
 from riimpii.models.currents import (
     CurrentField,
     GridCurrent,
+    GridTerm,
     KernelTerms,
     LambVortex,
     LambVortexField,
     LinearCurrent,
+    LinearTerm,
     ScheduledCurrent,
     StillWater,
     SumCurrent,
@@ -36,7 +38,7 @@ from riimpii.problems.trajectory import VIOLATIONS
 
 BOUNDS = {"low": [-1000, -3000, 0], "high": [7000, 3000, 100]}
 RASTER = (-1000.0, -3000.0, 7000.0, 3000.0)
-CURRENTS = ("still", "linear", "lamb", "sum", "step", "blend", "nested")
+CURRENTS = ("still", "linear", "lamb", "sum", "step", "blend", "nested", "grid", "gridsum")
 COMPARED = ("cost", "time", "violation", *VIOLATIONS)
 
 
@@ -56,9 +58,29 @@ def vortices(rng: np.random.Generator, count: int) -> LambVortexField:
         for _ in range(count)))
 
 
+def grid_4d(rng: np.random.Generator) -> GridCurrent:
+    """A current on (time, depth, y, x) over the leg's box: even x and time, uneven y and
+    depth (both lookups), NaN cells (land) in one corner at every depth and near the bottom."""
+    x = np.linspace(-1000.0, 7000.0, 17)
+    y = np.sort(np.concatenate([[-3000.0, 3000.0], rng.uniform(-2900.0, 2900.0, 9)]))
+    depth = np.array([0.0, 15.0, 40.0, 70.0, 100.0])
+    time = np.linspace(-300.0, 4000.0, 5)
+    shape = (len(time), len(depth), len(y), len(x))
+    u, v = rng.uniform(-0.5, 0.5, shape), rng.uniform(-0.5, 0.5, shape)
+    u[:, :, :3, :4] = v[:, :, :3, :4] = np.nan
+    u[:, -1, 6:, 10:] = v[:, -1, 6:, 10:] = np.nan
+    return GridCurrent(x, y, u, v, time=time, depth=depth)
+
+
 def current_field(kind: str, rng: np.random.Generator):
     linear = LinearCurrent(offset=tuple(rng.uniform(-0.6, 0.6, 2)),
                            gradient=tuple(map(tuple, rng.uniform(-5e-5, 5e-5, (2, 2)))))
+    if kind == "grid":
+        return grid_4d(rng)
+    if kind == "gridsum":
+        steady = GridCurrent(np.linspace(-1000.0, 7000.0, 9), np.linspace(-3000.0, 3000.0, 7),
+                             rng.uniform(-0.3, 0.3, (7, 9)), rng.uniform(-0.3, 0.3, (7, 9)))
+        return SumCurrent((ScheduledCurrent((grid_4d(rng), linear), (0.0, 2000.0), "linear"), steady))
     if kind == "still":
         return StillWater()
     if kind == "linear":
@@ -231,13 +253,28 @@ def test_kernel_samples_are_the_b_spline():
         np.testing.assert_allclose(flown, evaluate_curves(individual[None], len(flown))[0], rtol=1e-13)
 
 
-def test_gridded_current_keeps_the_numpy_path():
+def test_gridded_current_is_compiled():
     x, y = np.linspace(-1000, 7000, 5), np.linspace(-3000, 3000, 4)
     grid = GridCurrent(x=x, y=y, u=np.full((4, 5), 0.3), v=np.zeros((4, 5)))
     problem = TrajectoryProblem(start=[0, 0, 20], goal=[6000, 0, 20], bounds=BOUNDS, current=grid)
-    assert problem._flight_world() is None
-    time = problem.evaluate(problem.straight_control_points())["time"]
-    assert time == pytest.approx(6000.0 / 2.3)
+    assert problem._flight_world() is not None
+    kernel, _ = fly_both(problem, {"control_points": problem.straight_control_points().tolist()})
+    assert kernel["time"] == pytest.approx(6000.0 / 2.3, rel=1e-12)
+
+
+def test_4d_grid_in_the_kernel_is_the_numpy_interpolation():
+    """Depth and time enter the kernel's lookup: a dive through a 4-D grid agrees with numpy,
+    and moving the same path deeper or later changes its time."""
+    grid = grid_4d(np.random.default_rng(4))
+    times = {}
+    for depth, start_time in [(10.0, 0.0), (85.0, 0.0), (10.0, 2500.0)]:
+        problem = TrajectoryProblem(start=[0, 0, depth], goal=[6000, 800, 95.0], bounds=BOUNDS,
+                                    current=grid, start_time=start_time, n_control=3)
+        assert problem._flight_world() is not None
+        points = population(problem, np.random.default_rng(7), size=6)
+        assert_agrees(problem._fly_splines(points)[0], numpy_twin(problem)._fly_splines(points)[0])
+        times[depth, start_time] = problem.evaluate(problem.straight_control_points())["time"]
+    assert len(set(times.values())) == 3
 
 
 @dataclasses.dataclass(frozen=True)
@@ -314,9 +351,10 @@ def test_every_shipped_current_type_has_a_compiled_form_or_declares_none():
     x, y = np.linspace(-1000, 7000, 5), np.linspace(-3000, 3000, 4)
     grid = GridCurrent(x=x, y=y, u=np.full((4, 5), 0.3), v=np.zeros((4, 5)))
     with warnings.catch_warnings():
-        warnings.simplefilter("error")  # a declared choice, documented on the class: no warning
-        assert grid.kernel_terms() is None
-        assert SumCurrent((LinearCurrent((0.1, 0.0)), grid)).kernel_terms() is None
+        warnings.simplefilter("error")  # every shipped type describes itself: no warning
+        assert [type(t) for t in grid.kernel_terms().terms] == [GridTerm]
+        terms = SumCurrent((LinearCurrent((0.1, 0.0)), grid)).kernel_terms().terms
+        assert [type(t) for t in terms] == [LinearTerm, GridTerm]
 
 
 def test_kernel_terms_of_the_wrong_type_are_refused():

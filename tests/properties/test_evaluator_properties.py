@@ -139,11 +139,15 @@ def _island() -> LandMask:
 
 @settings(max_examples=40)
 @given(seeds)
-def test_collision_free_exactly_when_every_sample_is_clear(seed):
-    """No collision violation ⇔ every sample in water and outside every disc at its time.
+def test_collision_free_exactly_when_every_chord_is_clear(seed):
+    """No collision violation ⇔ every chord in water and outside every disc while it is flown.
 
-    The disc at time t is computed here from the obstacle's definition: centre
-    c0 + v·(t − t0), radius r0 + g·max(0, t − t0), horizontal distance.
+    Checked here from the definitions: the disc at time t has centre c0 + v·(t − t0) and
+    radius r0 + g·max(0, t − t0) (horizontal distance), the vehicle moves linearly in
+    time along each chord; discs are read at 100 points per chord (so a graze within
+    ``GRID`` metres of the edge may go either way), land at the points the evaluator
+    states it reads: each chord cut into the fewest 2^k pieces no longer than a quarter
+    cell. The samples alone see no more than the chords.
     """
     rng = np.random.default_rng(seed)
     obstacles = tuple(Obstacle(center=(float(rng.uniform(800, 3200)), float(rng.uniform(-600, 600)), 20),
@@ -157,13 +161,28 @@ def test_collision_free_exactly_when_every_sample_is_clear(seed):
     problem = _leg(obstacles=ObstacleSet(obstacles), land=land, sample_spacing=20.0)
     evaluation = problem.evaluate({"control_points": _control_points(rng, spread=1200.0).tolist()})
     samples = np.array(evaluation["samples"])
-    xy, t = samples[:, :2], samples[:, 3]
-    clearance = land.signed_distance(xy)
+    start, end = samples[:-1], samples[1:]
+
+    def along(fractions):
+        points = start[:, None, :] + fractions * (end - start)[:, None, :]
+        return points[..., :2].reshape(-1, 2), points[..., 3].ravel()
+
+    xy, t = along(np.linspace(0.0, 1.0, 101)[:, None])
+    discs = np.full(len(xy), np.inf)
     for o in obstacles:
         centre = np.asarray(o.center[:2]) + np.outer(t - o.time, o.velocity[:2])
         radius = o.radius + o.growth * np.maximum(0.0, t - o.time)
-        clearance = np.minimum(clearance, np.linalg.norm(xy - centre, axis=1) - radius)
-    clear = bool(np.all(clearance >= -1e-6))
-    assert (evaluation["violations"]["collision"] == 0) == clear, (evaluation["violations"], clearance.min())
-    if not clear:
-        assert evaluation["violations"]["collision"] == pytest.approx(-clearance.min(), abs=1e-6)
+        discs = np.minimum(discs, np.linalg.norm(xy - centre, axis=1) - radius)
+    lengths = np.linalg.norm(np.diff(samples[:, :2], axis=0), axis=1)
+    pieces = 2 ** np.maximum(0, np.ceil(np.log2(np.maximum(lengths, 1e-300) / (land.resolution / 4))))
+    chords = [np.linspace(a[:2], b[:2], int(k) + 1) for a, b, k in zip(start, end, pieces, strict=True)]
+    shore = land.signed_distance(np.concatenate(chords)).min()
+    grid = 0.15  # 1/200 of a chord times the fastest relative motion plus growth
+    violation = evaluation["violations"]["collision"]
+    sampled = min(land.signed_distance(samples[:, :2]).min(), discs[::101].min())
+    assert violation >= -sampled - 1e-9
+    assert violation == pytest.approx(max(-shore, -discs.min(), 0.0), abs=grid)
+    if violation == 0:
+        assert shore >= 0 and discs.min() >= -grid
+    if shore < 0 or discs.min() < -grid:
+        assert violation > 0
