@@ -14,6 +14,7 @@ from riimpii.backend import Backend, Outcome, Snapshot, SolveContext, StopSolve
 from riimpii.errors import OptionError, ProblemError
 from riimpii.options import resolve_options
 from riimpii.problems.base import Problem
+from riimpii.problems.geo import add_lonlat
 from riimpii.registry import get_backend
 from riimpii.result import Result
 
@@ -231,7 +232,7 @@ def _result(
 ) -> Result:
     """Check the backend's claim against the problem's own evaluation."""
     raw = dict(outcome.raw)
-    evaluation = None if outcome.solution is None else problem.evaluate(outcome.solution)
+    evaluation = None if outcome.solution is None else add_lonlat(problem, problem.evaluate(outcome.solution))
     feasible = bool(evaluation and evaluation["feasible"])
     capabilities = solver.capabilities
     if outcome.status == "infeasible" and outcome.solution is None and capabilities.can_prove_infeasible:

@@ -24,11 +24,14 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
-from scipy.sparse.csgraph import csgraph_from_dense, dijkstra
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
 from scipy.spatial.distance import cdist
 
 from riimpii.errors import ProblemError, SolutionError
+from riimpii.models.projection import Projection, as_projection
 from riimpii.problems.base import BatchEvaluation, Problem
+from riimpii.problems.geo import localise_route
 from riimpii.validation import (
     at_most,
     check_keys,
@@ -42,8 +45,10 @@ from riimpii.validation import (
 )
 
 OBJECTIVES = ("prize", "paper")
-MAX_NODES = 10_000
-"""Largest graph: its dense k × k matrices (times, adjacency, prizes) then take ~2 GB."""
+MAX_NODES = 5_000
+"""Largest graph. Its dense k × k matrices (times and edge prizes in float64, adjacency and
+tasks as booleans: 18 k² bytes) and the shortest-path graph built once (12 k² bytes) take
+under 1 GB at this size, and ``greedy`` solves a complete graph of it in seconds."""
 MAX_EDGE_TIME = 1e12
 """Largest travel time of one edge, seconds: a route's time (≤ ``MAX_NODES`` edges) stays finite."""
 MAX_PRIZE = 1e12
@@ -52,7 +57,8 @@ BUDGET_TOLERANCE = 1e-9
 """Relative slack on the budget that absorbs summation-order rounding only."""
 
 _FIELDS = ("kind", "nodes", "start", "end", "budget", "speed", "travel_time", "edges",
-           "node_prize", "edge_prize", "edge_prize_default", "objective", "weights", "name")
+           "node_prize", "edge_prize", "edge_prize_default", "objective", "weights", "name",
+           "crs", "projection")
 _REQUIRED = ("nodes", "start", "end", "budget", "speed")
 
 
@@ -84,6 +90,9 @@ class RouteProblem(Problem):
         Prize of any other traversed edge (the paper's weight 1 of a non-task edge).
     objective, weights
         ``"prize"`` or ``"paper"``; weights ``{"phi1": Φ1, "phi2": Φ2}`` for ``"paper"``.
+    projection
+        The frame that maps the nodes' x/y metres to lon/lat (a file given in lon/lat
+        records it; ``riimpii.problems.geo``), or ``None``.
     """
 
     nodes: np.ndarray
@@ -99,6 +108,7 @@ class RouteProblem(Problem):
     objective: str = "prize"
     weights: Mapping[str, float] | None = None
     name: str | None = None
+    projection: Projection | None = None
 
     kind = "route"
 
@@ -128,10 +138,11 @@ class RouteProblem(Problem):
         set_(self, "weights", _weights(self.weights, self.objective))
         if self.name is not None and not isinstance(self.name, str):
             raise ProblemError("name: expected a string")
+        set_(self, "projection", as_projection(self.projection))
 
         if self.travel_time is None:
-            distance = cdist(nodes, nodes)  # Eq. 5
-            times = distance / self.speed
+            times = cdist(nodes, nodes)  # Eq. 5 distances, divided in place into times
+            times /= self.speed
             if times.max(initial=0.0) > MAX_EDGE_TIME:
                 i, j = np.unravel_index(int(np.argmax(times)), times.shape)
                 raise ProblemError(
@@ -143,7 +154,8 @@ class RouteProblem(Problem):
                 i, j = np.argwhere(times < 0)[0]
                 raise ProblemError(f"travel_time[{i}][{j}]: must be >= 0, got {times[i, j]:g}")
             within(times, MAX_EDGE_TIME, "travel_time", " s", symmetric=False)
-            set_(self, "travel_time", _frozen(times))
+            times = _frozen(times)
+            set_(self, "travel_time", times)
         adjacency = np.ones((k, k), dtype=bool)
         if self.edges is not None:
             edges = _index_rows(self.edges, "edges", k, width=2)
@@ -186,10 +198,12 @@ class RouteProblem(Problem):
                 raise ProblemError(f"node_prize[{i}]: must be >= 0, got {prizes[i]:g}")
             within(prizes, MAX_PRIZE, "node_prize", symmetric=False)
             set_(self, "node_prize", _frozen(prizes))
-        set_(self, "_times", _frozen(np.asarray(times, dtype=float)))
-        set_(self, "_adjacency", _frozen(adjacency))
-        set_(self, "_edge_prizes", _frozen(prize_matrix))
-        set_(self, "_tasks", _frozen(task_matrix))
+        # The k × k matrices are this constructor's own (or ``travel_time``'s frozen copy):
+        # frozen in place, since one more copy of each is 8 k² bytes at its peak.
+        set_(self, "_times", _readonly(times))
+        set_(self, "_adjacency", _readonly(adjacency))
+        set_(self, "_edge_prizes", _readonly(prize_matrix))
+        set_(self, "_tasks", _readonly(task_matrix))
         set_(self, "_node_prizes", _frozen(np.zeros(k) if self.node_prize is None else self.node_prize))
 
     # -- derived data -------------------------------------------------------------
@@ -269,14 +283,14 @@ class RouteProblem(Problem):
 
         Kept in the instance's ``__dict__``, so it travels with a pickled problem.
         """
-        weights = np.where(self._adjacency, self._times, np.inf)
+        usable = self._adjacency.copy()
         if not self.is_tour:  # a route never enters its start or leaves its end
-            weights[:, self.start] = np.inf
-            weights[self.end, :] = np.inf
-        from_start, parent = dijkstra(csgraph_from_dense(weights, null_value=np.inf),
+            usable[:, self.start] = False
+            usable[self.end, :] = False
+        from_start, parent = dijkstra(_sparse_graph(self._times, usable),
                                       indices=self.start, return_predecessors=True)
         # j→end in G is end→j in Gᵀ, so the predecessor there is the next hop here.
-        to_end, next_hop = dijkstra(csgraph_from_dense(weights.T, null_value=np.inf),
+        to_end, next_hop = dijkstra(_sparse_graph(self._times, usable, reverse=True),
                                     indices=self.end, return_predecessors=True)
         return _FastestTimes(
             from_start=_frozen(from_start.astype(np.float64)),
@@ -420,6 +434,8 @@ class RouteProblem(Problem):
             data["weights"] = dict(self.weights)
         if self.name is not None:
             data["name"] = self.name
+        if self.projection is not None:
+            data["projection"] = self.projection.to_dict()
         return data
 
     @classmethod
@@ -428,7 +444,7 @@ class RouteProblem(Problem):
         check_keys(data, "", allowed=_FIELDS, required=_REQUIRED)
         if data.get("kind", "route") != "route":
             raise ProblemError(f"kind: expected 'route', got {data.get('kind')!r}")
-        values = {key: value for key, value in data.items() if key != "kind"}
+        values = {key: value for key, value in localise_route(data).items() if key != "kind"}
         values.setdefault("edge_prize_default", 0.0)
         if values["edge_prize_default"] is None:
             values["edge_prize_default"] = 0.0
@@ -451,6 +467,40 @@ def _frozen(array: np.ndarray) -> np.ndarray:
     array = np.array(array)
     array.flags.writeable = False
     return array
+
+
+def _readonly(array: np.ndarray) -> np.ndarray:
+    """``array`` itself, made read-only (for arrays no caller holds)."""
+    array.flags.writeable = False
+    return array
+
+
+def _sparse_graph(times: np.ndarray, usable: np.ndarray, reverse: bool = False) -> csr_matrix:
+    """The arcs ``usable`` of ``times`` (of their transposes when ``reverse``) as a CSR graph.
+
+    The graph ``csgraph_from_dense`` makes of the dense matrix with ``inf`` for missing
+    arcs: the same arcs in the same (row-major) order, zero times kept as arcs, so
+    Dijkstra breaks ties alike. Built block of rows by block of rows (a block of columns,
+    copied, when ``reverse``), without that dense copy and its masked arrays (each
+    8 k² bytes).
+    """
+    k = len(times)
+    indptr = np.zeros(k + 1, dtype=np.int32)
+    np.cumsum(usable.sum(axis=0 if reverse else 1), out=indptr[1:])
+    indices = np.empty(int(indptr[-1]), dtype=np.int32)
+    data = np.empty(int(indptr[-1]))
+    step = max(1, 2**22 // max(k, 1))
+    columns = np.arange(k, dtype=np.int32)
+    for first in range(0, k, step):
+        rows = slice(first, min(first + step, k))
+        if reverse:
+            block, mask = np.ascontiguousarray(times[:, rows].T), np.ascontiguousarray(usable[:, rows].T)
+        else:
+            block, mask = times[rows], usable[rows]
+        arcs = slice(indptr[rows.start], indptr[rows.stop])
+        data[arcs] = block[mask]
+        indices[arcs] = np.broadcast_to(columns, mask.shape)[mask]
+    return csr_matrix((data, indices, indptr), shape=(k, k))
 
 
 def _node_index(value: Any, field: str, k: int) -> int:
