@@ -69,3 +69,30 @@ def evaluate_curves(control_polygons: np.ndarray, n_samples: int) -> np.ndarray:
     """
     basis = basis_matrix(control_polygons.shape[-2], n_samples)
     return np.einsum("sk,pkd->psd", basis, control_polygons, optimize=True)
+
+
+def fit_interior_points(polyline: np.ndarray, n_interior: int, n_samples: int | None = None) -> np.ndarray:
+    """Interior control points (n_interior, dim) whose clamped B-spline best fits ``polyline``.
+
+    The curve's end points stay the polyline's ends (P⁰ and Pⁿ⁺¹ of Eq. 9); the interior
+    points minimise Σ |C(u_s) − Y_s|² over ``n_samples`` uniform parameters u_s, Y_s the
+    polyline (m, dim) sampled at equal arc lengths, so the fitted curve also moves at a
+    nearly uniform speed along its parameter (the evaluator's samples are spread evenly).
+    A polyline of zero length gives points on its start. ``n_samples`` defaults to
+    ``max(64, 4 (n_interior + 2))``.
+    """
+    polyline = np.asarray(polyline, dtype=float)
+    if polyline.ndim != 2 or len(polyline) < 2:
+        raise ValueError("a polyline needs at least two points")
+    if n_interior < 1:
+        raise ValueError("a fit needs at least one interior control point")
+    n_samples = max(64, 4 * (n_interior + 2)) if n_samples is None else n_samples
+    steps = np.linalg.norm(np.diff(polyline, axis=0), axis=-1)
+    arc = np.concatenate([[0.0], np.cumsum(steps)])
+    if arc[-1] == 0.0:
+        return np.repeat(polyline[:1], n_interior, axis=0)
+    targets = np.linspace(0.0, arc[-1], n_samples)
+    samples = np.column_stack([np.interp(targets, arc, column) for column in polyline.T])
+    basis = basis_matrix(n_interior + 2, n_samples)
+    rhs = samples - basis[:, :1] * polyline[0] - basis[:, -1:] * polyline[-1]
+    return np.linalg.lstsq(basis[:, 1:-1], rhs, rcond=None)[0]

@@ -1,11 +1,14 @@
 """The closed-loop R^II MP^II mission (paper §3, Fig. 2, Eq. 11).
 
 A simulated clock. TAMP plans a route on the waypoint graph with the expected edge
-times; OPP plans each leg in the ocean as sensed when the leg starts (the current map
-in effect then, the obstacles' predicted discs), warm-started from the previous leg's
-plan; the vehicle flies the leg through the true ocean (the current map may update
-mid-leg) and the clock advances by the flown time. Every flown or planned leg time
-replaces the estimate of its edge, and the mission re-routes from the current node
+times, the fastest water paths through the sensed current on a coarse lattice
+(:mod:`riimpii.mission.edge_costs`, rebuilt on each current-map update), without the
+edges that no water path keeps within the sway limit; OPP plans each leg in the
+ocean as sensed when the leg starts (the current map in effect then, the obstacles'
+predicted discs) in a box around the edge's water path, warm-started from that path
+or the previous leg's plan; the vehicle flies the leg through the true ocean (the
+current map may update mid-leg) and the clock advances by the flown time. Every
+flown or planned leg time replaces the estimate of its edge, and the mission re-routes from the current node
 with the remaining time (Eq. 11) when one of its re-planning rules
 (:mod:`riimpii.mission.rules`) gives a reason: by default, the current map has
 changed, the vehicle is ahead of the plan, or the rest of the plan or the next planned
@@ -13,9 +16,15 @@ leg no longer fits; a re-route starts from the rest of the plan (warm start) wit
 small budget.
 
 Guarantees: the flown route is elementary (TAMP re-plans over the waypoints not yet
-visited); with the default rules, before a leg is flown, its planned time plus the
-expected time of the rest of the route fits the remaining budget, or the mission heads
-straight for the end.
+visited). No leg is flown that breaks a limit in the sensed ocean: OPP plans with the
+sway limit tightened by ``MissionSettings.sway_margin``, a plan that breaks a limit
+goes down the fallback chain (``FALLBACK_STEPS``), and an edge no plan can fly is
+closed and the mission re-routes without it. A leg is flown only if the fastest known
+way home from its goal (the reserve, its legs planned by OPP when its slack is thin,
+``RESERVE_CHECK``) still fits the budget after it; otherwise the mission re-routes, and
+once the re-routes at a waypoint are spent (``MAX_REROUTES_PER_NODE``) it follows the
+reserve from there. A mission ends ``over_budget`` only when the fastest known way home
+could not make it, ``infeasible`` (without flying) when none from the start can.
 """
 
 from __future__ import annotations
@@ -24,22 +33,26 @@ import copy
 import dataclasses
 import inspect
 import itertools
+import math
 import time
-from collections.abc import Callable, Mapping, Sequence
+import typing
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
 
 from riimpii.api import solve
 from riimpii.backend import Backend
-from riimpii.errors import OptionError
+from riimpii.errors import OptionError, RiimpiiError
+from riimpii.mission.edge_costs import EdgeCosts, WaterLattice
 from riimpii.mission.report import LegRecord, MissionReport, PlanRecord
 from riimpii.mission.rules import DEFAULT_RULES, MissionState, ReplanRule
 from riimpii.mission.scenario import MissionScenario
+from riimpii.models.bspline import fit_interior_points
 from riimpii.models.currents import CurrentField
 from riimpii.models.kinematics import ground_speed
 from riimpii.options import resolve_options
-from riimpii.problems.route import RouteProblem
+from riimpii.problems.route import MAX_EDGE_TIME, RouteProblem
 from riimpii.problems.trajectory import MAX_CONTROL_POINTS, TrajectoryProblem
 from riimpii.registry import backends, get_backend
 from riimpii.validation import finite_number, integer, mapping, non_negative
@@ -49,7 +62,29 @@ OPP_PREFERENCE = ("de", "straight")
 EDGE_SAMPLES = 16
 """Points per edge when estimating straight-line times through the sensed current."""
 MAX_REROUTES_PER_NODE = 5
-"""Re-routes tried at one node before the vehicle flies the plan it has."""
+"""Re-routes tried at one node; then the vehicle flies the plan it has if its next leg
+leaves a way home in time, else the fastest known way home (the reserve)."""
+FALLBACK_STEPS = ("plan", "budget", "reference", "encoding", "backend")
+"""The OPP plans tried for a leg until one keeps every limit in the sensed ocean
+(:meth:`_Mission.fallbacks`): the OPP as set; again with ``FALLBACK_BUDGET_FACTOR`` times
+its iterations, from the best plan so far; the refined ``lattice`` reference path; the
+OPP with its other trajectory encoding (``frame``); other backends (``straight``, then
+another metaheuristic). A leg none of them makes safe is never flown: its edge is closed."""
+FALLBACK_BUDGET_FACTOR = 2
+"""The ``budget`` fallback's iterations, as a multiple of the OPP's own."""
+FALLBACK_METAHEURISTICS = ("de", "pso")
+"""The ``backend`` fallback's metaheuristics, the first registered one that is not the OPP."""
+FALLBACK_REFERENCE_OPTIONS = {"max_nodes": 40_000, "refine_evals": 500}
+"""The ``reference`` fallback's ``lattice`` options: a coarser grid and a shorter
+refinement than its defaults, as it runs inside the mission's planning time."""
+RESERVE_CHECK = 1.0
+"""A leg is flown only if the fastest known way home from its goal still fits after it;
+when that way home's slack is less than this share of its expected time (an estimate
+that far off would break it), its first leg is planned by OPP first, so the end game
+rests on planned times, not estimates."""
+SWAY_MARGIN = 0.05
+"""Default ``MissionSettings.sway_margin``, m/s: the cross-current change a map update
+brings to a leg in flight is rarely more (chosen by measurement on generated worlds)."""
 REPLAN_ITER = 20
 """Default generations of a warm-started re-route (MissionSettings.replan_iter)."""
 UNREACHABLE_FACTOR = 100.0
@@ -82,13 +117,15 @@ class MissionSettings:
         Time (s) the vehicle must gain on the plan to trigger a re-route (being late
         triggers one only when the plan no longer fits).
     time_margin
-        Factor on straight-line edge estimates, for the detours that coast and
-        obstacles force (≥ 1).
+        Factor on the expected edge times (the fastest water paths of
+        :mod:`riimpii.mission.edge_costs` in the sensed current), for what they leave
+        out: obstacles, and the OPP's paths being smooth rather than fastest (≥ 1).
     n_control
         B-spline control points per leg.
     leg_padding
-        Margin of a leg's search box around its two waypoints, metres (the box is at
-        least this and half the leg's length, clipped to the map).
+        Margin of a leg's search box around its edge's water path (its two waypoints
+        and the way around the coast between them), metres (the box is at least this
+        and half the leg's length, clipped to the map).
     count_compute
         Add the planners' compute time to the clock (Eq. 11). Off makes a mission
         exactly reproducible from its seed; on is the paper's accounting.
@@ -104,6 +141,12 @@ class MissionSettings:
         When to re-route (:mod:`riimpii.mission.rules`): asked in order on arrival at
         each waypoint and before each leg is flown; the first reason wins and is
         recorded with the new plan.
+    sway_margin
+        m/s taken off the vehicle's ``max_sway`` (down to 0) in the problem OPP plans a
+        leg in, so that a leg planned in the sensed ocean keeps the limit when the true
+        current differs a little (a map update during the leg). A leg is flown only if
+        it keeps the vehicle's own limits in the sensed ocean; the margin is what OPP and
+        the fallback chain (``FALLBACK_STEPS``) aim for.
 
     Notes
     -----
@@ -123,6 +166,7 @@ class MissionSettings:
     count_compute: bool = True
     replan_iter: int | None = REPLAN_ITER
     replan_rules: tuple[ReplanRule, ...] = DEFAULT_RULES
+    sway_margin: float = SWAY_MARGIN
 
     def __post_init__(self) -> None:
         def set_(name: str, value: Any) -> None:
@@ -147,6 +191,7 @@ class MissionSettings:
             if self.replan_iter < 1:
                 raise OptionError(f"replan_iter: must be >= 1 or None, got {self.replan_iter}")
         set_("replan_rules", _check_rules(self.replan_rules))
+        set_("sway_margin", non_negative(self.sway_margin, "sway_margin", OptionError))
 
     def resolved(self) -> MissionSettings:
         """These settings with the default backends in place of ``None``."""
@@ -228,7 +273,8 @@ def expected_times(scenario: MissionScenario, current: CurrentField, at: float) 
     tangent = np.divide(delta, length[..., None], out=np.zeros_like(delta), where=length[..., None] > 0)
     fractions = (np.arange(EDGE_SAMPLES) + 0.5) / EDGE_SAMPLES
     samples = points[:, None, None, :2] + fractions[None, None, :, None] * delta[:, :, None, :2]
-    flow = current.velocity(samples, at)
+    depths = points[:, None, None, 2] + fractions[None, None, :] * delta[:, :, None, 2]
+    flow = current.velocity_at(samples, at, depths)
     flow3 = np.concatenate([flow, np.zeros((*flow.shape[:-1], 1))], axis=-1)
     s = ground_speed(np.broadcast_to(tangent[:, :, None, :], flow3.shape), flow3, speed)
     chord = length / EDGE_SAMPLES
@@ -240,13 +286,21 @@ def expected_times(scenario: MissionScenario, current: CurrentField, at: float) 
 
 
 class PlannedLeg(NamedTuple):
-    """OPP's plan of the next leg: its problem, solution, planned time (s) and compute (s)."""
+    """OPP's plan of the next leg: its problem, solution, planned time (s) and compute (s).
+
+    ``problem`` is the leg in the sensed ocean with the vehicle's own limits; ``feasible``
+    and ``violations`` are the plan's evaluation there. ``attempts``: the plans the
+    fallback chain tried (``riimpii.mission.report.ATTEMPT_KEYS``), the chosen one among them.
+    """
 
     problem: TrajectoryProblem
     solution: Mapping[str, Any]
     time: float
     compute: float
     status: str
+    feasible: bool = True
+    violations: Mapping[str, float] = {}
+    attempts: tuple[Mapping[str, Any], ...] = ()
 
 
 class _Mission:
@@ -261,8 +315,8 @@ class _Mission:
         self.clock = 0.0
         self.node = scenario.start
         self.visited = [scenario.start]
-        self.estimates = settings.time_margin * expected_times(
-            scenario, scenario.sensed_current(0.0), 0.0)
+        self.lattice = WaterLattice.build(scenario.waypoints, scenario.window.bounds, scenario.land)
+        self.estimate_edges()
         self.tasks = {(min(int(i), int(j)), max(int(i), int(j))): float(w) for i, j, w in scenario.tasks}
         self.plan: list[int] = []
         self.plan_arrivals: list[float] = []
@@ -270,46 +324,120 @@ class _Mission:
         self.legs: list[LegRecord] = []
         self.previous_leg: tuple[TrajectoryProblem, np.ndarray] | None = None
         self.sensed_map = sum(1 for t in scenario.update_times if t <= 0.0)
+        self.closed: set[tuple[int, int]] = set()  # edges no OPP plan could fly safely
+        self.known: dict[tuple[int, int], int] = {}  # planned edge times: edge -> sensed map
+        self.reserve_plans: dict[tuple[int, int, float, int], PlannedLeg] = {}  # from, to, departure, map
+        self.late_note = ""  # why the mission could not end on time, once it knows
 
     def next_seed(self) -> np.random.SeedSequence:
         return self.seeds.spawn(1)[0]
 
+    def estimate_edges(self) -> None:
+        """Every edge's expected time and water path in the current map sensed now.
+
+        The lattice's fastest times (:mod:`riimpii.mission.edge_costs`) times
+        ``time_margin``; ``inf`` where no water path keeps the sway limit (:meth:`graph`
+        leaves such an edge out of TAMP's graph).
+        """
+        scenario = self.scenario
+        self.edge_costs: EdgeCosts = self.lattice.costs(
+            scenario.vehicle, scenario.sensed_current(self.clock), self.clock)
+        self.estimates = self.settings.time_margin * self.edge_costs.times
+
     # -- TAMP ---------------------------------------------------------------------------
 
-    def route(self, reason: str) -> float:
-        """Re-route from the current node over the unvisited waypoints; returns compute s."""
-        scenario = self.scenario
-        others = [n for n in range(len(scenario.waypoints)) if n not in self.visited and n != scenario.end]
-        nodes = [self.node, *others] if self.node != scenario.end else [self.node]
-        if scenario.end not in nodes:
-            nodes.append(scenario.end)
-        index = np.array(nodes)
-        local = {node: i for i, node in enumerate(nodes)}
-        prizes = [[local[i], local[j], w] for (i, j), w in self.tasks.items() if i in local and j in local]
-        remaining = scenario.budget - self.clock
+    def route(self, reason: str, closed: Sequence[int] | None = None,
+              attempts: Sequence[Mapping[str, Any]] = ()) -> float:
+        """Re-route from the current node over the unvisited waypoints; returns compute s.
+
+        TAMP's route is taken when it fits the remaining time with the expected edge
+        times; otherwise the plan is the fastest known way home (:meth:`reserve`), or
+        just the current node when no open edge leads home. ``closed`` and
+        ``attempts`` go into the plan's record (the edge this re-route works around).
+        """
+        remaining = self.scenario.budget - self.clock
         started = time.perf_counter()
-        route = [self.node, scenario.end]
+        route: list[int] | None = None
         status = "infeasible"
-        if remaining > 0:
-            problem = RouteProblem(
-                nodes=scenario.waypoints[index], start=0, end=local[scenario.end], budget=remaining,
-                travel_time=self.estimates[np.ix_(index, index)], edge_prize=prizes or None,
-                name="mission-reroute",
-            )
+        graph = self.graph(self.node, remaining) if remaining > 0 else None
+        if graph is not None:
+            problem, index, local = graph
             result = solve(problem, self.settings.tamp, seed=self.next_seed(), **self.route_options(local))
             status = result.status
             if result.solution is not None and result.evaluation["feasible"]:
                 route = [int(index[i]) for i in result.solution["route"]]
-        compute = time.perf_counter() - started
+        if route is None:
+            route, status = self.reserve() or [self.node], "reserve"
+        self.set_plan(route, PlanRecord(time=self.clock, node=self.node, reason=reason, status=status,
+                                        route=route, expected_time=0.0,
+                                        compute=time.perf_counter() - started, closed=closed,
+                                        attempts=tuple(attempts)))
+        return self.plans[-1].compute
+
+    def set_plan(self, route: list[int], record: PlanRecord) -> None:
+        """Follow ``route`` from now, with its arrivals by the expected edge times; record it."""
         arrivals = [self.clock]
         for a, b in itertools.pairwise(route):
             arrivals.append(arrivals[-1] + self.estimates[a, b])
         self.plan, self.plan_arrivals = route, arrivals
-        self.plans.append(PlanRecord(time=self.clock, node=self.node, reason=reason, status=status,
-                                     route=route, expected_time=arrivals[-1] - self.clock,
-                                     compute=compute))
-        self.progress(f"t={self.clock:7.0f} s  route from {self.node} ({reason}): {route}")
-        return compute
+        self.plans.append(dataclasses.replace(record, expected_time=arrivals[-1] - self.clock))
+        self.progress(f"t={self.clock:7.0f} s  route from {self.node} ({record.reason}): {route}")
+
+    def graph(self, source: int, budget: float | None = None
+              ) -> tuple[RouteProblem, np.ndarray, dict[int, int]] | None:
+        """TAMP's graph from ``source`` over the unvisited waypoints to the end, with its
+        node indices and their local numbers; ``None`` when it has no edge.
+
+        An edge is in it unless it is closed or its expected time is infinite both ways
+        (no water path); a direction with an infinite time gets ``UNREACHABLE_FACTOR``
+        budgets. ``budget``: the route's time, s (default: the mission's).
+        """
+        scenario = self.scenario
+        others = [n for n in range(len(scenario.waypoints))
+                  if n not in self.visited and n not in (source, scenario.end)]
+        nodes = [source, *others] if source != scenario.end else [source]
+        if scenario.end not in nodes:
+            nodes.append(scenario.end)
+        index = np.array(nodes)
+        local = {node: i for i, node in enumerate(nodes)}
+        times = self.estimates[np.ix_(index, index)]
+        allowed = np.isfinite(times) | np.isfinite(times.T)
+        for a, b in self.closed:
+            if a in local and b in local:
+                allowed[local[a], local[b]] = allowed[local[b], local[a]] = False
+        np.fill_diagonal(allowed, False)
+        edges = np.argwhere(np.triu(allowed))
+        if len(edges) == 0:
+            return None
+        blocked = min(UNREACHABLE_FACTOR * scenario.budget, MAX_EDGE_TIME)
+        times = np.where(np.isfinite(times), np.minimum(times, MAX_EDGE_TIME), blocked)
+        prizes = [[local[i], local[j], w] for (i, j), w in self.tasks.items()
+                  if i in local and j in local and allowed[local[i], local[j]]]
+        problem = RouteProblem(
+            nodes=scenario.waypoints[index], start=0, end=local[scenario.end],
+            budget=scenario.budget if budget is None else budget, travel_time=times,
+            edges=edges, edge_prize=prizes or None, name="mission-reroute",
+        )
+        return problem, index, local
+
+    def reserve(self, source: int | None = None) -> list[int] | None:
+        """The fastest known way home from ``source`` (default: the current node) over
+        TAMP's graph by the expected edge times, or ``None`` when none is open."""
+        graph = self.graph(self.node if source is None else source)
+        if graph is None:
+            return None
+        problem, index, _ = graph
+        path = problem.fastest_path()
+        return None if path is None else [int(index[i]) for i in path]
+
+    def reserve_time(self, source: int) -> float:
+        """Expected time (s) of the fastest known way home from ``source`` (``inf``: none)."""
+        if source == self.scenario.end:
+            return 0.0
+        path = self.reserve(source)
+        if path is None:
+            return math.inf
+        return float(sum(self.estimates[a, b] for a, b in itertools.pairwise(path)))
 
     def route_options(self, local: Mapping[int, int]) -> dict[str, Any]:
         """TAMP's options; a re-route starts from the rest of the plan and runs ``replan_iter``.
@@ -336,13 +464,30 @@ class _Mission:
 
     # -- OPP ----------------------------------------------------------------------------
 
+    def water_path(self, goal: int) -> np.ndarray:
+        """(n, 3) the lattice's water path from the current node to ``goal``, metres.
+
+        Its depth goes linearly with the distance flown from one waypoint's depth to
+        the other's; just the two waypoints where the lattice has no path.
+        """
+        a, b = self.scenario.waypoints[self.node], self.scenario.waypoints[goal]
+        path = self.edge_costs.path(self.node, goal)
+        if len(path) < 2:
+            return np.array([a, b])
+        flown = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=-1))])
+        fraction = flown / flown[-1] if flown[-1] > 0 else np.zeros(len(path))
+        return np.column_stack([path, a[2] + fraction * (b[2] - a[2])])
+
     def leg_problem(self, goal: int, current: CurrentField) -> TrajectoryProblem:
+        """The leg to ``goal``: its box holds the edge's water path with a margin of
+        ``leg_padding`` (at least half the leg's length), clipped to the map."""
         scenario = self.scenario
         a, b = scenario.waypoints[self.node], scenario.waypoints[goal]
+        path = self.water_path(goal)[:, :2]
         pad = max(self.settings.leg_padding, 0.5 * float(np.linalg.norm(b[:2] - a[:2])))
         xmin, ymin, xmax, ymax = scenario.window.bounds
-        low = np.maximum(np.minimum(a[:2], b[:2]) - pad, [xmin, ymin])
-        high = np.minimum(np.maximum(a[:2], b[:2]) + pad, [xmax, ymax])
+        low = np.maximum(path.min(axis=0) - pad, [xmin, ymin])
+        high = np.minimum(path.max(axis=0) + pad, [xmax, ymax])
         vehicle = scenario.vehicle
         return TrajectoryProblem(
             start=a, goal=b, vehicle=vehicle, current=current, land=scenario.land,
@@ -351,68 +496,262 @@ class _Mission:
             name=f"leg-{self.node}-{goal}",
         )
 
-    def warm_start(self, problem: TrajectoryProblem, earlier: PlannedLeg | None) -> dict[str, Any] | None:
-        """The ``earlier`` plan of this very leg, else the previous leg's control points
-        carried into this leg's frame (§4.2)."""
+    def warm_start(self, problem: TrajectoryProblem, earlier: PlannedLeg | None,
+                   goal: int) -> dict[str, Any] | None:
+        """The ``earlier`` plan of this very leg (to ``goal``), else the better in the
+        sensed ocean of the edge's water path fitted by a B-spline and the previous leg's
+        control points carried into this leg's frame (§4.2); better: feasible first,
+        then lower cost."""
         opp = get_backend(self.settings.opp, "trajectory")
         if not opp.capabilities.supports_warm_start:
             return None
         if earlier is not None:
-            return dict(earlier.solution)
-        if self.previous_leg is None:
-            return None
-        before, points = self.previous_leg
-        moved = _transfer(points, before.start, before.goal, problem.start, problem.goal)
-        return {"control_points": np.clip(moved, problem.bounds_low, problem.bounds_high).tolist()}
+            return _warm_from(earlier.solution, problem)
+        candidates = [fit_interior_points(self.water_path(goal), problem.n_control)]
+        if self.previous_leg is not None:
+            before, points = self.previous_leg
+            candidates.append(_transfer(points, before.start, before.goal, problem.start, problem.goal))
+        candidates = np.clip(candidates, problem.bounds_low, problem.bounds_high)
+        batch = problem.evaluate_batch(candidates)
+        best = min(range(len(candidates)), key=lambda i: (not batch.feasible[i], batch.cost[i]))
+        return {"control_points": candidates[best].tolist()}
 
-    def plan_leg(self, goal: int, earlier: PlannedLeg | None) -> PlannedLeg:
-        """OPP's plan of the leg to ``goal``; ``earlier``: a plan of it dropped by a re-route.
+    def plan_leg(self, goal: int, earlier: PlannedLeg | None,
+                 sensed: CurrentField | None = None) -> PlannedLeg:
+        """OPP's plan of the leg to ``goal``; ``earlier``: a plan of it from here at this
+        time (dropped by a re-route, or made to check a way home); ``sensed``: the current
+        to plan in (default: the map sensed now).
 
         While the vehicle waits at a waypoint its clock and sensed ocean stay as they
         are, so a re-route that keeps the next goal asks for the same leg again: a
         stochastic backend tries again from the earlier plan (an elitist one can only
         improve on it), a deterministic one would repeat it, so it is kept.
+
+        OPP plans in the sensed ocean with the limits tightened by the margins
+        (:meth:`with_margin`); while its best plan breaks one, the next step of
+        ``FALLBACK_STEPS`` tries again (:meth:`fallbacks`). The chosen plan is the first
+        that keeps the tightened limits, else the best tried (fewest violations, then
+        fastest); the leg is flown only if that one keeps the vehicle's own limits.
         """
         opp = get_backend(self.settings.opp, "trajectory")
         if earlier is not None and not opp.capabilities.is_stochastic:
             return earlier._replace(compute=0.0)
-        problem = self.leg_problem(goal, self.scenario.sensed_current(self.clock))
+        problem = self.leg_problem(goal, sensed or self.scenario.sensed_current(self.clock))
+        planning = self.with_margin(problem)
         started = time.perf_counter()
-        result = solve(problem, self.settings.opp, seed=self.next_seed(),
-                       warm_start=self.warm_start(problem, earlier), **self.settings.opp_options)
-        compute = time.perf_counter() - started
-        if result.solution is None:
-            solution = {"control_points": problem.straight_control_points().tolist()}
-            evaluation = problem.evaluate(solution)
-        else:
-            solution, evaluation = result.solution, result.evaluation  # solve() evaluated it
-        return PlannedLeg(problem, solution, evaluation["time"], compute, result.status)
+        attempts: list[dict[str, Any]] = []
+        best: tuple[tuple[float, float, float], Mapping[str, Any], str, dict[str, Any]] | None = None
+        for step, name, options in self.fallbacks():
+            if step == "plan":
+                warm = self.warm_start(problem, earlier, goal)
+            else:
+                warm = None if best is None else _warm_from(best[1], problem)
+            if not get_backend(name, "trajectory").capabilities.supports_warm_start:
+                warm = None
+            try:
+                result = solve(planning, name, seed=self.next_seed(), warm_start=warm, **options)
+            except RiimpiiError as error:
+                if step == "plan":
+                    raise
+                attempts.append({"step": step, "backend": name, "status": "error", "feasible": False,
+                                 "planned_feasible": False, "time": None, "violation": None,
+                                 "error": str(error)})
+                continue
+            if result.solution is None:
+                solution = {"control_points": problem.straight_control_points().tolist()}
+                tightened = planning.evaluate(solution)
+            else:
+                solution, tightened = result.solution, result.evaluation  # solve() evaluated it
+            evaluation = problem.evaluate(solution) if planning is not problem else tightened
+            attempts.append({"step": step, "backend": name, "status": result.status,
+                             "feasible": bool(tightened["feasible"]),
+                             "planned_feasible": bool(evaluation["feasible"]),
+                             "time": evaluation["time"], "violation": evaluation["violation"]})
+            rank = (tightened["violation"], evaluation["violation"], evaluation["time"])
+            if best is None or rank < best[0]:
+                best = (rank, solution, result.status, evaluation)
+            if tightened["feasible"]:
+                break
+        assert best is not None  # the chain always has its first step
+        _, solution, status, evaluation = best
+        return PlannedLeg(problem, solution, evaluation["time"], time.perf_counter() - started, status,
+                          feasible=bool(evaluation["feasible"]), violations=dict(evaluation["violations"]),
+                          attempts=tuple(attempts))
+
+    def with_margin(self, problem: TrajectoryProblem) -> TrajectoryProblem:
+        """``problem`` with the vehicle's sway limit lowered by ``sway_margin`` (to ≥ 0)."""
+        vehicle = problem.vehicle
+        margin = min(self.settings.sway_margin, vehicle.max_sway)
+        if margin == 0:
+            return problem
+        return dataclasses.replace(
+            problem, vehicle=dataclasses.replace(vehicle, max_sway=vehicle.max_sway - margin))
+
+    def fallbacks(self) -> Iterator[tuple[str, str, dict[str, Any]]]:
+        """The steps of ``FALLBACK_STEPS`` that apply to this OPP: (step, backend, options).
+
+        ``budget`` needs an OPP with an ``iteration_option``; ``reference`` the
+        ``lattice`` backend (its polyline refined under the evaluator, its default);
+        ``encoding`` an OPP with a ``frame`` option (the metaheuristics' corridor or
+        box coding); ``backend`` gives ``straight``, then the first registered one of
+        ``FALLBACK_METAHEURISTICS`` that is not the OPP, with their default options.
+        """
+        name = self.settings.opp
+        opp = get_backend(name, "trajectory")
+        yield "plan", name, dict(self.settings.opp_options)
+        own = {key: value for key, value in self.settings.opp_options.items() if key not in SOLVE_KEYWORDS}
+        defaults = resolve_options(opp.Options, own, name)
+        if opp.iteration_option is not None:
+            iterations = getattr(defaults, opp.iteration_option)
+            yield "budget", name, {**own, opp.iteration_option: FALLBACK_BUDGET_FACTOR * iterations}
+        if name != "lattice" and _offers_trajectories("lattice"):
+            yield "reference", "lattice", dict(FALLBACK_REFERENCE_OPTIONS)
+        frame = getattr(defaults, "frame", None)
+        if frame is not None:
+            frames = typing.get_args(typing.get_type_hints(opp.Options)["frame"])
+            yield "encoding", name, {**own, "frame": next(value for value in frames if value != frame)}
+        if name != "straight":
+            yield "backend", "straight", {}
+        other = next((m for m in FALLBACK_METAHEURISTICS if m != name and _offers_trajectories(m)), None)
+        if other is not None:
+            yield "backend", other, {}
 
     # -- the loop -----------------------------------------------------------------------
 
     def run(self) -> MissionReport:
         scenario = self.scenario
         tamp_compute = self.route("start")
-        if self.plan_arrivals[-1] > scenario.budget:
-            return self.report("infeasible", note="the expected time to the end exceeds the budget")
+        if self.plan[-1] != scenario.end or self.plan_arrivals[-1] > scenario.budget:
+            return self.report("infeasible", note=self.no_way_home())
         reroutes_here, opp_compute = 0, 0.0
         planned: dict[int, PlannedLeg] = {}  # legs planned at this node, by goal
+        reserves: set[int] = set()  # first hops of the reserve ways home taken at this node
         while len(self.plan) > 1:
             goal = self.plan[1]
-            leg = planned[goal] = self.plan_leg(goal, planned.get(goal))
+            earlier = planned.get(goal) or self.reserve_plans.pop(
+                (self.node, goal, self.clock, self.sensed_map), None)
+            leg = planned[goal] = self.plan_leg(goal, earlier)
             opp_compute += leg.compute  # a dropped plan's compute time is charged too
+            if not leg.feasible:
+                tamp_compute += self.close_edge(leg)
+                continue
             self.estimates[self.node, goal] = leg.time
-            reason = None if reroutes_here >= MAX_REROUTES_PER_NODE else self.replan_reason(leg.time)
+            self.known[self.node, goal] = self.sensed_map
+            wait = tamp_compute + opp_compute if self.settings.count_compute else 0.0
+            arrival = self.clock + wait + leg.time
+            reserve = self.reserve_time(goal)
+            if scenario.budget - arrival - reserve < RESERVE_CHECK * reserve:
+                reserve, compute = self.known_reserve_time(goal, arrival)
+                opp_compute += compute
+            overrun = arrival + reserve - scenario.budget
+            reason = None
+            if reroutes_here < MAX_REROUTES_PER_NODE:
+                reason = self.replan_reason(leg.time)
+                if reason is None and overrun > 0:
+                    reason = f"next leg leaves no way home in time: {overrun:.0f} s over"
             if reason is not None:
                 reroutes_here += 1
                 tamp_compute += self.route(reason)
                 continue
+            if overrun > 0 and self.take_reserve(reserves):
+                continue
+            if overrun > 0 and not self.legs:
+                return self.report("infeasible", note=(
+                    f"no way from the start reaches the end in time: the fastest known way ends "
+                    f"{overrun:.0f} s past the budget"))
+            if overrun > 0 and not self.late_note:
+                self.late_note = (f"at waypoint {self.node} (t = {self.clock:.0f} s) the fastest known "
+                                  f"way home ends {overrun:.0f} s past the budget")
             self.fly(leg, tamp_compute, opp_compute)
-            tamp_compute, reroutes_here, opp_compute, planned = 0.0, 0, 0.0, {}
+            tamp_compute, reroutes_here, opp_compute, planned, reserves = 0.0, 0, 0.0, {}, set()
             if len(self.plan) > 1:
                 tamp_compute = self.after_leg()
-        status = "completed" if self.clock <= scenario.budget + 1e-9 else "over_budget"
-        return self.report(status)
+        if self.node != scenario.end:
+            return self.report("infeasible", note=self.no_way_home())
+        if self.clock <= scenario.budget + 1e-9:
+            return self.report("completed")
+        return self.report("over_budget", note=self.late_note or (
+            f"the last leg ended {self.clock - scenario.budget:.0f} s past the budget"))
+
+    def known_reserve_time(self, source: int, arrival: float) -> tuple[float, float]:
+        """The fastest known way home from ``source`` (reached at ``arrival``) with every
+        leg planned by OPP: (its expected time, s; OPP's compute, s).
+
+        The first of its legs not yet planned in the current sensed map is planned as it
+        would be flown (the fallback chain included, departing when the way home reaches
+        it); its planned time replaces the estimate, or its edge is closed when no plan
+        keeps the limits, and the way home is sought again.
+        """
+        compute = 0.0
+        while source != self.scenario.end:
+            path = self.reserve(source)
+            if path is None:
+                return math.inf, compute
+            legs = list(itertools.pairwise(path))
+            unknown = [i for i, edge in enumerate(legs) if self.known.get(edge) != self.sensed_map]
+            if not unknown:
+                return self.reserve_time(source), compute
+            edge = legs[unknown[0]]
+            depart = arrival + sum(self.estimates[a, b] for a, b in legs[:unknown[0]])
+            node, clock = self.node, self.clock
+            sensed = self.scenario.sensed_current(clock)  # the map known now, not the one then
+            self.node, self.clock = edge[0], depart  # plan as if there
+            try:
+                leg = self.plan_leg(edge[1], None, sensed)
+            finally:
+                self.node, self.clock = node, clock
+            self.reserve_plans[edge[0], edge[1], depart, self.sensed_map] = leg  # if flown then
+            compute += leg.compute
+            self.known[edge] = self.sensed_map
+            if leg.feasible:
+                self.estimates[edge] = leg.time
+            else:
+                self.closed.add((min(edge), max(edge)))
+        return 0.0, compute
+
+    def close_edge(self, leg: PlannedLeg) -> float:
+        """Close the edge of ``leg``, which no plan could fly within the limits, and re-route
+        from the current node without it; returns compute s."""
+        a, b = int(self.node), int(self.plan[1])
+        self.closed.add((min(a, b), max(a, b)))
+        broken = ", ".join(f"{name} {value:.3g}" for name, value in leg.violations.items() if value)
+        reason = (f"edge {a}-{b} closed: none of {len(leg.attempts)} plans keeps the limits "
+                  f"in the sensed ocean (best: {broken})")
+        return self.route(reason, closed=[a, b], attempts=leg.attempts)
+
+    def take_reserve(self, tried: set[int]) -> bool:
+        """Follow the fastest known way home from here, once per first hop at a waypoint;
+        ``True`` when the next leg changed (it has to be planned)."""
+        path = self.reserve()
+        if path is None or path[1] in tried:
+            return False
+        tried.add(path[1])
+        if path == self.plan:
+            return False
+        changed = path[1] != self.plan[1]
+        remaining = self.scenario.budget - self.clock
+        self.set_plan(path, PlanRecord(
+            time=self.clock, node=self.node, reason=f"the re-routes at this waypoint found no route "
+            f"that fits the {remaining:.0f} s left: the fastest known way home", status="reserve",
+            route=path, expected_time=0.0, compute=0.0))
+        return changed
+
+    def no_way_home(self) -> str:
+        """Why no way from the current node reaches the end in time (the ``infeasible`` note)."""
+        scenario = self.scenario
+        where = "the start" if self.node == scenario.start and not self.legs else f"waypoint {self.node}"
+        closed = (f" ({len(self.closed)} edges closed: no plan kept the limits in the sensed ocean)"
+                  if self.closed else "")
+        path = self.reserve()
+        if path is None:
+            return (f"no way from {where} to the end {scenario.end}: no open edge of the waypoint "
+                    f"graph leads there{closed}")
+        expected = self.reserve_time(self.node)
+        if expected >= UNREACHABLE_FACTOR * scenario.budget:
+            return (f"no way from {where} to the end {scenario.end}: every way meets a current "
+                    f"stronger than the vehicle{closed}")
+        return (f"the fastest expected way from {where} to the end takes {expected:.0f} s, more than "
+                f"the {scenario.budget - self.clock:.0f} s left of the budget{closed}")
 
     def fly(self, leg: PlannedLeg, tamp_compute: float, opp_compute: float) -> None:
         """Wait for the planners (Eq. 11), then fly the leg through the true ocean."""
@@ -428,9 +767,11 @@ class _Mission:
             planned_time=leg.time, flown_time=flown["time"], wait=wait,
             tamp_compute=tamp_compute, opp_compute=opp_compute, opp_status=leg.status,
             feasible=flown["feasible"], cost=flown["cost"], violations=flown["violations"],
+            planned_feasible=leg.feasible, attempts=leg.attempts,
             prize=self.tasks.pop(edge, 0.0),
             kept_up=not self.legs or opp_compute <= self.legs[-1].flown_time,
             samples=flown["samples"],
+            samples_lonlat=self.scenario.lonlat(flown["samples"]) if self.scenario.report_lonlat else None,
         ))
         if "control_points" in leg.solution:
             self.previous_leg = (leg.problem, np.asarray(leg.solution["control_points"]))
@@ -449,8 +790,7 @@ class _Mission:
         changed = sensed != self.sensed_map
         if changed:
             self.sensed_map = sensed
-            self.estimates = self.settings.time_margin * expected_times(
-                scenario, scenario.sensed_current(self.clock), self.clock)
+            self.estimate_edges()
         reason = self.replan_reason(map_changed=changed)
         return 0.0 if reason is None else self.route(reason)
 
@@ -481,6 +821,26 @@ class _Mission:
             legs=tuple(self.legs), plans=tuple(self.plans), route=tuple(self.visited),
             settings=self.settings.to_dict(), scenario=self.scenario.to_dict(),
         )
+
+
+def _warm_from(solution: Mapping[str, Any], problem: TrajectoryProblem) -> dict[str, Any] | None:
+    """``solution`` as a warm start for ``problem``'s searches: its control points when it
+    has ``problem.n_control`` of them (a polyline or another count cannot be coded)."""
+    points = solution.get("control_points")
+    if points is None or np.shape(points) != (problem.n_control, 3):
+        return None
+    return {"control_points": np.asarray(points, dtype=float).tolist()}
+
+
+def _offers_trajectories(name: str) -> bool:
+    """``name`` is a registered, installed backend that plans trajectories."""
+    if name not in backends():
+        return False
+    try:
+        get_backend(name, "trajectory")
+    except RiimpiiError:
+        return False
+    return True
 
 
 def _transfer(points: np.ndarray, a0: np.ndarray, b0: np.ndarray, a1: np.ndarray,

@@ -9,8 +9,21 @@ from typing import Any
 from riimpii.result import json_safe
 
 MISSION_STATUSES = ("completed", "over_budget", "infeasible")
-"""``completed``: reached the end within the budget; ``over_budget``: reached it late;
-``infeasible``: not even the fastest expected route reaches the end in time (no flight)."""
+"""``completed``: reached the end within the budget; ``over_budget``: reached it late,
+because even the fastest known way home could not make it (the note says when and by
+how much); ``infeasible``: no way from the start reaches the end in time, so the vehicle
+does not leave, or every way on from a waypoint breaks a limit in the sensed ocean, so
+it stops there (the note says why)."""
+
+
+ATTEMPT_KEYS = ("step", "backend", "status", "feasible", "planned_feasible", "time", "violation")
+"""One OPP plan of a leg: the fallback ``step`` that made it (``riimpii.mission.loop.FALLBACK_STEPS``),
+the trajectory ``backend`` and its ``status``; ``feasible``: it keeps every limit tightened
+by the planning margins (``MissionSettings.sway_margin``); ``planned_feasible``: it keeps
+the vehicle's own limits; its planned ``time`` (s) and Eq. 10 ``violation``, both in the
+sensed ocean with the vehicle's own limits. No compute time is kept per plan, so a
+report stays reproducible from its seed. A fallback that failed has status ``"error"``
+and its one-line message under ``"error"``."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -20,6 +33,13 @@ class LegRecord:
     The vehicle waits ``wait`` seconds at the leg's first waypoint for its planners
     (``tamp_compute`` + ``opp_compute`` when compute time is counted) and departs at
     ``start_time``; ``opp_compute`` includes plans of this leg dropped by a re-route.
+    ``feasible`` and ``violations`` are the leg flown in the true ocean;
+    ``planned_feasible`` is the same path in the ocean as sensed at departure, so a leg
+    with ``planned_feasible`` and not ``feasible`` broke a limit only because the ocean
+    changed under it. ``attempts`` are the OPP plans tried for the leg, in order
+    (:data:`ATTEMPT_KEYS`; one unless the first broke a limit). ``samples_lonlat``:
+    ``[[lon, lat], ...]`` of the samples, for a scenario given in lon/lat (else ``None``,
+    and left out of the dict).
     """
 
     start: int
@@ -38,10 +58,15 @@ class LegRecord:
     prize: float
     kept_up: bool
     samples: Sequence[Sequence[float]]
+    planned_feasible: bool = True
+    attempts: Sequence[Mapping[str, Any]] = ()
+    samples_lonlat: Sequence[Sequence[float]] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         data = dataclasses.asdict(self)
         data["from"], data["to"] = data.pop("start"), data.pop("goal")
+        if data["samples_lonlat"] is None:
+            del data["samples_lonlat"]
         return data
 
     @classmethod
@@ -53,7 +78,14 @@ class LegRecord:
 
 @dataclasses.dataclass(frozen=True)
 class PlanRecord:
-    """One TAMP plan: when, from where, why, and the route it chose."""
+    """One TAMP plan: when, from where, why, and the route it chose.
+
+    A re-route because no OPP plan of the next leg kept every limit names the edge it
+    closed (``closed``, ``[i, j]``; never flown or planned again in the mission) and the
+    plans tried for it (``attempts``, as ``LegRecord.attempts``). ``status`` is TAMP's,
+    or ``"reserve"`` when the plan is the fastest known way home (TAMP found no route
+    that fits, or the re-routes at this waypoint were spent on routes that do not fit).
+    """
 
     time: float
     node: int
@@ -62,6 +94,8 @@ class PlanRecord:
     route: Sequence[int]
     expected_time: float
     compute: float
+    closed: Sequence[int] | None = None
+    attempts: Sequence[Mapping[str, Any]] = ()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -155,6 +189,8 @@ class MissionReport:
         ]
         for leg in self.legs:
             ok = "yes" if leg.feasible else "NO " + ",".join(k for k, v in leg.violations.items() if v)
+            if not leg.feasible and leg.planned_feasible:
+                ok += " (the true ocean differed from the sensed one)"
             lines.append(
                 f"{leg.start:>4}->{leg.goal:<4} {leg.start_time:7.0f} {leg.expected_time:9.0f} "
                 f"{leg.planned_time:8.0f} {leg.flown_time:8.0f} {leg.tamp_compute + leg.opp_compute:8.2f} "

@@ -7,7 +7,9 @@ The loop asks its rules (``MissionSettings.replan_rules``, in order) at two mome
 - once OPP has **planned the next leg**, before it is flown (``next_leg_time`` is
   that leg's planned time). A re-route at this moment drops the planned leg; the loop
   asks at most ``riimpii.mission.loop.MAX_REROUTES_PER_NODE`` times at one waypoint,
-  then flies the plan.
+  then flies the plan if its next leg leaves a way home in time, else the fastest known
+  way home. The loop itself also re-routes, whatever the rules, when the next leg would
+  leave no way home in time or its edge has no plan that keeps the limits.
 
 Each rule reads a :class:`MissionState` and answers the reason to re-route (a short
 text, recorded in the report's ``plans[i].reason``) or ``None``; the first reason

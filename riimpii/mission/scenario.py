@@ -22,7 +22,9 @@ from riimpii.models.coastline import WHITSUNDAY_WINDOW, MapWindow
 from riimpii.models.currents import CurrentField, ScheduledCurrent, current_from_dict
 from riimpii.models.land import LandMask
 from riimpii.models.obstacles import ObstacleSet
+from riimpii.models.projection import to_lonlat
 from riimpii.models.vehicle import Vehicle
+from riimpii.problems.geo import localise_scenario
 from riimpii.problems.route import MAX_PRIZE
 from riimpii.validation import (
     MAX_CLOCK,
@@ -39,7 +41,8 @@ MISSION_BUDGET = 10_800.0
 """T_total of the paper's missions (§4.3), seconds."""
 
 _FIELDS = ("map", "waypoints", "start", "end", "tasks", "budget", "vehicle", "currents",
-           "obstacles", "resolution", "seed")
+           "obstacles", "resolution", "seed", "crs", "report_lonlat", "waypoints_lonlat",
+           "forecast")
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -69,6 +72,15 @@ class MissionScenario:
         Land raster cell, metres.
     seed
         The seed the scenario was generated from, if any (informational).
+    report_lonlat
+        Whether reports add lon/lat beside x/y (``waypoints_lonlat``,
+        ``legs[i].samples_lonlat``): set when the file gave its positions in lon/lat
+        (``"crs": "EPSG:4326"``, ``riimpii.problems.geo``), and written to the scenario's
+        dict so the choice survives a round trip.
+    forecast
+        The field the vehicle plans every leg on (a forecast, e.g. one gridded file),
+        while ``currents`` is the ocean it flies in (the hindcast, or a perturbed copy);
+        ``None``: it senses the map of ``currents`` in effect when a leg starts.
     """
 
     window: MapWindow
@@ -82,6 +94,8 @@ class MissionScenario:
     obstacles: ObstacleSet = dataclasses.field(default_factory=lambda: ObstacleSet(()))
     resolution: float = 10.0
     seed: int | None = None
+    report_lonlat: bool = False
+    forecast: CurrentField | None = None
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -100,6 +114,9 @@ class MissionScenario:
         set_(self, "resolution", positive(self.resolution, "resolution"))
         set_(self, "tasks", _tasks(self.tasks, k))
         set_(self, "currents", _current_maps(self.currents))
+        if self.forecast is not None and not isinstance(self.forecast, CurrentField):
+            raise ProblemError("forecast: expected a CurrentField or None, got "
+                               f"{type(self.forecast).__name__}")
         for name, kind in (("window", MapWindow), ("vehicle", Vehicle), ("obstacles", ObstacleSet)):
             value = getattr(self, name)
             if not isinstance(value, kind):
@@ -148,7 +165,10 @@ class MissionScenario:
         return ScheduledCurrent(fields=tuple(fields), times=tuple(times))
 
     def sensed_current(self, time: float) -> CurrentField:
-        """The map in effect at ``time``: what the vehicle knows when a leg starts."""
+        """What the vehicle knows when a leg starts at ``time``: the forecast, if any, else
+        the map in effect then."""
+        if self.forecast is not None:
+            return self.forecast
         sensed = self.currents[0][1]
         for start, field in self.currents:
             if start <= time:
@@ -157,6 +177,9 @@ class MissionScenario:
 
     @property
     def update_times(self) -> tuple[float, ...]:
+        """When the sensed map changes, seconds (none when the vehicle plans on a forecast)."""
+        if self.forecast is not None:
+            return ()
         return tuple(t for t, _ in self.currents[1:])
 
     def to_dict(self) -> dict[str, Any]:
@@ -173,7 +196,14 @@ class MissionScenario:
             "currents": [{"time": t, "field": field.to_dict()} for t, field in self.currents],
             "obstacles": self.obstacles.to_list(),
             "seed": self.seed,
+            **({} if self.forecast is None else {"forecast": self.forecast.to_dict()}),
+            **({"report_lonlat": True, "waypoints_lonlat": self.lonlat(self.waypoints)}
+               if self.report_lonlat else {}),
         }
+
+    def lonlat(self, points: Any) -> list[list[float]]:
+        """``[[lon, lat], ...]`` degrees of ``[x, y, ...]`` rows in the window's metres."""
+        return to_lonlat(points, self.window.projection)
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], base_dir: str | Path | None = None) -> MissionScenario:
@@ -181,6 +211,7 @@ class MissionScenario:
         check_keys(data, "", allowed=_FIELDS, required=("map", "waypoints", "start", "end", "currents"))
         window_data = mapping(data["map"], "map")
         window = MapWindow.from_list(window_data.get("lonlat_bounds"), "map.lonlat_bounds")
+        data, report_lonlat = localise_scenario(data, window)
         currents = []
         for i, entry in enumerate(_entries(data["currents"], "currents")):
             mapping(entry, f"currents[{i}]")
@@ -199,6 +230,9 @@ class MissionScenario:
             obstacles=ObstacleSet.from_list(data.get("obstacles")),
             resolution=data.get("resolution", 10.0),
             seed=data.get("seed"),
+            report_lonlat=report_lonlat,
+            forecast=None if data.get("forecast") is None
+            else current_from_dict(data["forecast"], base_dir=base_dir, field="forecast"),
         )
 
 
@@ -277,6 +311,7 @@ def generate_mission_scenario(
     n_obstacles: int | None = None,
     update_time: float | None = None,
     max_current: float | None = None,
+    task_edges: str = "nearest",
 ) -> MissionScenario:
     """The paper's mission world (§4.3) on the real Whitsunday window, from one seed.
 
@@ -288,7 +323,8 @@ def generate_mission_scenario(
     not be reached without a collision). The start and end are the two waypoints farthest
     apart among a random few, so the mission crosses the map. ``max_current`` caps each
     field's speed in the window (m/s; ``None``: 0.8, ``math.inf``: uncapped, see
-    :func:`riimpii.models.generators.lamb_vortices`).
+    :func:`riimpii.models.generators.lamb_vortices`). ``task_edges`` is the task layout,
+    ``"nearest"`` or ``"any"`` (:func:`riimpii.models.generators.task_edges`).
     """
     rng = np.random.default_rng(seed)
     window = WHITSUNDAY_WINDOW
@@ -296,7 +332,7 @@ def generate_mission_scenario(
     waypoints = generators.waypoints(rng, land, n_waypoints, depth=(5.0, 60.0), clearance=150.0)
     distance = np.linalg.norm(waypoints[:, None, :2] - waypoints[None, :, :2], axis=-1)
     start, end = np.unravel_index(int(np.argmax(distance[:5, :5])), (5, 5))
-    tasks = generators.task_edges(rng, waypoints, n_tasks)
+    tasks = generators.task_edges(rng, waypoints, n_tasks, layout=task_edges)
     bounds = window.bounds
     fields = [generators.lamb_vortices(rng, bounds, int(rng.integers(5, 11)) if n_vortices is None
                                        else n_vortices, max_current=max_current)

@@ -14,6 +14,8 @@ a NaN or negative ``--budget`` and bad backends (``test_solve_arguments.py``).
 from __future__ import annotations
 
 import copy
+import dataclasses
+import math
 
 import pytest
 
@@ -67,6 +69,14 @@ BAD_SCENARIOS = {
     "currents_empty": (_with(currents=[]), "currents: needs at least one current map"),
     "current_time_string": (_with(currents=[{"time": "noon", "field": LINEAR}]),
                             "currents[0].time: expected numbers, got str"),
+    "current_time_numeric_string": (_with(currents=[{"time": t, "field": LINEAR} for t in (0.0, 10.0, "5")]),
+                                    "currents[2].time: expected numbers, got str"),
+    "current_time_nan_string": (_with(currents=[{"time": "NaN", "field": LINEAR}]),
+                                "currents[0].time: expected numbers, got str"),
+    "current_time_boolean": (_with(currents=[{"time": True, "field": LINEAR}]),
+                             "currents[0].time: expected a number, got a boolean"),
+    "current_time_missing_value": (_with(currents=[{"time": None, "field": LINEAR}]),
+                                   "currents[0].time: expected numbers, got NoneType"),
     "current_time_huge": (_with(currents=[{"time": 1e300, "field": LINEAR}]),
                           "currents[0].time: must lie within ±1e+09 s, got 1e+300"),
     "current_times_decreasing": (_with(currents=[{"time": 10.0, "field": LINEAR},
@@ -100,6 +110,25 @@ def test_bad_scenario_is_refused_before_the_first_plan(data, message, cli, tmp_p
     scenario = cli.write("scenario.json", data)
     cli.fails_cleanly(message, "mission", "--scenario", scenario, "--tamp", "greedy", "--opp", "straight",
                       "--out", tmp_path / "mission")
+
+
+@pytest.mark.parametrize("time", [math.nan, math.inf, -math.inf])
+def test_a_current_map_time_that_is_not_finite_is_refused(time):
+    """JSON has no NaN (the file reader refuses it); a dict or the constructor can hold one."""
+    data = _with(currents=[{"time": 0.0, "field": LINEAR}, {"time": time, "field": LINEAR}])
+    with pytest.raises(ProblemError, match=r"^currents\[1\]\.time: must be finite \(no NaN or infinity\)$"):
+        MissionScenario.from_dict(data)
+    scenario = default_mission_scenario()
+    with pytest.raises(ProblemError, match=r"^currents\[0\]\.time: must be finite"):
+        dataclasses.replace(scenario, currents=((time, scenario.currents[0][1]),))
+
+
+@pytest.mark.parametrize(("time", "reason"), [("5", "expected numbers, got str"),
+                                              (True, "expected a number, got a boolean")])
+def test_the_constructor_refuses_a_current_map_time_that_is_no_number(time, reason):
+    scenario = default_mission_scenario()
+    with pytest.raises(ProblemError, match=rf"^currents\[0\]\.time: {reason}$"):
+        dataclasses.replace(scenario, currents=((time, scenario.currents[0][1]),))
 
 
 def test_the_catalogue_scenario_loads_and_its_limits_are_inclusive():

@@ -12,6 +12,7 @@ import pytest
 from riimpii.io import dumps
 from riimpii.mission.loop import MissionSettings, expected_times, run_mission
 from riimpii.mission.report import MissionReport
+from riimpii.mission.rules import DEFAULT_RULES
 from riimpii.mission.scenario import MissionScenario, generate_mission_scenario
 from riimpii.models.currents import LinearCurrent
 from riimpii.problems.trajectory import TrajectoryProblem
@@ -174,7 +175,7 @@ def test_a_reroute_starts_from_the_plan_and_never_loses_its_prize(scenario):
     assert mission.plan_arrivals[-1] <= scenario.budget
     assert prize(mission.plan) >= prize(planned) > 0
     cold = MissionSettings(tamp="ga", opp="straight", count_compute=False,
-                           tamp_options={"population": 20, "max_iter": 1}).resolved()
+                           tamp_options={"population": 20, "max_iter": 1, "local_search": False}).resolved()
     fresh = _Mission(scenario, cold, np.random.SeedSequence(2), None)
     fresh.route("start")
     assert prize(fresh.plan) < prize(planned)
@@ -211,10 +212,13 @@ def test_being_late_on_a_plan_that_fits_keeps_it_and_gaining_time_reroutes(scena
 
 
 def test_a_leg_planned_again_at_the_same_waypoint_starts_from_its_earlier_plan(monkeypatch):
-    """An overrun re-route that keeps the next goal asks OPP for the same leg again.
+    """A re-route that keeps the next goal (an overrun, or here a rule that asks once per
+    waypoint) asks OPP for the same leg again.
 
     The second call gets the first plan as its warm start, so DE (elitist per
     individual) returns a plan at least as good; a leg is never planned cold twice.
+    A plan the fallback chain followed (other backends or options: the kept plan is
+    then the chain's best) starts no pair.
     """
     import riimpii.mission.loop as mission_module
 
@@ -225,22 +229,62 @@ def test_a_leg_planned_again_at_the_same_waypoint_starts_from_its_earlier_plan(m
         result = real_solve(problem, backend, **kwargs)
         if problem.kind == "trajectory":
             key = (tuple(problem.start), tuple(problem.goal), problem.start_time)
-            calls.setdefault(key, []).append((kwargs["warm_start"], result))
+            own = backend == "de" and kwargs.get("max_iter") == 10 and "frame" not in kwargs
+            calls.setdefault(key, []).append((kwargs["warm_start"], result, own))
         return result
 
     monkeypatch.setattr(mission_module, "solve", recording_solve)
+    asked: set[int] = set()
+
+    def once_per_waypoint(state):
+        """Re-route once at each waypoint, after its first plan of the next leg."""
+        if state.next_leg_time is None or state.node in asked:
+            return None
+        asked.add(state.node)
+        return "again"
+
     settings = MissionSettings(tamp="ga", opp="de", count_compute=False,
                                tamp_options={"population": 20, "max_iter": 30},
-                               opp_options={"population": 10, "max_iter": 10})
+                               opp_options={"population": 10, "max_iter": 10},
+                               replan_rules=(*DEFAULT_RULES, once_per_waypoint))
     for world_seed in range(3, 11):  # small worlds and tiny budgets overrun often
         world = generate_mission_scenario(seed=world_seed, n_waypoints=12, n_tasks=8)
+        asked.clear()
         run_mission(world, settings, seed=5)
-        repeated = [attempts for attempts in calls.values() if len(attempts) > 1]
+        repeated = [[(a[:2], b[:2])] for attempts in calls.values()
+                    for a, b in itertools.pairwise(attempts) if a[2] and b[2]]
         if repeated:
             break
     assert repeated, "no leg was planned twice: the cases no longer test the retry"
     for attempts in repeated:
-        for (_, first), (warm, again) in itertools.pairwise(attempts):
+        for (_, first), (warm, again) in attempts:
             assert warm == first.solution
             order = [(r.evaluation["violation"], r.evaluation["cost"]) for r in (again, first)]
             assert order[0] <= order[1]  # feasibility first, then cost, as DE's best is kept
+
+
+def test_a_mission_plans_on_a_forecast_file_and_flies_another(scenario, tmp_path):
+    """``forecast`` is what every leg is planned on; ``currents`` is the ocean flown."""
+    xarray = pytest.importorskip("xarray")
+    x0, y0, x1, y1 = scenario.window.bounds
+    x, y = np.linspace(x0, x1, 6), np.linspace(y0, y1, 5)
+    for name, u in (("forecast.nc", 0.4), ("truth.nc", -0.4)):
+        xarray.Dataset({"u": (("y", "x"), np.full((5, 6), u), {"units": "m/s"}),
+                        "v": (("y", "x"), np.zeros((5, 6)), {"units": "m/s"})},
+                       coords={"x": x, "y": y}).to_netcdf(tmp_path / name, engine="scipy")
+    data = scenario.to_dict()
+    data["currents"] = [{"time": 0.0, "field": {"type": "grid", "path": "truth.nc"}}]
+    data["forecast"] = {"type": "grid", "path": "forecast.nc"}
+    world = MissionScenario.from_dict(data, base_dir=tmp_path)
+    assert world.sensed_current(5000.0) is world.forecast and world.update_times == ()
+    assert MissionScenario.from_dict(world.to_dict(), base_dir=tmp_path).to_dict() == world.to_dict()
+    leg = run_mission(world, FAST, seed=5).legs[0]
+    start, goal = world.waypoints[leg.start], world.waypoints[leg.goal]
+    waypoints = {"waypoints": np.asarray(leg.samples)[1:-1, :3].tolist()}
+    flown = {}
+    for name, field in (("forecast", world.forecast), ("truth", world.true_current)):
+        problem = TrajectoryProblem(start=start, goal=goal, current=field, land=world.land,
+                                    obstacles=world.obstacles, start_time=leg.start_time)
+        flown[name] = problem.evaluate(waypoints)["time"]
+    assert flown["truth"] == pytest.approx(leg.flown_time, rel=1e-9)
+    assert flown["forecast"] != pytest.approx(leg.flown_time, rel=1e-3)
