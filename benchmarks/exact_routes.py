@@ -71,9 +71,28 @@ def _timed(problem, backend: str, limit: float, **options):
     return result, time.perf_counter() - started
 
 
+class _Table:
+    """A markdown table that prints each row as it is added (a long run shows progress)."""
+
+    def __init__(self, *columns: str) -> None:
+        self.lines = [_cells(columns), "|" + "---|" * len(columns)]
+
+    def row(self, *cells: object) -> None:
+        self.lines.append(_cells(cells))
+        print(self.lines[-1], flush=True)
+
+    def text(self, summary: str) -> str:
+        """The table, a blank line and ``summary``."""
+        return "\n".join(self.lines) + f"\n\n{summary}"
+
+
+def _cells(cells) -> str:
+    return "| " + " | ".join(str(cell) for cell in cells) + " |"
+
+
 def _tsiligirides(rows, problems, limit):
-    lines = ["| instance | nodes | Tmax | best known | cpsat | status | agrees | route length | time (s) |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    table = _Table("instance", "nodes", "Tmax", "best known", "cpsat", "status", "agrees",
+                   "route length", "time (s)")
     found, proven, agreeing, total = {}, 0, 0, 0.0
     for row in rows:
         problem = problems[row["instance"]]
@@ -84,18 +103,17 @@ def _tsiligirides(rows, problems, limit):
         agreeing += agrees
         total += seconds
         found[row["instance"]] = (result, seconds)
-        lines.append(f"| {row['instance']} | {problem.n_nodes} | {problem.budget:g} | {listed:g} | "
-                     f"{result.objective:g} | {result.status} | {'yes' if agrees else 'NO'} | "
-                     f"{result.evaluation['time']:.4f} | {seconds:.2f} |")
-        print(lines[-1], flush=True)
-    lines.append(f"\n{proven}/{len(rows)} proven optimal, {agreeing}/{len(rows)} equal to best_known.csv; "
-                 f"total {total:.1f} s.")
-    return "1. cpsat on the 49 Tsiligirides instances", "\n".join(lines), found
+        table.row(row["instance"], problem.n_nodes, f"{problem.budget:g}", f"{listed:g}",
+                  f"{result.objective:g}", result.status, "yes" if agrees else "NO",
+                  f"{result.evaluation['time']:.4f}", f"{seconds:.2f}")
+    summary = (f"{proven}/{len(rows)} proven optimal, {agreeing}/{len(rows)} equal to best_known.csv; "
+               f"total {total:.1f} s.")
+    return "1. cpsat on the 49 Tsiligirides instances", table.text(summary), found
 
 
 def _milp_agreement(cpsat, problems, limit):
-    lines = ["| instance | nodes | cpsat | milp | milp status | agrees | milp time (s) | milp / cpsat |",
-             "|---|---|---|---|---|---|---|---|"]
+    table = _Table("instance", "nodes", "cpsat", "milp", "milp status", "agrees", "milp time (s)",
+                   "milp / cpsat")
     agreeing, ratios = 0, []
     for name, (reference, reference_seconds) in cpsat.items():
         problem = problems[name]
@@ -106,29 +124,26 @@ def _milp_agreement(cpsat, problems, limit):
                   and abs(result.objective - reference.objective) <= 1e-6)
         agreeing += agrees
         ratios.append(seconds / reference_seconds)
-        lines.append(f"| {name} | {problem.n_nodes} | {reference.objective:g} | {result.objective:g} | "
-                     f"{result.status} | {'yes' if agrees else 'NO'} | {seconds:.2f} | {ratios[-1]:.1f} |")
-        print(lines[-1], flush=True)
-    lines.append(f"\n{agreeing}/{len(ratios)} agree; median time ratio milp / cpsat "
-                 f"{statistics.median(ratios):.1f}.")
-    return "2. milp against cpsat (instances with ≤ 33 nodes)", "\n".join(lines), None
+        table.row(name, problem.n_nodes, f"{reference.objective:g}", f"{result.objective:g}",
+                  result.status, "yes" if agrees else "NO", f"{seconds:.2f}", f"{ratios[-1]:.1f}")
+    summary = (f"{agreeing}/{len(ratios)} agree; median time ratio milp / cpsat "
+               f"{statistics.median(ratios):.1f}.")
+    return "2. milp against cpsat (instances with ≤ 33 nodes)", table.text(summary), None
 
 
 def _paper(seeds, limit, reference):
-    lines = ["| seed | nodes | tasks | optimum (prize) | status | time (s) | time / reference |",
-             "|---|---|---|---|---|---|---|"]
+    table = _Table("seed", "nodes", "tasks", "optimum (prize)", "status", "time (s)", "time / reference")
     times, proven = [], 0
     for seed in range(1, seeds + 1):
         problem = paper_route_problem(seed, n_nodes=50, n_tasks=30)
         result, seconds = _timed(problem, "cpsat", limit)
         proven += result.status == "optimal"
         times.append(seconds)
-        lines.append(f"| {seed} | 50 | 30 | {result.objective:.4f} | {result.status} | {seconds:.2f} | "
-                     f"{seconds / reference:.1f} |")
-        print(lines[-1], flush=True)
-    lines.append(f"\n{proven}/{seeds} proven optimal; median time {statistics.median(times):.2f} s "
-                 f"(reference solve {REFERENCE}: {reference:.2f} s in this process).")
-    return "3. cpsat on 50-node paper scenarios", "\n".join(lines), None
+        table.row(seed, 50, 30, f"{result.objective:.4f}", result.status, f"{seconds:.2f}",
+                  f"{seconds / reference:.1f}")
+    summary = (f"{proven}/{seeds} proven optimal; median time {statistics.median(times):.2f} s "
+               f"(reference solve {REFERENCE}: {reference:.2f} s in this process).")
+    return "3. cpsat on 50-node paper scenarios", table.text(summary), None
 
 
 if __name__ == "__main__":

@@ -17,8 +17,10 @@ from typing import Any, NoReturn
 from riimpii import io
 from riimpii.api import solve
 from riimpii.errors import DataError, RiimpiiError
+from riimpii.models.generators import TASK_LAYOUTS
 from riimpii.options import option_docs
 from riimpii.problems import files
+from riimpii.problems.geo import add_lonlat
 from riimpii.registry import backends, get_backend, is_installed
 from riimpii.result import json_safe
 from riimpii.validation import unique
@@ -46,6 +48,9 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_USAGE, f"riimpii: error: {message}\n")
 
 
+PROBLEM_HELP = "problem file: riimpii JSON, OPLib .oplib, or Tsiligirides/Chao .txt"
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="riimpii", description="AUV mission and path planning (R^II MP^II).")
     commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -63,6 +68,9 @@ def build_parser() -> argparse.ArgumentParser:
     generate.add_argument("--budget", type=float, default=None,
                           help="route: time budget T_tau in s (default: the paper's 34,200)")
     generate.add_argument("--objective", choices=("prize", "paper"), default="prize")
+    generate.add_argument("--task-edges", choices=TASK_LAYOUTS, default="nearest",
+                          help="route, mission: tasks between near neighbours (nearest, the default) "
+                               "or on any edge of the waypoint graph (any)")
     generate.add_argument("--vortices", type=_count(0), default=None,
                           help="trajectory: number of Lamb vortices (default: 5-10 at random)")
     generate.add_argument("--obstacles", type=_count(0), default=None,
@@ -74,7 +82,7 @@ def build_parser() -> argparse.ArgumentParser:
     generate.set_defaults(run=_generate)
 
     solver = commands.add_parser("solve", help="solve a problem file with a backend")
-    solver.add_argument("problem", type=Path)
+    solver.add_argument("problem", type=Path, help=PROBLEM_HELP)
     solver.add_argument("--backend", default=None, help="backend name (default: the kind's default)")
     solver.add_argument("--seed", type=int, default=None)
     solver.add_argument("--time-limit", type=float, default=None, help="seconds")
@@ -85,8 +93,8 @@ def build_parser() -> argparse.ArgumentParser:
     solver.set_defaults(run=_solve)
 
     evaluate = commands.add_parser("evaluate", help="evaluate a solution (or a result file)")
-    evaluate.add_argument("problem", type=Path)
-    evaluate.add_argument("solution", type=Path)
+    evaluate.add_argument("problem", type=Path, help=PROBLEM_HELP)
+    evaluate.add_argument("solution", type=Path, help="solution, result, or OPLib solution (.sol) file")
     evaluate.add_argument("--json", action="store_true",
                           help="print the result object as JSON (status, solution, evaluation, objective)")
     evaluate.add_argument("--evaluation-only", action="store_true",
@@ -94,12 +102,19 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.set_defaults(run=_evaluate)
 
     plot = commands.add_parser("plot", help="draw a problem and a result")
-    plot.add_argument("problem", type=Path)
-    plot.add_argument("result", type=Path, nargs="?", help="result or solution file")
+    plot.add_argument("problem", type=Path, help=PROBLEM_HELP)
+    plot.add_argument("result", type=Path, nargs="?", help="result, solution or OPLib .sol file")
     plot.add_argument("--land", default=None,
                       help="route plots: draw this land under the graph (e.g. 'whitsunday')")
     plot.add_argument("-o", "--output", required=True, type=Path, help="figure file (.png, .pdf, .svg)")
     plot.set_defaults(run=_plot)
+
+    export = commands.add_parser("export", help="write a mission report or a result as GeoJSON (RFC 7946)")
+    export.add_argument("source", type=Path, metavar="REPORT_OR_RESULT",
+                        help="report.json (or the folder 'riimpii mission --out' wrote), or a result "
+                             "of a problem given in lon/lat")
+    export.add_argument("--geojson", type=Path, required=True, metavar="FILE", help="GeoJSON file to write")
+    export.set_defaults(run=_export)
 
     mission = commands.add_parser(
         "mission", help="fly the closed-loop R^II MP^II mission (default: the embedded scenario)")
@@ -260,14 +275,15 @@ def _generate(args: argparse.Namespace) -> int:
         scenario = generate_mission_scenario(
             seed=args.seed, n_waypoints=args.nodes, n_tasks=args.tasks,
             budget=MISSION_BUDGET if args.budget is None else args.budget,
-            n_vortices=args.vortices, n_obstacles=args.obstacles, max_current=args.max_current)
+            n_vortices=args.vortices, n_obstacles=args.obstacles, max_current=args.max_current,
+            task_edges=args.task_edges)
         io.write_json(args.output, scenario.to_dict())
         print(f"wrote {args.output}")
         return 0
     if args.kind == "route":
         problem = scenarios.paper_route_problem(
             seed=args.seed, n_nodes=args.nodes, n_tasks=args.tasks, budget=args.budget,
-            objective=args.objective)
+            objective=args.objective, task_edges=args.task_edges)
     else:
         problem = scenarios.paper_trajectory_problem(
             seed=args.seed, n_vortices=args.vortices, n_obstacles=args.obstacles,
@@ -334,25 +350,17 @@ def _solve(args: argparse.Namespace) -> int:
     return 0
 
 
-def _read_solution(path: Path) -> Any:
-    data = io.read_json(path)
-    if isinstance(data, dict) and "solution" in data and "status" in data:
-        if data["solution"] is None:
-            raise DataError(f"{path}: the result holds no solution (status {data['status']})")
-        return data["solution"]
-    return data
-
-
 def _evaluate(args: argparse.Namespace) -> int:
     problem = files.load_problem(args.problem)
-    solution = _read_solution(args.solution)
-    evaluation = problem.evaluate(solution)
+    solution = files.load_solution(args.solution)
+    evaluation = add_lonlat(problem, problem.evaluate(solution))
     if args.evaluation_only:
         print(io.dumps(evaluation))
     elif args.json:
         print(io.dumps(_evaluated_result(problem, solution, evaluation)))
     else:
-        shown = {k: v for k, v in evaluation.items() if k not in ("samples", "route")}
+        shown = {k: v for k, v in evaluation.items()
+                 if k not in ("samples", "route", "samples_lonlat", "waypoints_lonlat")}
         for key, value in json_safe(shown).items():
             print(f"{key:<11} {value}")
     return 0
@@ -382,10 +390,19 @@ def _plot(args: argparse.Namespace) -> int:
 
     _refuse_overwriting_inputs(args.output, args.problem, args.result)
     problem = files.load_problem(args.problem)
-    solution = None if args.result is None else _read_solution(args.result)
+    solution = None if args.result is None else files.load_solution(args.result)
     land = None if args.land is None else LandMask.from_dict(args.land)
     plotting.save_figure(plotting.plot_problem(problem, solution, land=land), args.output)
     print(f"wrote {args.output}")
+    return 0
+
+
+def _export(args: argparse.Namespace) -> int:
+    from riimpii.export import export_geojson
+
+    _refuse_overwriting_inputs(args.geojson, args.source, args.source / "report.json")
+    export_geojson(args.source, args.geojson)
+    print(f"wrote {args.geojson}")
     return 0
 
 

@@ -38,7 +38,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from riimpii.errors import DataError, OptionError
-from riimpii.io import read_json, write_json
+from riimpii.io import MAX_DATA_BYTES, read_bytes, read_json, write_json
 
 STORE = "runs.jsonl"
 MANIFEST = "manifest.json"
@@ -69,10 +69,7 @@ class Store:
         any other line that is not a JSON object with a string ``key`` is skipped with a
         ``RuntimeWarning`` naming the file and the line number.
         """
-        try:
-            data = self.path.read_bytes()
-        except FileNotFoundError:
-            return []
+        data = self._read()
         rows = []
         for number, line in enumerate(data.split(b"\n")[:-1], start=1):
             if not line.strip():
@@ -87,13 +84,22 @@ class Store:
 
     def repair(self) -> None:
         """Trim a last line left half written by a killed driver."""
-        if not self.path.exists():
-            return
-        data = self.path.read_bytes()
+        data = self._read()
         end = data.rfind(b"\n") + 1
         if end != len(data):
             with open(self.path, "r+b") as stream:
                 stream.truncate(end)
+
+    def _read(self) -> bytes:
+        """The store's bytes, empty when there is no store yet.
+
+        Read as every input file is (:func:`riimpii.io.read_bytes`): a FIFO, a device, a
+        folder or a store over ``MAX_DATA_BYTES`` (1 GiB) is a one-line DataError naming
+        it, not a wait for a writer or an endless read.
+        """
+        if not self.path.exists():
+            return b""
+        return read_bytes(self.path, MAX_DATA_BYTES)
 
     def append(self, row: Mapping[str, Any]) -> None:
         """Add ``row`` as one line, written with one ``write`` and flushed to disk."""
@@ -136,7 +142,7 @@ class Store:
         """
         wanted = dict(settings)
         if not self.manifest_path.exists():
-            if self.path.exists() and self.path.read_bytes().strip():
+            if self._read().strip():
                 raise DataError(f"{self.path}: holds runs but {MANIFEST} is missing, so the settings "
                                 f"they were run with are unknown; use another --out or delete {STORE}")
         else:

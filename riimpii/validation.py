@@ -158,6 +158,21 @@ def unique(names: Iterable[str], field: str, error: type[Exception] = ProblemErr
         seen.add(name)
 
 
+def instances(items: Iterable[Any], kind: type, field: str,
+              error: type[Exception] = ProblemError) -> tuple:
+    """Return ``items`` as a tuple, checking each is a ``kind``.
+
+    The error names the first other item: ``vortices[1]: expected a LambVortex, got dict``.
+    """
+    items = tuple(items)
+    name = kind.__name__
+    article = "an" if name[:1].upper() in "AEIOU" else "a"
+    for i, item in enumerate(items):
+        if not isinstance(item, kind):
+            raise error(f"{field}[{i}]: expected {article} {name}, got {type(item).__name__}")
+    return items
+
+
 def _describe(value: Any) -> str:
     text = repr(value)
     return text if len(text) <= 40 else text[:37] + "..."

@@ -21,32 +21,11 @@ from riimpii.models.coastline import WHITSUNDAY_WINDOW
 from riimpii.models.generators import peak_field_speed
 from riimpii.models.land import LandMask
 
+from .cli_helpers import RECTANGLE, TAIL_CURRENT, assert_one_line_error, run, write
+
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 RESULT_FIELDS = ("status", "stop_reason", "backend", "seed", "wall_time", "n_evals", "solution",
                  "evaluation", "objective", "bound", "gap")
-
-
-def run(capsys, *argv: str) -> tuple[int, str, str]:
-    """Run the command line in-process: (exit status, stdout, stderr)."""
-    capsys.readouterr()
-    status = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return status, out, err
-
-
-def write(path: Path, data) -> Path:
-    path.write_text(data if isinstance(data, str) else json.dumps(data), encoding="utf-8")
-    return path
-
-
-def assert_one_line_error(status: int, err: str, *names: str) -> None:
-    assert status == 2
-    assert "Traceback" not in err
-    lines = err.strip("\n").split("\n")
-    assert len(lines) == 1, err
-    assert lines[0].startswith("riimpii: error:"), err
-    for name in names:
-        assert name in lines[0], (name, err)
 
 
 def strict_json(text: str):
@@ -56,40 +35,7 @@ def strict_json(text: str):
     return json.loads(text, parse_constant=reject)
 
 
-# -- hand-computed problems ------------------------------------------------------------
-#
-# A 30 m x 40 m rectangle at 10 m depth: sides 30 and 40 m, diagonals 50 m (3-4-5).
-# At 2 m/s: 0-1 and 2-3 take 15 s, 1-2 and 3-0 take 20 s, the diagonals 25 s.
-#
-#   3 (0, 40) ---- 2 (30, 40)
-#   |                 |
-#   0 (0, 0)  ---- 1 (30, 0)
-
-RECTANGLE = {
-    "kind": "route",
-    "nodes": [[0, 0, 10], [30, 0, 10], [30, 40, 10], [0, 40, 10]],
-    "start": 0,
-    "end": 2,
-    "budget": 40.0,
-    "speed": 2.0,
-    "edges": [[0, 1], [1, 2], [2, 3], [3, 0], [1, 3]],  # no 0-2 diagonal
-    "node_prize": [1, 2, 3, 4],
-    "edge_prize": [[0, 1, 10], [1, 2, 5]],
-    "edge_prize_default": 0.5,
-}
-
-TAIL_CURRENT = {
-    "kind": "trajectory",
-    "start": [0, 0, 20],
-    "goal": [6000, 0, 20],
-    "vehicle": {"speed": 2.0, "max_surge": 2.6, "max_sway": 0.5, "max_yaw_rate": 0.26,
-                "min_depth": 0.0, "max_depth": 100.0},
-    "current": {"type": "linear", "offset": [0.5, 0.0], "gradient": [[0.0, 0.0], [0.0, 0.0]]},
-    "land": None,
-    "obstacles": [],
-    "bounds": {"low": [-1000, -3000, 0], "high": [7000, 3000, 100]},
-    "n_control": 4,
-}
+# -- hand-computed problems: RECTANGLE and TAIL_CURRENT (cli_helpers) ---------------
 
 
 @pytest.fixture
@@ -187,6 +133,61 @@ def test_generate_route_is_reproducible_by_seed(generated):
     assert generated["route_other"].read_bytes() != same
 
 
+def _tasks_beyond_near_neighbours(nodes: np.ndarray, tasks: list, neighbours: int = 6) -> int:
+    """How many tasks join two waypoints neither of which is among the other's nearest."""
+    distance = np.linalg.norm(nodes[:, None, :2] - nodes[None, :, :2], axis=-1)
+    rank = np.argsort(np.argsort(distance, axis=1), axis=1)
+    return sum(min(rank[int(i), int(j)], rank[int(j), int(i)]) > neighbours for i, j, *_ in tasks)
+
+
+def test_generate_task_edges_any_spreads_tasks_and_nearest_is_the_default(tmp_path, capsys):
+    made = {}
+    for name, flags in (("default", []), ("nearest", ["--task-edges", "nearest"]),
+                        ("any", ["--task-edges", "any"]), ("any_again", ["--task-edges", "any"])):
+        made[name] = tmp_path / f"{name}.json"
+        status, _, err = run(capsys, "generate", "route", "--seed", "3", "--nodes", "40", "--tasks", "30",
+                             *flags, "-o", made[name])
+        assert status == 0, err
+    assert made["default"].read_bytes() == made["nearest"].read_bytes()
+    assert made["any"].read_bytes() == made["any_again"].read_bytes()
+    near, spread = (strict_json(made[k].read_text()) for k in ("default", "any"))
+    assert near["nodes"] == spread["nodes"]  # the same waypoints, other task edges
+    nodes = np.array(near["nodes"], dtype=float)
+    assert _tasks_beyond_near_neighbours(nodes, near["edge_prize"]) == 0
+    assert _tasks_beyond_near_neighbours(nodes, spread["edge_prize"]) >= 15
+    mission = tmp_path / "mission.json"
+    status, _, err = run(capsys, "generate", "mission", "--seed", "2", "--task-edges", "any", "-o", mission)
+    assert status == 0, err
+    data = strict_json(mission.read_text())
+    assert _tasks_beyond_near_neighbours(np.array(data["waypoints"], dtype=float), data["tasks"]) >= 10
+    status, _, err = run(capsys, "generate", "route", "--task-edges", "far", "-o", tmp_path / "x.json")
+    assert status == 2 and "--task-edges: invalid choice: 'far'" in err
+
+
+def test_oplib_files_solve_evaluate_and_plot_directly(tmp_path, capsys):
+    from riimpii.bench.suites import data_folder
+
+    instance = data_folder() / "oplib" / "att48-gen1-50.oplib"
+    published = instance.with_suffix(".sol")
+    status, out, err = run(capsys, "evaluate", instance, published, "--json")
+    assert status == 0, err
+    evaluation = strict_json(out)["evaluation"]
+    assert evaluation["feasible"] and evaluation["prize"] == 31 and evaluation["time"] == 5236
+    result = tmp_path / "result.json"
+    status, out, err = run(capsys, "solve", instance, "--backend", "greedy", "-o", result)
+    assert status == 0, err
+    solved = strict_json(result.read_text())
+    assert solved["evaluation"]["feasible"] and solved["evaluation"]["time"] <= 5314
+    assert solved["solution"]["route"][0] == solved["solution"]["route"][-1] == 0
+    for source, figure in ((published, "ea4op.png"), (result, "greedy.png")):
+        status, _, err = run(capsys, "plot", instance, source, "-o", tmp_path / figure)
+        assert status == 0, err
+        assert (tmp_path / figure).read_bytes().startswith(PNG_MAGIC)
+    chao = data_folder() / "chao" / "set64" / "chao_set_64_1_15.txt"
+    status, out, err = run(capsys, "solve", chao, "--backend", "greedy", "--json")
+    assert status == 0 and strict_json(out)["evaluation"]["feasible"], err
+
+
 def test_generate_trajectory_writes_a_valid_problem_with_ends_in_water(generated, capsys):
     data = strict_json(generated["trajectory"].read_text())
     assert data["kind"] == "trajectory"
@@ -256,23 +257,19 @@ def test_solve_time_limit_on_greedy_is_refused(generated, capsys):
 # -- evaluate against hand computations ------------------------------------------------------
 
 
-def test_evaluate_route_time_and_prize_by_hand(rectangle, capsys):
-    evaluation = evaluate_route(capsys, rectangle, [0, 1, 2])
+@pytest.mark.parametrize(("route", "prize", "tasks"), [
     # 0-1 (30 m) + 1-2 (40 m) = 70 m at 2 m/s = 35 s; nodes 1 + 2 + 3, tasks 10 + 5.
-    assert evaluation["feasible"] is True
-    assert evaluation["time"] == pytest.approx(35.0)
-    assert evaluation["prize"] == pytest.approx(6.0 + 15.0)
-    assert evaluation["tasks"] == 2
-    assert evaluation["violations"] == {}
-
-
-def test_evaluate_route_default_edge_prize_by_hand(rectangle, capsys):
-    evaluation = evaluate_route(capsys, rectangle, [0, 3, 2])
+    pytest.param([0, 1, 2], 6.0 + 15.0, 2, id="time_and_prize"),
     # 0-3 (40 m) + 3-2 (30 m) = 35 s; nodes 1 + 4 + 3, two non-task edges at 0.5.
+    pytest.param([0, 3, 2], 8.0 + 1.0, 0, id="default_edge_prize"),
+])
+def test_evaluate_route_by_hand(route, prize, tasks, rectangle, capsys):
+    evaluation = evaluate_route(capsys, rectangle, route)
     assert evaluation["feasible"] is True
     assert evaluation["time"] == pytest.approx(35.0)
-    assert evaluation["prize"] == pytest.approx(8.0 + 1.0)
-    assert evaluation["tasks"] == 0
+    assert evaluation["prize"] == pytest.approx(prize)
+    assert evaluation["tasks"] == tasks
+    assert evaluation["violations"] == {}
 
 
 def test_evaluate_route_over_budget_is_infeasible_by_the_excess(rectangle, capsys):

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import concurrent.futures
 import json
+import re
 import signal
 import subprocess
 import sys
@@ -17,13 +18,17 @@ from pathlib import Path
 
 import pytest
 
+import riimpii.runstore
 from riimpii import save_problem
 from riimpii.bench.runner import BenchSpec
-from riimpii.cli import main
 from riimpii.errors import DataError, OptionError, RiimpiiError
 from riimpii.mission.sweep import SweepSpec, run_sweep
 from riimpii.problems.route import RouteProblem
 from riimpii.runstore import LOCK, MANIFEST, STORE, Store, open_store, run_pending
+
+from .cli_helpers import assert_one_line_error as one_line_error
+from .cli_helpers import run as cli
+from .special_files import REASONS, special
 
 SMALL = {"n_waypoints": 10, "n_tasks": 5, "count_compute": False}
 TASKS = [{"key": f"t{i}", "x": i} for i in range(4)]
@@ -38,22 +43,6 @@ def fill(folder: Path, tasks=TASKS, run=square, **options):
     options.setdefault("workers", 0)
     with open_store(folder, "test") as store:
         return run_pending(store, tasks, run, key=lambda task: task["key"], **options)
-
-
-def cli(capsys, *argv) -> tuple[int, str, str]:
-    capsys.readouterr()
-    status = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return status, out, err
-
-
-def one_line_error(status: int, err: str, *names: str) -> str:
-    assert status == 2
-    lines = err.strip("\n").split("\n")
-    assert len(lines) == 1 and lines[0].startswith("riimpii: error:"), err
-    for name in names:
-        assert name in lines[0], (name, err)
-    return lines[0]
 
 
 def sweep_argv(out: Path, tamp: str = "greedy") -> list[str]:
@@ -209,6 +198,36 @@ def test_rows_without_a_manifest_are_refused(tmp_path):
     (tmp_path / STORE).write_text("\n \n")
     assert len(run_sweep(changed, tmp_path / "fresh", workers=0)) == 1
     assert len(run_sweep(changed, tmp_path, workers=0)) == 1
+
+
+@pytest.mark.parametrize("name", [STORE, MANIFEST])
+@pytest.mark.parametrize("kind", ["dev_zero_link", "fifo", "folder"])
+def test_a_store_or_manifest_that_is_no_regular_file_is_refused(name, kind, fifo, tmp_path):
+    """A FIFO would wait for a writer, ``/dev/zero`` would fill memory: both are refused at once."""
+    path = special(kind, tmp_path / name, fifo)
+    message = rf"^{path}: cannot read: {re.escape(REASONS[kind])}$"
+    with pytest.raises(DataError, match=message):
+        fill(tmp_path)
+    with pytest.raises(DataError, match=message):
+        Store(tmp_path).rows() if name == STORE else Store(tmp_path).claim("test", {})
+
+
+def test_a_store_over_the_size_limit_is_refused(monkeypatch, tmp_path):
+    fill(tmp_path, TASKS[:2])
+    size = (tmp_path / STORE).stat().st_size
+    monkeypatch.setattr(riimpii.runstore, "MAX_DATA_BYTES", size - 1)
+    with pytest.raises(DataError, match=rf"^{tmp_path / STORE}: cannot read: {size:,} bytes, over the"):
+        Store(tmp_path).rows()
+    monkeypatch.setattr(riimpii.runstore, "MAX_DATA_BYTES", size)
+    assert [row["key"] for row in Store(tmp_path).rows()] == ["t0", "t1"]
+
+
+def test_bench_into_a_store_that_is_a_fifo_is_a_one_line_error(capsys, fifo, tmp_path):
+    out = tmp_path / "bench"
+    out.mkdir()
+    fifo(out / STORE)
+    line = one_line_error(*cli(capsys, *bench_argv(tmp_path, out))[::2], str(out / STORE))
+    assert line.endswith("not a regular file (a FIFO)"), line
 
 
 # --- damaged lines ---------------------------------------------------------------------

@@ -49,54 +49,142 @@ def insertion_route(problem: RouteProblem, context: SolveContext) -> list[int] |
         return None
     if problem.is_tour:
         route = _best_triangle(problem, limit, context) or route
-    while True:
-        insertion = _best_insertion(problem, route, limit, context)
-        if insertion is None:
-            break
-        node, position = insertion
-        route.insert(position + 1, node)
-    return [int(v) for v in route]
+    return [int(v) for v in _Insertions(problem, route, limit).run(context)]
 
 
 def _route_time(problem: RouteProblem, route: list[int]) -> float:
     return float(problem.time_matrix[route[:-1], route[1:]].sum())
 
 
-def _best_insertion(
-    problem: RouteProblem, route: list[int], limit: float, context: SolveContext
-) -> tuple[int, int] | None:
-    """(node, position) maximising added prize per added second, or None."""
-    times, prizes, adjacency = problem.time_matrix, problem.edge_prize_matrix, problem.adjacency
-    a, b = np.array(route[:-1]), np.array(route[1:])
-    candidates = np.setdiff1d(np.arange(problem.n_nodes), route)
-    if len(candidates) == 0 or len(a) == 0:
-        return None
-    c = candidates[:, None]
-    added_time = times[a, c] + times[c, b] - times[a, b]
-    added_prize = prizes[a, c] + prizes[c, b] - prizes[a, b] + problem.node_prizes[c]
-    context.n_evals += added_time.size
-    allowed = (adjacency[a, c] & adjacency[c, b] & (_route_time(problem, route) + added_time <= limit)
-               & (added_prize > 0))
-    if not allowed.any():
-        return None
-    ratio = np.where(allowed, added_prize / np.maximum(added_time, 1e-12), -np.inf)
-    row, position = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
-    return int(candidates[row]), int(position)
+class _Insertions:
+    """Repeated best insertion, each step choosing what a full scan would choose.
+
+    A step inserts the unvisited node c between consecutive route nodes a, b that
+    maximises added prize / added time, ``(p_ac + p_cb − p_ab + p_c) / (t_ac + t_cb − t_ab)``,
+    over the insertions over no missing edge, with a positive added prize and within the
+    budget; ties go to the lowest node, then the earliest position. Instead of scanning
+    every (node, edge) pair at every step (k × route length), each edge of the route keeps
+    its insertions sorted by (ratio descending, node), made once when the edge enters the
+    route, and a pointer to its best one still allowed. A node once in the route stays
+    there, and while the route's time does not fall an insertion over the budget stays
+    over it, so the pointers only move forward; when the time falls (travel times
+    without the triangle inequality) they start again. The best insertion is then the
+    best of the edges' heads. Memory: the sorted insertions of the route's edges,
+    20 bytes per node per edge, instead of the scan's several (k, length) temporaries.
+    """
+
+    def __init__(self, problem: RouteProblem, route: list[int], limit: float) -> None:
+        self.problem, self.route, self.limit = problem, list(route), limit
+        k = problem.n_nodes
+        self.in_route = np.zeros(k, dtype=bool)
+        self.in_route[self.route] = True
+        slots = len(self.route) + 2 * k  # every step adds one edge net, two new
+        self.head_node = np.zeros(slots, dtype=np.int64)
+        self.head_time = np.zeros(slots)
+        self.head_ratio = np.full(slots, -np.inf)
+        self.columns: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self.pointer: dict[int, int] = {}
+        self.order: list[int] = []  # slot ids of the route's edges, in route order
+        self.slots = 0  # slot ids handed out
+        self.rt = _route_time(problem, self.route)
+        for a, b in zip(self.route[:-1], self.route[1:], strict=True):
+            self.order.append(self._add_edge(a, b))
+
+    def _add_edge(self, a: int, b: int) -> int:
+        """A slot for route edge a→b: its allowed-by-graph insertions, sorted; its head."""
+        problem = self.problem
+        times, prizes, adjacency = problem.time_matrix, problem.edge_prize_matrix, problem.adjacency
+        added_time = times[a, :] + times[:, b] - times[a, b]
+        added_prize = prizes[a, :] + prizes[:, b] - prizes[a, b] + problem.node_prizes
+        usable = np.flatnonzero(adjacency[a, :] & adjacency[:, b] & (added_prize > 0) & ~self.in_route)
+        ratio = added_prize[usable] / np.maximum(added_time[usable], 1e-12)
+        ranked = np.argsort(-ratio, kind="stable")  # ties stay in node order
+        slot = self.slots
+        self.slots += 1
+        self.columns[slot] = (usable[ranked].astype(np.int32), added_time[usable][ranked], ratio[ranked])
+        self.pointer[slot] = 0
+        self._advance(slot)
+        return slot
+
+    def _advance(self, slot: int) -> None:
+        """Move the slot's pointer to its first insertion still allowed (or past the end)."""
+        nodes, added_time, ratio = self.columns[slot]
+        at, step = self.pointer[slot], 16
+        while at < len(nodes):
+            window = slice(at, at + step)
+            allowed = ~self.in_route[nodes[window]] & (self.rt + added_time[window] <= self.limit)
+            if allowed.any():
+                at += int(np.argmax(allowed))
+                self.pointer[slot] = at
+                self.head_node[slot], self.head_time[slot], self.head_ratio[slot] = (
+                    nodes[at], added_time[at], ratio[at])
+                return
+            at, step = window.stop, 2 * step
+        self.pointer[slot] = len(nodes)
+        self.head_ratio[slot] = -np.inf
+
+    def run(self, context: SolveContext) -> list[int]:
+        route, k = self.route, self.problem.n_nodes
+        while True:
+            visited = int(self.in_route.sum())
+            if visited == k or len(route) < 2:
+                return route
+            context.n_evals += (k - visited) * (len(route) - 1)
+            rt = _route_time(self.problem, route)
+            live = np.array(self.order)
+            if rt < self.rt:  # the route got faster: a skipped insertion may fit again
+                self.rt = rt
+                for slot in self.order:
+                    self.pointer[slot] = 0
+                    self._advance(slot)
+            self.rt = rt
+            heads = live[np.isfinite(self.head_ratio[live])]
+            stale = heads[self.in_route[self.head_node[heads]]
+                          | (rt + self.head_time[heads] > self.limit)]
+            for slot in stale.tolist():
+                self._advance(slot)
+            ratio = self.head_ratio[live]
+            best = ratio.max()
+            if best == -np.inf:
+                return route
+            tied = ratio == best
+            node = self.head_node[live[tied]].min()
+            position = int(np.argmax(tied & (self.head_node[live] == node)))
+            self._insert(int(node), position)
+
+    def _insert(self, node: int, position: int) -> None:
+        a, b = self.route[position], self.route[position + 1]
+        self.route.insert(position + 1, node)
+        self.in_route[node] = True
+        old = self.order[position]
+        del self.columns[old], self.pointer[old]
+        self.head_ratio[old] = -np.inf
+        self.order[position:position + 1] = [self._add_edge(a, node), self._add_edge(node, b)]
 
 
 def _best_triangle(problem: RouteProblem, limit: float, context: SolveContext) -> list[int] | None:
-    """The tour start→a→b→start with the best prize per second within the budget."""
+    """The tour start→a→b→start with the best prize per second within the budget.
+
+    Ties go to the lowest a, then the lowest b. Weighed in blocks of rows a, so that
+    no (k, k) temporary is made.
+    """
     s = problem.start
     times, prizes, adjacency = problem.time_matrix, problem.edge_prize_matrix, problem.adjacency
     others = np.delete(np.arange(problem.n_nodes), s)
-    a, b = others[:, None], others[None, :]
-    time = times[s, a] + times[a, b] + times[b, s]
-    prize = (prizes[s, a] + prizes[a, b] + prizes[b, s]
-             + problem.node_prizes[a] + problem.node_prizes[b])
-    context.n_evals += time.size
-    allowed = adjacency[s, a] & adjacency[a, b] & adjacency[b, s] & (a != b) & (time <= limit)
-    if not allowed.any():
-        return None
-    ratio = np.where(allowed, prize / np.maximum(time, 1e-12), -np.inf)
-    i, j = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
-    return [s, int(others[i]), int(others[j]), s]
+    context.n_evals += len(others) ** 2
+    b = others[None, :]
+    best, choice = -np.inf, None
+    rows = max(1, 2**20 // max(len(others), 1))
+    for first in range(0, len(others), rows):
+        a = others[first:first + rows, None]
+        time = times[s, a] + times[a, b] + times[b, s]
+        prize = (prizes[s, a] + prizes[a, b] + prizes[b, s]
+                 + problem.node_prizes[a] + problem.node_prizes[b])
+        allowed = adjacency[s, a] & adjacency[a, b] & adjacency[b, s] & (a != b) & (time <= limit)
+        if not allowed.any():
+            continue
+        ratio = np.where(allowed, prize / np.maximum(time, 1e-12), -np.inf)
+        i, j = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
+        if ratio[i, j] > best:
+            best, choice = ratio[i, j], [s, int(others[first + i]), int(others[j]), s]
+    return choice

@@ -45,8 +45,10 @@ initial guess too and is kept however long the uninterruptible steps take (see
 :class:`_IpoptRun`); on a time limit IPOPT's latest iterate is compared with the start
 in the same way.
 
-Currents must be analytic (uniform/linear, Lamb vortices, sums of them), written as
-CasADi expressions; gridded and scheduled fields are refused with a clear error.
+Currents must be analytic: the field's compiled form (``kernel_terms()``) made of linear
+and Lamb-vortex terms (uniform and linear fields, vortices, sums of them, or a new
+field type described so), written as CasADi expressions; gridded and scheduled fields
+are refused with a clear error.
 """
 
 from __future__ import annotations
@@ -55,13 +57,13 @@ import dataclasses
 import math
 import threading
 import time
-from typing import Any, ClassVar, Literal
+from typing import Any, ClassVar, Literal, NoReturn
 
 import numpy as np
 
 from riimpii.backend import Backend, Capabilities, Outcome, SolveContext
 from riimpii.errors import ProblemError
-from riimpii.models.currents import CurrentField, LambVortexField, LinearCurrent, StillWater, SumCurrent
+from riimpii.models.currents import CurrentField, LinearTerm, VortexTerm
 from riimpii.options import option
 from riimpii.problems.trajectory import TrajectoryProblem
 from riimpii.registry import register_backend
@@ -170,31 +172,39 @@ class CasadiOptions:
 def symbolic_current(field: CurrentField, x: Any, y: Any, t: Any, ca: Any) -> tuple[Any, Any]:
     """The current (u, v) of ``field`` at symbolic (x, y, t), m/s, as CasADi expressions.
 
-    Exactly the numbers of ``field.velocity``; raises
-    :class:`~riimpii.errors.ProblemError` for fields without a closed form here.
+    Built from the field's compiled form (:meth:`~riimpii.models.currents.CurrentField.kernel_terms`),
+    the one description the flight kernel evaluates too, so any field made of linear and
+    vortex terms (sums included) is expressed, with the numbers of ``field.velocity``.
+    Raises :class:`~riimpii.errors.ProblemError` for a field without a compiled form or
+    with a term that has no smooth closed form here (grids, schedules).
     """
-    if isinstance(field, StillWater):
-        return 0 * x, 0 * y
-    if isinstance(field, LinearCurrent):
-        (a, b), (c, d) = field.gradient
-        return field.offset[0] + a * x + b * y, field.offset[1] + c * x + d * y
-    if isinstance(field, LambVortexField):
-        u, v = 0 * x, 0 * y
-        for vortex in field.vortices:  # Eq. 8
-            dx, dy = x - vortex.center[0], y - vortex.center[1]
-            r2 = dx * dx + dy * dy
-            # (1 − exp(−r²/l²)) / r² → 1/l² at the centre; the tiny shift keeps 0/0 away.
-            q = vortex.strength / (2 * math.pi) * (1 - ca.exp(-r2 / vortex.radius**2)) / (r2 + 1e-12)
-            u, v = u - q * dy, v + q * dx
-        return u, v
-    if isinstance(field, SumCurrent):
-        u, v = 0 * x, 0 * y
-        for sub in field.fields:
-            du, dv = symbolic_current(sub, x, y, t, ca)
-            u, v = u + du, v + dv
-        return u, v
+    terms = field.kernel_terms()
+    if terms is None:
+        _refuse(field, None)
+    u, v = 0 * x, 0 * y
+    for term in terms.terms:
+        if isinstance(term, LinearTerm):
+            (a, b), (c, d) = term.gradient
+            u, v = u + (term.offset[0] + a * x + b * y), v + (term.offset[1] + c * x + d * y)
+        elif isinstance(term, VortexTerm):
+            for (x0, y0), neg_inv_l2, neg_coef in zip(term.center, term.neg_inv_l2, term.neg_coef,
+                                                      strict=True):  # Eq. 8
+                dx, dy = x - x0, y - y0
+                r2 = dx * dx + dy * dy
+                # −Γ/(2π) · (exp(−r²/l²) − 1) / r², whose limit at the centre is finite;
+                # the tiny shift keeps 0/0 away.
+                q = ca.expm1(r2 * neg_inv_l2) / (r2 + 1e-12) * neg_coef
+                u, v = u - dy * q, v + dx * q
+        else:
+            _refuse(field, type(term).__name__.removesuffix("Term").lower())
+    return u, v
+
+
+def _refuse(field: CurrentField, term: str | None) -> NoReturn:
+    """Raise the one-line error for a field casadi cannot express (``term``: the part that is not)."""
+    part = "" if term in (None, field.type_name) else f" with a {term} term"
     raise ProblemError(f"current: the casadi backend needs an analytic field (linear, lamb, or a "
-                       f"sum of them), got '{field.type_name}'")
+                       f"sum of them), got '{field.type_name}'{part}")
 
 
 # -- collocation ---------------------------------------------------------------------------

@@ -7,37 +7,17 @@ standard error, nothing on standard output, and no file left in the output folde
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import pytest
 
-from riimpii.cli import main
+from ..cli_helpers import RECTANGLE, TAIL_CURRENT, run, write
 
-ROUTE = {
-    "kind": "route",
-    "nodes": [[0, 0, 10], [30, 0, 10], [30, 40, 10], [0, 40, 10]],
-    "start": 0,
-    "end": 2,
-    "budget": 40.0,
-    "speed": 2.0,
-    "edges": [[0, 1], [1, 2], [2, 3], [3, 0], [1, 3]],
-    "node_prize": [1, 2, 3, 4],
-    "edge_prize": [[0, 1, 10], [1, 2, 5]],
-}
-"""A 30 m × 40 m rectangle (the one of ``tests/test_cli.py``)."""
+ROUTE = RECTANGLE
+"""A 30 m × 40 m rectangle (``cli_helpers.RECTANGLE``)."""
 
-LEG = {
-    "kind": "trajectory",
-    "start": [0, 0, 20],
-    "goal": [6000, 0, 20],
-    "vehicle": {"speed": 2.0, "max_surge": 2.6, "max_sway": 0.5, "max_yaw_rate": 0.26,
-                "min_depth": 0.0, "max_depth": 100.0},
-    "current": {"type": "linear", "offset": [0.5, 0.0]},
-    "bounds": {"low": [-1000, -3000, 0], "high": [7000, 3000, 100]},
-    "n_control": 4,
-}
-"""A 6 km leg east through a 0.5 m/s tail current."""
+LEG = TAIL_CURRENT
+"""A 6 km leg east through a 0.5 m/s tail current (``cli_helpers.TAIL_CURRENT``)."""
 
 
 def merged(base: dict, changes: dict) -> dict:
@@ -56,19 +36,14 @@ class Cli:
 
     def write(self, name: str, data) -> Path:
         """Write ``data`` (text, or JSON of an object) to ``name`` in the folder."""
-        path = self.folder / name
-        path.write_text(data if isinstance(data, str) else json.dumps(data), encoding="utf-8")
-        return path
+        return write(self.folder / name, data)
 
     def problem(self, kind: str, changes: dict, name: str = "problem.json") -> Path:
         """The rectangle (``kind="route"``) or the leg (``"leg"``) with ``changes``, as a file."""
         return self.write(name, merged(ROUTE if kind == "route" else LEG, changes))
 
     def run(self, *argv) -> tuple[int, str, str]:
-        self.capsys.readouterr()
-        status = main([str(a) for a in argv])
-        out, err = self.capsys.readouterr()
-        return status, out, err
+        return run(self.capsys, *argv)
 
     def fails_cleanly(self, prefix: str, *argv) -> None:
         """The command exits 2 with one line starting ``riimpii: error: <prefix>``, writes nothing."""

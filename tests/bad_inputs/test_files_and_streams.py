@@ -24,64 +24,9 @@ import pytest
 from riimpii import io
 from riimpii.errors import DataError
 
+from ..special_files import REASONS, SPECIAL
+from ..special_files import special as _special
 from .conftest import LEG, ROUTE
-
-
-@pytest.fixture
-def fifo(tmp_path):
-    """Make FIFOs that cannot hang a test: a watchdog opens each for writing after 10 s.
-
-    A reader that blocked on one is then released and sees an empty file, which fails
-    the test's assertion instead of hanging the run.
-    """
-    timers = []
-
-    def make(path: Path) -> Path:
-        os.mkfifo(path)
-
-        def release() -> None:
-            try:
-                os.close(os.open(path, os.O_WRONLY | os.O_NONBLOCK))
-            except OSError:  # nobody is reading: nothing to release
-                pass
-
-        timer = threading.Timer(10.0, release)
-        timer.start()
-        timers.append(timer)
-        return path
-
-    yield make
-    for timer in timers:
-        timer.cancel()
-
-
-def _sparse(path: Path, size: int) -> Path:
-    """A file of ``size`` bytes that occupies no disk blocks."""
-    with open(path, "wb") as stream:
-        stream.truncate(size)
-    return path
-
-
-SPECIAL = ("dev_zero_link", "fifo", "folder", "oversized")
-REASONS = {
-    "dev_zero_link": "not a regular file (a character device)",
-    "fifo": "not a regular file (a FIFO)",
-    "folder": "not a regular file (a folder)",
-    "oversized": "over the 256 MiB limit on input files",
-}
-
-
-def _special(kind: str, path: Path, fifo, size: int = io.MAX_TEXT_BYTES + 1) -> Path:
-    if kind == "dev_zero_link":
-        path.symlink_to("/dev/zero")
-    elif kind == "fifo":
-        fifo(path)
-    elif kind == "folder":
-        path.mkdir()
-    else:
-        _sparse(path, size)
-    return path
-
 
 # -- reading: only regular files, of bounded size ------------------------------------------
 
@@ -144,6 +89,8 @@ def test_data_file_named_by_a_problem_that_is_not_a_plain_file(what, kind, cli, 
         changes = {"land": {"type": "chart", "path": name, "bounds": MASK["bounds"]}}
         prefix = f"chart: cannot read image '{path}': "
     reason = REASONS[kind].replace("256 MiB", "1024 MiB")
+    if what == "netcdf" and kind == "folder":  # a folder may be a Zarr store: say how to convert it
+        prefix, reason = f"current.path: '{name}' is a folder (a Zarr store?)", "to_netcdf"
     problem = cli.problem("leg", changes)
     with pytest.raises(DataError) as raised:
         io.load_problem(problem)

@@ -8,6 +8,7 @@ the whole file stays quick. Commands run in-process through ``riimpii.cli.main``
 from __future__ import annotations
 
 import csv
+import dataclasses
 import importlib.util
 import itertools
 import json
@@ -25,29 +26,16 @@ from riimpii.bench import peer_worker, peers, summary
 from riimpii.bench.engine import engine_benchmark, plain_de
 from riimpii.bench.runner import run_seed
 from riimpii.bench.suites import Instance, best_known_table, chao, data_folder, tsiligirides, zermelo
-from riimpii.cli import main
 from riimpii.errors import DataError
 from riimpii.problems.route import RouteProblem
+
+from ..cli_helpers import assert_one_line_error, run
+from ..special_files import REASONS, SPECIAL, special
 
 REQUIRED_COLUMNS = ("suite", "instance", "backend", "run", "seed", "status", "objective", "best_known",
                     "gap", "time", "feasible", "wall_time", "cpu_time")
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 SHIPPED_TSILIGIRIDES = "tsiligirides_problem_2_budget_15"
-
-
-def run(capsys, *argv: str) -> tuple[int, str, str]:
-    capsys.readouterr()
-    status = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return status, out, err
-
-
-def assert_one_line_error(status: int, err: str, *names: str) -> None:
-    assert status == 2
-    lines = err.strip("\n").split("\n")
-    assert len(lines) == 1 and lines[0].startswith("riimpii: error:"), err
-    for name in names:
-        assert name in lines[0], (name, err)
 
 
 def tiny_route() -> RouteProblem:
@@ -244,6 +232,16 @@ def test_files_that_are_not_problems_are_one_line_errors(capsys, tmp_path, files
     assert_one_line_error(status, err, "results.json")
 
 
+@pytest.mark.parametrize("kind", SPECIAL)
+def test_a_suite_path_that_is_no_regular_file_says_so(kind, capsys, fifo, tmp_path):
+    path = special(kind, tmp_path / "suite.json", fifo)
+    status, _, err = run(capsys, "bench", "route", "--suite", path, "--backends", "greedy",
+                         "--out", tmp_path / "out", "--quiet")
+    line = assert_one_line_error(status, err, str(path))
+    assert line.startswith(f"riimpii: error: suite: '{path}': ") and line.endswith(REASONS[kind]), line
+    assert not (tmp_path / "out").exists()
+
+
 def test_gap_and_reference_rules():
     assert summary.gap(90.0, 100.0, "max") == pytest.approx(0.1)
     assert summary.gap(110.0, 100.0, "min") == pytest.approx(0.1)
@@ -411,3 +409,71 @@ def test_a_bad_peers_python_is_a_one_line_error_before_anything_runs(capsys, tmp
         with pytest.raises(DataError) as error:
             peers.ask_worker(path, peers.worker_request(["pygmo"], **TINY))
         assert str(error.value) == f"--peers-python: {path}: {reason}"
+
+
+# -- the oplib and paper suites ---------------------------------------------------------------
+
+
+def test_oplib_suite_reference_is_the_re_evaluated_ea4op_route(shared_benchmarks):
+    """Each shipped file is the shared one; the value is EA4OP's route re-evaluated, the score beside."""
+    from riimpii.bench.suites import OPLIB_INSTANCES, oplib
+    from riimpii.problems.files import load_problem, load_solution
+
+    instances = oplib()
+    assert [i.name for i in instances] == list(OPLIB_INSTANCES) and len(instances) == 12
+    sizes = [i.problem.n_nodes for i in instances]
+    assert min(sizes) == 48 and max(sizes) == 400 and sizes == sorted(sizes)
+    assert {name.split("-")[1] for name in OPLIB_INSTANCES} == {"gen1", "gen2", "gen3"}
+    differs = {}
+    for instance in instances:
+        problem = instance.problem
+        assert problem.is_tour and problem.objective == "prize"
+        path = data_folder() / "oplib" / f"{instance.name}.oplib"
+        generation = instance.name.split("-")[1]
+        for suffix, folder in ((".oplib", "instances"), (".sol", "solutions_ea4op")):
+            shared = shared_benchmarks / "oplib" / folder / generation / f"{instance.name}{suffix}"
+            assert path.with_suffix(suffix).read_bytes() == shared.read_bytes()
+        evaluation = load_problem(path).evaluate(load_solution(path.with_suffix(".sol")))
+        assert evaluation["feasible"] and evaluation["prize"] == instance.best_known
+        assert instance.time_limit == pytest.approx(np.ceil(0.25 * problem.n_nodes) / 10)
+        if instance.published != instance.best_known:
+            differs[instance.name] = (instance.published, instance.best_known)
+    assert differs == {"rat195-gen3-50": (6139.0, 6141.0), "tsp225-gen3-50": (7488.0, 7584.0),
+                       "a280-gen3-50": (8684.0, 7720.0)}
+
+
+def test_an_instance_time_limit_caps_the_bench_limit_and_keys_the_run(tmp_path):
+    from riimpii.bench import run_suite
+    from riimpii.bench.runner import BenchSpec, plan, time_limit
+
+    pytest.importorskip("ortools")
+
+    own = Instance("tiny", tiny_route(), time_limit=0.5)
+    plain = Instance("plain", tiny_route())
+    spec = BenchSpec(command="route", suite="files", backends=("routing",), runs=1, time_limit=60.0)
+    assert time_limit(spec, own) == 0.5 and time_limit(spec, plain) == 60.0
+    assert time_limit(dataclasses.replace(spec, time_limit=0.2), own) == 0.2
+    assert time_limit(dataclasses.replace(spec, time_limit=None), own) == 0.5
+    tasks, _ = plan(spec, [own, plain])
+    assert tasks[0].key.endswith("/time_limit=0.5") and tasks[1].key.endswith("/time_limit=60.0")
+    document = run_suite(spec, [own], tmp_path / "out", figures=False)
+    assert document["runs"][0]["time_limit"] == 0.5 and document["runs"][0]["wall_time"] < 1.0
+    assert document["instances"][0]["time_limit"] == 0.5
+
+
+def test_paper_suite_keeps_its_names_and_adds_both_layouts_and_node_prizes():
+    from riimpii.bench.suites import paper_routes
+    from riimpii.problems.scenarios import paper_route_problem
+
+    instances = {i.name: i.problem for i in paper_routes()}
+    sizes = {1: 30, 2: 35, 3: 40, 4: 45, 5: 50}
+    for seed, n in sizes.items():
+        near = instances[f"paper-route-seed{seed}-n{n}"]
+        assert near.to_dict() == paper_route_problem(seed, n_nodes=n, n_tasks=30).to_dict()
+        spread = instances[f"paper-route-any-seed{seed}-n{n}"]
+        assert np.array_equal(spread.nodes, near.nodes) and spread.task_matrix.sum() == 2 * 30
+        assert not np.array_equal(spread.task_matrix, near.task_matrix)
+        nodes = instances[f"paper-nodes-seed{seed}-n{n}"]
+        assert nodes.n_nodes == n and nodes.edge_prize_matrix.max() == 0
+        assert np.all(nodes.node_prizes[2:] > 1) and nodes.node_prizes[:2].tolist() == [0, 0]
+    assert len(instances) == 15

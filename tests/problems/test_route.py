@@ -146,7 +146,7 @@ def test_problem_is_immutable():
         ({"start": 1.5}, "start: expected an integer"),
         ({"nodes": []}, "nodes:"),
         ({"nodes": [[0, 0, 0, 0]] * 3}, "nodes: expected k points"),
-        ({"nodes": [[0, 0]] * 10_001}, "nodes: 10001 nodes exceed the limit of 10000"),
+        ({"nodes": [[0, 0]] * 5_001}, "nodes: 5001 nodes exceed the limit of 5000"),
         ({"edges": []}, "edges: the edge list is empty"),
         ({"edges": [[0, 0]]}, "edges[0]: edge from node 0 to itself"),
         ({"edges": [[0, 7]]}, "edges[0]: node 7 out of range"),

@@ -2,16 +2,30 @@
 
 from __future__ import annotations
 
+import dataclasses
+
+import numpy as np
 import pytest
 
 import riimpii
 from riimpii import TrajectoryProblem
 from riimpii.bench.zermelo import shear_minimum_time, uniform_minimum_time
 from riimpii.errors import ProblemError
-from riimpii.models.currents import LinearCurrent, ScheduledCurrent
+from riimpii.models.currents import (
+    CurrentField,
+    GridCurrent,
+    KernelTerms,
+    LambVortex,
+    LambVortexField,
+    LinearCurrent,
+    ScheduledCurrent,
+    StillWater,
+    SumCurrent,
+)
 from riimpii.models.obstacles import Obstacle, ObstacleSet
 from riimpii.models.vehicle import Vehicle
 from riimpii.result import SOLUTION_PRESENT
+from riimpii.solvers.trajectory.casadi_control import symbolic_current
 
 pytest.importorskip("casadi")
 
@@ -94,10 +108,55 @@ def test_a_given_warm_start_is_the_initial_guess():
     assert result.status == "feasible"
 
 
+@dataclasses.dataclass(frozen=True)
+class Swirl(CurrentField, type_name="test-casadi-swirl"):
+    """One Lamb vortex plus a drift, as a class of its own that describes itself by terms."""
+
+    def velocity(self, xy, t=0.0):
+        return SWIRL_PARTS.velocity(xy, t)
+
+    @property
+    def is_steady(self) -> bool:
+        return True
+
+    def kernel_terms(self) -> KernelTerms:
+        return SWIRL_PARTS.kernel_terms()
+
+
+SWIRL_PARTS = SumCurrent((LinearCurrent((0.2, -0.1), ((1e-5, -2e-5), (3e-5, 0.0))),
+                          LambVortexField((LambVortex((2000.0, 500.0), 900.0, 700.0),
+                                           LambVortex((-300.0, 1200.0), -400.0, 350.0)))))
+
+
+@pytest.mark.parametrize("field", [
+    StillWater(), LinearCurrent((0.3, -0.2), ((1e-4, 2e-4), (-3e-4, 5e-5))), SWIRL_PARTS.fields[1],
+    SWIRL_PARTS, Swirl()], ids=["still", "linear", "lamb", "sum", "own_class"])
+def test_the_symbolic_current_is_the_fields_velocity(field):
+    """Built from ``kernel_terms()``: every field with linear and vortex terms, a new class too."""
+    import casadi as ca
+
+    x, y, t = ca.SX.sym("x"), ca.SX.sym("y"), ca.SX.sym("t")
+    function = ca.Function("current", [x, y, t], [ca.vertcat(*symbolic_current(field, x, y, t, ca))])
+    points = np.random.default_rng(3).uniform(-3000, 4000, size=(50, 2))
+    points[0] = (2000.0, 500.0)  # a vortex centre: the limit, 0 from that vortex
+    got = np.array([np.asarray(function(px, py, 0.0)).ravel() for px, py in points])
+    assert np.allclose(got, field.velocity(points), rtol=1e-12, atol=1e-12)
+
+
 def test_fields_without_a_closed_form_are_refused_by_name():
     schedule = ScheduledCurrent((LinearCurrent((0.1, 0.0)), LinearCurrent((0.2, 0.0))), (0.0, 100.0))
     with pytest.raises(ProblemError, match=r"current: .*schedule"):
         riimpii.solve(leg(schedule), "casadi")
+
+
+def test_a_grid_current_is_refused_by_name():
+    """A grid term has no smooth closed form here (its compiled form is a table)."""
+    grid = GridCurrent([-1000.0, 6000.0], [-2500.0, 3500.0], np.full((2, 2), 0.1), np.zeros((2, 2)))
+    assert grid.kernel_terms() is not None
+    with pytest.raises(ProblemError, match=r"^current: the casadi backend needs an analytic field .*'grid'$"):
+        riimpii.solve(leg(grid), "casadi")
+    with pytest.raises(ProblemError, match=r"got 'sum' with a grid term$"):
+        riimpii.solve(leg(SumCurrent((LinearCurrent((0.1, 0.0)), grid))), "casadi")
 
 
 @pytest.mark.parametrize("limit", [0.2, 1.5])
