@@ -1020,12 +1020,7 @@ def _land_penetration(px, py, n, distance, frame, block_min, length, bound):
         bound[j] = least
         if least >= 0.0:
             continue
-        wr, wc = rows - r0, cols - c0
-        r1, c1 = min(r0 + 1, ny - 1), min(c0 + 1, nx - 1)
-        value = distance[r0, c0] * (1.0 - wr) * (1.0 - wc)
-        value += distance[r0, c1] * (1.0 - wr) * wc
-        value += distance[r1, c0] * wr * (1.0 - wc)
-        value += distance[r1, c1] * wr * wc
+        value = _bilinear(distance, rows, cols, r0, c0, ny, nx)
         bound[j] = value
         if inside:
             worst = max(worst, -value)
@@ -1081,10 +1076,17 @@ def _land_lookup(x, y, distance, frame, block_min, inverse, enough, ny, nx):
     least = block_min[r0 // _LAND_BLOCK, c0 // _LAND_BLOCK]
     if least >= enough:
         return least, least if inside else outside
+    value = _bilinear(distance, rows, cols, r0, c0, ny, nx)
+    return value, value if inside else outside
+
+
+@numba.njit(cache=True, fastmath=_CONTRACT, inline="always")
+def _bilinear(distance, rows, cols, r0, c0, ny, nx):
+    """The raster's bilinear value at cell coordinates (``rows``, ``cols``) in cell (r0, c0)."""
     wr, wc = rows - r0, cols - c0
     r1, c1 = min(r0 + 1, ny - 1), min(c0 + 1, nx - 1)
     value = distance[r0, c0] * (1.0 - wr) * (1.0 - wc)
     value += distance[r0, c1] * (1.0 - wr) * wc
     value += distance[r1, c0] * wr * (1.0 - wc)
     value += distance[r1, c1] * wr * wc
-    return value, value if inside else outside
+    return value
