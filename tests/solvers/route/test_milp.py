@@ -78,7 +78,10 @@ def test_short_time_limit_returns_within_it_with_a_flagged_status():
     started = time.perf_counter()
     result = riimpii.solve(problem, "milp", time_limit=1.0)
     assert time.perf_counter() - started <= 1.1 + 1.5  # cvxpy's compilation on a loaded machine
-    assert result.status in ("feasible", "unknown")
+    if result.status == "optimal":  # a quiet machine can prove it within the limit
+        assert result.stop_reason == "converged" and result.gap == pytest.approx(0, abs=1e-6)
+    else:
+        assert result.status in ("feasible", "unknown") and result.stop_reason == "time_limit"
     if result.status == "feasible":
         assert result.bound >= result.objective - 1e-6
 
