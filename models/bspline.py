@@ -75,7 +75,7 @@ def fit_interior_points(polyline: np.ndarray, n_interior: int, n_samples: int | 
     """Interior control points (n_interior, dim) whose clamped B-spline best fits ``polyline``.
 
     The curve's end points stay the polyline's ends (P⁰ and Pⁿ⁺¹ of Eq. 9); the interior
-    points minimise Σ |C(u_s) − Y_s|² over ``n_samples`` uniform parameters u_s, Y_s the
+    points minimise Σ ‖C(u_s) − Y_s‖² over ``n_samples`` uniform parameters u_s, Y_s the
     polyline (m, dim) sampled at equal arc lengths, so the fitted curve also moves at a
     nearly uniform speed along its parameter (the evaluator's samples are spread evenly).
     A polyline of zero length gives points on its start. ``n_samples`` defaults to

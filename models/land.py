@@ -172,7 +172,7 @@ class LandMask:
         In a cell the x-derivative is a convex combination of the two horizontal
         differences of its corners over the resolution, and likewise in y, so
         sqrt(Dx² + Dy²), with Dx and Dy the largest such differences of the raster,
-        bounds |∇| everywhere (√2 for a distance transform at most; 0 without shore).
+        bounds ‖∇‖ everywhere (√2 for a distance transform at most; 0 without shore).
         """
         steps = [float(np.abs(np.diff(self.distance, axis=axis)).max(initial=0.0))
                  for axis in (0, 1)]

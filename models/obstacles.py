@@ -195,12 +195,12 @@ class ObstacleSet:
         obstacle's centre moves linearly and its radius grows linearly from its
         reference time. With s ∈ [0, 1] the chord's fraction, the offset from a centre
         d(s) = e + s·Δ is affine and the radius ρ + G·s is affine on each side of the
-        reference time, so the clearance |d(s)| − ρ − G·s is convex there and its
+        reference time, so the clearance ‖d(s)‖ − ρ − G·s is convex there and its
         minimum is in closed form (:func:`closest_approach`). Returns that minimum over
         obstacles and the chord, metres (negative: the penetration depth); +inf for an
         empty set. At s = 0 and 1 it is :meth:`clearance` at the chord's ends. A chord
         that provably keeps clear of an obstacle (both ends farther from it than its
-        radius at the chord's end plus half of |Δ|, the most a point of the chord's
+        radius at the chord's end plus half of ‖Δ‖, the most a point of the chord's
         relative motion lies from the nearer end) reads the clearance of its nearer end
         there, which is positive.
         """
@@ -269,12 +269,12 @@ class ObstacleSet:
 
 def closest_approach(offset: np.ndarray, delta: np.ndarray, radius: float | np.ndarray,
                      growth: np.ndarray, span: np.ndarray) -> np.ndarray:
-    """min over σ ∈ [0, span] of |offset + σ·delta| − radius − growth·σ, in closed form.
+    """min over σ ∈ [0, span] of ‖offset + σ·delta‖ − radius − growth·σ, in closed form.
 
     ``offset`` and ``delta`` (..., 2 or 3) are metres (the relative position and its
     change per unit σ), ``growth`` metres per unit σ (≥ 0). The function is convex;
-    with a = |Δ|², b = e·Δ and D = |e × Δ|² (so a|d(σ)|² = (aσ + b)² + D) its slope
-    (aσ + b)/|d| − G vanishes at aσ + b = G·sqrt(D / (a − G²)) when a > G², and is
+    with a = ‖Δ‖², b = e·Δ and D = ‖e × Δ‖² (so a‖d(σ)‖² = (aσ + b)² + D) its slope
+    (aσ + b)/‖d‖ − G vanishes at aσ + b = G·sqrt(D / (a − G²)) when a > G², and is
     negative everywhere otherwise (the minimum is at σ = span). The stationary point is
     clipped to the interval and the clearance evaluated there.
     """

@@ -30,12 +30,12 @@ which is then the fastest path, so the time is exact (to rounding). Without the 
 arcs (or where the straight line is blocked) a lattice path between two grid vertices
 in still water is at most ``1/cos(θ/2) − 1`` longer than the straight line, θ =
 atan(1/2) ≈ 26.6° the widest angle between two of the 16 headings: 2.75 %
-(:data:`LATTICE_LENGTH_ERROR`). In a uniform current c (|c| = u below the sway limit,
+(:data:`LATTICE_LENGTH_ERROR`). In a uniform current c (‖c‖ = u below the sway limit,
 so every heading is allowed) its time T is at most R times the straight line's T₀,
 ``R = 1 / (1 − (1 − cos(γ/2)) V/(V − u))`` with ``γ = θ (1 + u/√(V² − u²))`` the
 widest angle between the water-frame headings of two neighbouring arcs: through the
-water the path is a polyline of length V T whose end is |d − cT| ≥ cos(γ/2) V T
-away, and |d − cT| − VT falls by at least V − u per second of T. The two short
+water the path is a polyline of length V T whose end is ‖d − cT‖ ≥ cos(γ/2) V T
+away, and ‖d − cT‖ − VT falls by at least V − u per second of T. The two short
 connections add at most ``(1 + R) √2 h / (V − u)`` for grid spacing h.
 """
 
