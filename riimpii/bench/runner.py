@@ -24,6 +24,10 @@ process under the same conditions, so the ratios between backends mean something
   the same arguments, a bench runs nothing; with more runs, backends or instances it
   runs only what is new.
 - **Failures.** A backend that raises records the error in its row; the bench goes on.
+- **PyVRP.** ``pyvrp`` in the backends is the optional heuristic reference of
+  :mod:`riimpii.bench.pyvrp_reference`, not a riimpii backend: it runs where PyVRP is
+  importable, on node-prize instances only (a note says what it skipped), seeded and
+  timed like a stochastic backend.
 """
 
 from __future__ import annotations
@@ -45,6 +49,7 @@ from typing import Any
 import numpy as np
 
 from riimpii.api import solve
+from riimpii.bench import pyvrp_reference
 from riimpii.bench.suites import KINDS, Instance
 from riimpii.errors import OptionError
 from riimpii.io import dumps
@@ -85,7 +90,7 @@ class BenchSpec:
             raise OptionError(f"seed: must be >= 0, got {self.seed}")
         known = backends()
         for name in self.backends:
-            if name not in known:
+            if name not in known and name != pyvrp_reference.NAME:
                 get_backend(name, KINDS[self.command])  # raises the standard unknown-backend error
 
     @property
@@ -131,6 +136,9 @@ def plan(spec: BenchSpec, instances: Sequence[Instance]) -> tuple[list[Task], li
     registry = backends()
     chosen, notes = [], []
     for name in spec.backends:
+        if name == pyvrp_reference.NAME:
+            notes += _plan_pyvrp(instances)
+            continue
         backend = registry[name]
         capabilities = backend.capabilities
         if spec.kind not in capabilities.problem_kinds:
@@ -140,16 +148,30 @@ def plan(spec: BenchSpec, instances: Sequence[Instance]) -> tuple[list[Task], li
             notes.append(f"{name}: skipped, not installed (pip install 'riimpii[{capabilities.extra}]')")
         else:
             chosen.append(backend)
+    pyvrp = pyvrp_reference.NAME in spec.backends and pyvrp_reference.available()
     tasks = []
     for instance in instances:
         tag = f"{instance.name}@{fingerprint(instance)}"
-        for backend in chosen:
-            for run in range(spec.runs if backend.capabilities.is_stochastic else 1):
+        runs = [(backend.name, spec.runs if backend.capabilities.is_stochastic else 1) for backend in chosen]
+        if pyvrp and pyvrp_reference.applies(instance.problem) is None:
+            runs.append((pyvrp_reference.NAME, spec.runs))
+        for name, count in runs:
+            for run in range(count):
                 limit = time_limit(spec, instance)
-                key = f"{tag}/{backend.name}/run={run}/seed={spec.seed}/time_limit={limit}"
-                tasks.append(Task(key, instance, backend.name,
-                                  run, run_seed(spec.seed, instance.name, backend.name, run)))
+                key = f"{tag}/{name}/run={run}/seed={spec.seed}/time_limit={limit}"
+                tasks.append(Task(key, instance, name, run, run_seed(spec.seed, instance.name, name, run)))
     return tasks, notes
+
+
+def _plan_pyvrp(instances: Sequence[Instance]) -> list[str]:
+    """The notes of the PyVRP reference: not importable, or the instances it cannot solve."""
+    if not pyvrp_reference.available():
+        return [f"{pyvrp_reference.NAME}: skipped, PyVRP is not importable (pip install pyvrp)"]
+    skipped = [(i.name, why) for i in instances if (why := pyvrp_reference.applies(i.problem)) is not None]
+    if not skipped:
+        return []
+    return [f"{pyvrp_reference.NAME}: {len(skipped)} of {len(instances)} instances skipped "
+            f"({skipped[0][1]}; e.g. {skipped[0][0]})"]
 
 
 def run_bench(
@@ -166,7 +188,7 @@ def run_bench(
     warmed: set[str] = set()
 
     def run(task: Task) -> dict[str, Any]:
-        if task.backend not in warmed:
+        if task.backend not in warmed and task.backend != pyvrp_reference.NAME:
             _warm_up(task, spec)
             warmed.add(task.backend)
         return run_task(task, spec)
@@ -187,6 +209,8 @@ def time_limit(spec: BenchSpec, instance: Instance) -> float | None:
 def _limit(task: Task, spec: BenchSpec, cap: float | None = None) -> dict[str, float]:
     """``time_limit`` for backends that support one (``cap``: at most this many seconds)."""
     limits = [v for v in (time_limit(spec, task.instance), cap) if v is not None]
+    if task.backend == pyvrp_reference.NAME:
+        return {"time_limit": min(limits)} if limits else {}
     if not limits or not backends()[task.backend].capabilities.supports_time_limit:
         return {}
     return {"time_limit": min(limits)}
@@ -212,6 +236,8 @@ def run_task(task: Task, spec: BenchSpec) -> dict[str, Any]:
     }
     cpu = _cpu_seconds()
     started = time.perf_counter()
+    if task.backend == pyvrp_reference.NAME:
+        return _run_pyvrp(task, spec, row, cpu, started)
     try:
         result = solve(problem, task.backend, seed=task.seed, **_limit(task, spec))
     except Exception as error:  # recorded in the store, the bench goes on
@@ -226,6 +252,24 @@ def run_task(task: Task, spec: BenchSpec) -> dict[str, Any]:
             n_evals=result.n_evals, wall_time=result.wall_time, cpu_time=_cpu_seconds() - cpu,
             history=_history(result.history), error=None,
         )
+    row["finished"] = datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
+    return row
+
+
+def _run_pyvrp(task: Task, spec: BenchSpec, row: dict[str, Any], cpu: float,
+               started: float) -> dict[str, Any]:
+    """:func:`run_task` for the PyVRP reference."""
+    limit = _limit(task, spec).get("time_limit", pyvrp_reference.DEFAULT_TIME_LIMIT)
+    try:
+        found = pyvrp_reference.solve_pyvrp(task.instance.problem, limit, task.seed)
+    except Exception as error:  # recorded in the store, the bench goes on
+        row.update(status="error", stop_reason=None, objective=None, feasible=False, time=None,
+                   bound=None, n_evals=0, wall_time=time.perf_counter() - started,
+                   error=f"{type(error).__name__}: {error}")
+    else:
+        row.update({key: found[key] for key in ("status", "stop_reason", "objective", "feasible", "time",
+                                                 "bound", "n_evals", "wall_time")}, error=None)
+    row.update(cpu_time=_cpu_seconds() - cpu, history=[])
     row["finished"] = datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
     return row
 

@@ -22,6 +22,15 @@ Route suites (``riimpii bench route``)
         by riimpii (the published score kept beside), each with a time limit of 0.025 s
         per node.
 
+    ``proven``
+        Sixty generated paper scenarios, 40–50 nodes (40 + seed mod 11), seeds 0–19 in
+        three families: 30 tasks between near neighbours, 30 tasks on any edges, node
+        prizes. Each is measured against its optimum proven by ``cpsat`` or ``scip-bc``
+        (``riimpii/data/benchmarks/route_optima.csv``, written by
+        ``benchmarks/route_optima.py``; an instance no prover closed is left out).
+    ``held-out``
+        The same for seeds 100–109: never used to choose a default.
+
     The Tsiligirides, Chao and OPLib files ship in ``riimpii/data/benchmarks/op`` with
     their best-known table and EA4OP solutions (source, licence and corrections in the
     README there).
@@ -198,6 +207,78 @@ def paper_routes() -> list[Instance]:
                for seed, n in sizes])
 
 
+ROUTE_OPTIMA_FILE = "route_optima.csv"
+"""The proven optima of the ``proven`` and ``held-out`` suites, in ``riimpii/data/benchmarks``
+(written by ``benchmarks/route_optima.py``)."""
+PROVEN_SUITES = {"proven": range(20), "held-out": range(100, 110)}
+"""Suite → generator seeds: ``proven`` is where defaults are chosen, ``held-out`` is never
+used to choose anything."""
+PROVEN_FAMILIES = ("nearest", "any", "nodes")
+
+
+@dataclasses.dataclass(frozen=True)
+class ProvenSpec:
+    """One instance of a proven suite: a generated paper scenario of ``n_nodes`` waypoints.
+
+    ``family`` is ``nearest`` (30 tasks between near neighbours), ``any`` (30 tasks on
+    any edges) or ``nodes`` (prizes on the waypoints).
+    """
+
+    family: str
+    seed: int
+
+    @property
+    def n_nodes(self) -> int:
+        """40 + seed mod 11: the sizes 40–50 in turn."""
+        return 40 + self.seed % 11
+
+    @property
+    def name(self) -> str:
+        prefix = {"nearest": "paper-route", "any": "paper-route-any", "nodes": "paper-nodes"}[self.family]
+        return f"{prefix}-seed{self.seed}-n{self.n_nodes}"
+
+    def problem(self) -> Problem:
+        if self.family == "nodes":
+            return paper_node_prize_problem(self.seed, n_nodes=self.n_nodes)
+        return paper_route_problem(self.seed, n_nodes=self.n_nodes, n_tasks=30, task_edges=self.family)
+
+
+def proven_specs(suite: str) -> list[ProvenSpec]:
+    """The instances of a proven suite, family by family, seeds in order."""
+    return [ProvenSpec(family, seed) for family in PROVEN_FAMILIES for seed in PROVEN_SUITES[suite]]
+
+
+def route_optima(path: str | Path | None = None) -> dict[str, tuple[float, str, list[int]]]:
+    """Instance name → (optimum, prover, optimal route) from ``route_optima.csv``."""
+    path = data_folder().parent / ROUTE_OPTIMA_FILE if path is None else Path(path)
+    return {row["instance"]: (float(row["optimum"]), row["prover"], [int(v) for v in row["route"].split()])
+            for row in csv.DictReader(read_text(path).splitlines())}
+
+
+def proven(suite: str = "proven") -> list[Instance]:
+    """A proven suite: 20 (``proven``) or 10 (``held-out``) scenarios of each family.
+
+    Each is measured against its optimum proven by ``cpsat`` or ``scip-bc``; the optimal
+    route shipped beside is re-evaluated when the suite loads and must be feasible and
+    collect that prize (to a part in 10⁹), so a changed generator cannot keep a stale
+    value. An instance no prover closed is left out (the table has no row for it).
+    """
+    table = route_optima()
+    instances = []
+    for spec in proven_specs(suite):
+        if spec.name not in table:
+            continue
+        value, prover, route = table[spec.name]
+        problem = spec.problem()
+        evaluation = problem.evaluate({"route": route})
+        if not evaluation["feasible"] or abs(evaluation["prize"] - value) > 1e-9 * max(1.0, abs(value)):
+            raise DataError(f"{ROUTE_OPTIMA_FILE}: {spec.name}: the optimal route no longer collects "
+                            f"{value:g} feasibly (re-run benchmarks/route_optima.py)")
+        instances.append(Instance(spec.name, problem, value,
+                                  f"{ROUTE_OPTIMA_FILE} (proven optimum, {prover})"))
+    return instances
+
+
 ZERMELO_BOX = {"low": [-1000.0, -3000.0, 0.0], "high": [7000.0, 3500.0, 100.0]}
 ZERMELO_DEPTH = 10.0
 ZERMELO_SPEED = 2.0
@@ -263,7 +344,8 @@ def whitsunday() -> list[Instance]:
 
 
 SUITES: dict[str, dict[str, Callable[[], list[Instance]]]] = {
-    "route": {"tsiligirides": tsiligirides, "chao": chao, "oplib": oplib, "paper": paper_routes},
+    "route": {"tsiligirides": tsiligirides, "chao": chao, "oplib": oplib, "paper": paper_routes,
+              "proven": proven, "held-out": lambda: proven("held-out")},
     "path": {"zermelo": zermelo, "vortex": vortex, "whitsunday": whitsunday},
 }
 """Bench command → suite name → the function building its instances."""

@@ -43,8 +43,9 @@ def sense(instance: Instance) -> str:
 
 
 def references(instances: Sequence[Instance], rows: Sequence[Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
-    """Per instance: its reference value, where it comes from, its sense and budget, and
-    the instance's published value and own time limit (``None`` where it has none).
+    """Per instance: its reference value, where it comes from, its sense and budget, the
+    instance's published value and own time limit (``None`` where it has none), and its
+    node count (routes; ``None`` for paths).
 
     A listed value wins; else an optimum proven in the run; else the best violation-free
     objective of the run; else none.
@@ -66,7 +67,8 @@ def references(instances: Sequence[Instance], rows: Sequence[Mapping[str, Any]])
             value, source = None, None
         out[instance.name] = {"name": instance.name, "best_known": value, "reference": source,
                               "sense": direction, "budget": getattr(instance.problem, "budget", None),
-                              "published": instance.published, "time_limit": instance.time_limit}
+                              "published": instance.published, "time_limit": instance.time_limit,
+                              "n_nodes": getattr(instance.problem, "n_nodes", None)}
     return out
 
 

@@ -199,11 +199,17 @@ class RouteGraph:
 def _can_finish(j, arrival, visited, times, adjacency, to_end, next_hop, end, budget):
     """Node j reached at ``arrival`` can still reach the end in time avoiding visited nodes.
 
-    The fastest path (``next_hop``) usually avoids them and settles it at once; else
-    a Dijkstra restricted to the unvisited nodes decides (sparse graphs).
+    The fastest path (``next_hop``) usually avoids them and settles it at once, and the
+    direct edge to the end settles it when it fits (rounded integer lengths, as in
+    TSPLIB and OPLib, break the triangle inequality, so the fastest path is often not
+    the direct edge); else a Dijkstra restricted to the unvisited nodes decides (sparse
+    graphs). Each shortcut answers only when the answer is yes, so the decision is the
+    Dijkstra's.
     """
     if arrival + to_end[j] > budget:
         return False
+    if adjacency[j, end] and arrival + times[j, end] <= budget:
+        return True
     node = next_hop[j]
     while node != end:
         if node < 0 or visited[node]:

@@ -43,6 +43,14 @@ MAX_POPULATION = 10_000
 candidates, random draws, decoded routes) stay within a 24 GiB machine."""
 
 
+ROUTE_STALL_GENERATIONS = 25
+"""Generations without a better best after which a memetic route search stops when
+``stall_generations`` is None. With the local search the best route is polished every
+generation, and on the 40–50-node proven suites the final best comes within a few
+generations of the start in most runs; the rest of 100 generations costs time and finds
+little (``docs/backends/metaheuristics.md``: gap and time against the stall limit)."""
+
+
 @dataclasses.dataclass(frozen=True)
 class EngineOptions:
     """Options every metaheuristic backend shares (each backend adds its own rates)."""
@@ -53,7 +61,8 @@ class EngineOptions:
     max_evals: int | None = option(None, "stop before the evaluations would exceed this (None: no cap)",
                                    low=1)
     stall_generations: int | None = option(
-        None, "stop after this many generations without a better best (None: never)", low=1)
+        None, "stop after this many generations without a better best (None: never, except routes "
+        "with local_search: ROUTE_STALL_GENERATIONS)", low=1)
     constraints: Literal["feasibility", "penalty"] = option(
         "feasibility", "how the algorithm compares individuals: feasibility first (Deb's rules) "
         "or by the penalised cost of Eq. 10 alone (the paper); the returned best is always "
@@ -64,7 +73,7 @@ class EngineOptions:
         None, "routes: polish each generation's best by task-aware insert / drop / swap / 2-opt / "
         "or-opt moves within the budget (memetic variant); None: on for routes (measured better "
         "on both task layouts and on node prizes), False: the paper's plain algorithm")
-    kicks: int = option(5, "routes, with local_search: shake-and-descend steps per generation on "
+    kicks: int = option(10, "routes, with local_search: shake-and-descend steps per generation on "
                         "the polished best (iterated local search; 0: descent only)", low=0)
     heuristic: float = option(1.0, "routes: exponent h of the decoding bias priority · η^h by the "
                               "prize per second of a move (0: the paper's pure priority decoding)",
@@ -204,6 +213,9 @@ def run(search: SearchSpace, algorithm: Algorithm, options: Any, context: SolveC
         bar = tqdm(total=options.max_iter, desc=type(algorithm).__name__, leave=False)
 
     polishing = search.kind == "route" and options.local_search is not False
+    stall_limit = options.stall_generations
+    if stall_limit is None and polishing:
+        stall_limit = ROUTE_STALL_GENERATIONS
 
     def evaluate(candidates: np.ndarray) -> tuple[Evaluated, int]:
         """The candidates evaluated, and the evaluations spent (the local search's included)."""
@@ -240,7 +252,7 @@ def run(search: SearchSpace, algorithm: Algorithm, options: Any, context: SolveC
             stalled = 0 if note(candidates, evaluated, spent, iteration) else stalled + 1
             if bar is not None:
                 bar.update()
-            if options.stall_generations is not None and stalled >= options.stall_generations:
+            if stall_limit is not None and stalled >= stall_limit:
                 stop_reason = "stall"
                 break
     finally:

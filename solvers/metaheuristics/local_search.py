@@ -32,8 +32,10 @@ What comes from the orienteering literature: from EA4OP (Kobeaga, Merino and Loz
 ``op-solver`` code) the *add* rule (insert by prize per unit of added length, the
 positions taken next to the node's nearest route nodes), the *drop* rule (remove by
 least prize per unit of length saved until feasible) and neighbour lists for the
-sequence moves; from the ILS of Vansteenwegen et al. (2009) the shake (remove a run
-of consecutive visits, then re-insert) and swap/replace moves. The descent returns to
+sequence moves, and its mutation as a shake (:meth:`Neighbourhood.add_reorder_drop`:
+add segments over the budget, shorten the sequence by 2-opt and or-opt, drop until it
+fits); from the ILS of Vansteenwegen et al. (2009) the other shake (remove a run of
+consecutive visits, then re-insert) and swap/replace moves. The descent returns to
 Python every ``MOVE_BATCH`` moves to ask the solve's clock, so ``time_limit`` holds.
 ``local_search=False`` is the paper's plain algorithms.
 """
@@ -67,6 +69,12 @@ NEIGHBOURS = 8
 
 MAX_OR_OPT = 3
 """Longest stretch of visits an or-opt move relocates."""
+
+ADD_SHAKE_SHARE = 0.5
+"""Share of the ``kicks`` that shake by add–reorder–drop rather than by removing a stretch."""
+
+ADD_SHAKE_SEGMENTS = 3
+"""Most segments one add–reorder–drop shake adds over the budget."""
 
 REPAIR_TRIALS = 8
 """Segments an insert-and-repair step tries (those of most prize per second added)."""
@@ -277,8 +285,12 @@ def _gaps_near(node, position, length, tour, gaps):
 
 @numba.njit(cache=True)
 def descend(route, times, adjacency, edge_prize, node_prize, neighbours, seg_x, seg_y, by_end_ptr, by_end,
-            budget, paper, phi1, phi2, max_moves):
+            budget, paper, phi1, phi2, max_moves, reorder_only=False):
     """At most ``max_moves`` improving moves from ``route``; returns (route, converged).
+
+    ``reorder_only``: the rearrangements alone (2-opt, or-opt, drops that lose no prize),
+    the sequence step of :func:`overfill`'s add–reorder–drop (call it with an infinite
+    ``budget`` and ``paper`` false).
 
     Each step takes, in this order, the first kind that improves: the best of the
     rearrangements (2-opt, or-opt of up to ``MAX_OR_OPT`` visits either way round,
@@ -395,6 +407,8 @@ def descend(route, times, adjacency, edge_prize, node_prize, neighbours, seg_x, 
         if found:
             length = apply_move(r, length, best_move)
             continue
+        if reorder_only:
+            return r[:length].copy(), True
 
         # insertion of an unvisited segment, best gain per second added (EA4OP's add rule)
         best_rate = 0.0
@@ -519,24 +533,8 @@ def _insert_and_repair(r, length, time, cost, budget, paper, phi1, phi2, times, 
         trial[:length] = r[:length]
         x, y = seg_x[s], seg_y[s]
         n = _insert(trial, length, seg_gap[s], x, y)
-        while True:
-            _prefix_times(trial, n, forward, backward, times)
-            t_now = forward[n - 1]
-            if t_now <= budget or n <= min_length:
-                break
-            drop, drop_rate = -1, np.inf
-            for i in range(1, n - 1):
-                if trial[i] == x or trial[i] == y or not adjacency[trial[i - 1], trial[i + 1]]:
-                    continue
-                dt, dw = remove_delta(trial, i, 1, forward, times, edge_prize, node_prize)
-                if dt >= 0.0:
-                    continue
-                lost = -dw / -dt
-                if lost < drop_rate:
-                    drop, drop_rate = i, lost
-            if drop < 0:
-                break
-            n = _remove(trial, n, drop, 1)
+        n = _drop_to_budget(trial, n, x, y, budget, min_length, times, adjacency, edge_prize, node_prize,
+                            forward, backward)
         t_now, w_now = _time_and_prize(trial, n, times, edge_prize, node_prize)
         if t_now > budget or n < min_length:
             continue
@@ -545,6 +543,90 @@ def _insert_and_repair(r, length, time, cost, budget, paper, phi1, phi2, times, 
             best_cost, best_time, best_length = value, t_now, n
             best_trial[:n] = trial[:n]
     return best_length
+
+
+@numba.njit(cache=True)
+def _drop_to_budget(trial, n, x, y, budget, min_length, times, adjacency, edge_prize, node_prize, forward,
+                    backward):
+    """Drop single visits of ``trial[:n]`` (never x or y) of least prize lost per second
+    saved until it is within ``budget`` (EA4OP's drop rule); returns the new length,
+    which may still be over the budget when no visit can go."""
+    while True:
+        _prefix_times(trial, n, forward, backward, times)
+        if forward[n - 1] <= budget or n <= min_length:
+            return n
+        drop, drop_rate = -1, np.inf
+        for i in range(1, n - 1):
+            if trial[i] == x or trial[i] == y or not adjacency[trial[i - 1], trial[i + 1]]:
+                continue
+            dt, dw = remove_delta(trial, i, 1, forward, times, edge_prize, node_prize)
+            if dt >= 0.0:
+                continue
+            lost = -dw / -dt
+            if lost < drop_rate:
+                drop, drop_rate = i, lost
+        if drop < 0:
+            return n
+        n = _remove(trial, n, drop, 1)
+
+
+@numba.njit(cache=True)
+def overfill(route, uniforms, times, adjacency, edge_prize, node_prize, seg_x, seg_y, budget):
+    """Add ``len(uniforms)`` unvisited segments to ``route`` ignoring the budget (EA4OP's
+    add step): each at its cheapest gap, drawn by roulette ∝ prize per second added with
+    the next uniform. Returns the longer route (over the budget, as a rule)."""
+    k = times.shape[0]
+    tour = route[0] == route[-1] and len(route) > 1
+    r = np.empty(k + 3, dtype=np.int64)
+    length = len(route)
+    r[:length] = route
+    on = np.zeros(k, dtype=np.bool_)
+    n_seg = len(seg_x)
+    rate = np.zeros(n_seg)
+    where = np.full(n_seg, -1, dtype=np.int64)
+    for u in uniforms:
+        on[:] = False
+        for p in range(length):
+            on[r[p]] = True
+        total = 0.0
+        for s in range(n_seg):
+            x, y = seg_x[s], seg_y[s]
+            rate[s], where[s] = 0.0, -1
+            if on[x] or on[y] or (tour and length < 3):
+                continue
+            best_dt = np.inf
+            for g in range(length - 1):
+                if not _insert_ok(r, g, x, y, adjacency):
+                    continue
+                dt, dw = insert_delta(r, g, x, y, times, edge_prize, node_prize)
+                if dt < best_dt and dw > 0.0:
+                    best_dt, where[s] = dt, g
+                    rate[s] = dw / max(dt, TIME_TOLERANCE * (1.0 + budget))
+            total += rate[s]
+        if total <= 0.0:
+            break
+        pick, acc = -1, 0.0
+        for s in range(n_seg):
+            acc += rate[s]
+            if rate[s] > 0.0 and acc >= u * total:
+                pick = s
+                break
+        if pick < 0:
+            break
+        length = _insert(r, length, where[pick], seg_x[pick], seg_y[pick])
+    return r[:length].copy()
+
+
+@numba.njit(cache=True)
+def drop_to_budget(route, times, adjacency, edge_prize, node_prize, budget):
+    """``route`` after :func:`_drop_to_budget` (any visit may go)."""
+    tour = route[0] == route[-1] and len(route) > 1
+    trial = route.copy()
+    forward = np.empty(len(route))
+    backward = np.empty(len(route))
+    n = _drop_to_budget(trial, len(route), -1, -1, budget, 4 if tour else 2, times, adjacency, edge_prize,
+                        node_prize, forward, backward)
+    return trial[:n].copy()
 
 
 @numba.njit(cache=True, inline="always")
@@ -642,10 +724,27 @@ class Neighbourhood:
         return _cost(time, prize, self.paper, self.phi1, self.phi2, self.budget), time
 
     def descend(self, route: np.ndarray, max_moves: int) -> tuple[np.ndarray, bool]:
-        """:func:`descend` from ``route`` for at most ``max_moves`` moves: (route, converged)."""
+        """:func:`descend` from ``route`` for at most ``max_moves`` moves: (route, converged).
+
+        ``reorder_only`` is passed, not left to its default: an omitted argument is a type
+        of its own to numba, and one compiled specialisation then serves this call and
+        :meth:`add_reorder_drop`'s.
+        """
         return descend(np.asarray(route, dtype=np.int64), self.times, self.adjacency, self.edge_prize,
                        self.node_prize, self.neighbours, self.seg_x, self.seg_y, self.by_end_ptr,
-                       self.by_end, self.budget, self.paper, self.phi1, self.phi2, max_moves)
+                       self.by_end, self.budget, self.paper, self.phi1, self.phi2, max_moves, False)
+
+    def add_reorder_drop(self, route: list[int], uniforms: np.ndarray) -> list[int]:
+        """EA4OP's mutation as one shake: add ``len(uniforms)`` segments over the budget
+        (:func:`overfill`), shorten the sequence by 2-opt and or-opt, drop the visits of
+        least prize per second saved until it fits. Returns a feasible route."""
+        filled = overfill(np.asarray(route, dtype=np.int64), uniforms, self.times, self.adjacency,
+                          self.edge_prize, self.node_prize, self.seg_x, self.seg_y, self.budget)
+        shorter, _ = descend(filled, self.times, self.adjacency, self.edge_prize, self.node_prize,
+                             self.neighbours, self.seg_x, self.seg_y, self.by_end_ptr, self.by_end, np.inf,
+                             False, 0.0, 0.0, 4 * len(filled), True)
+        return [int(v) for v in drop_to_budget(shorter, self.times, self.adjacency, self.edge_prize,
+                                               self.node_prize, self.budget)]
 
 
 _NEIGHBOURHOODS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -703,7 +802,9 @@ def _kicked(problem: Any, route: list[int], rng: np.random.Generator, kicks: int
             time_up: Callable[[], bool] | None) -> list[int]:
     """``route`` after ``kicks`` shake-and-descend steps, each kept only when it is better.
 
-    A shake removes 1 to ⌈L/3⌉ consecutive interior visits of the L-node route (where the
+    A shake is, with probability ``ADD_SHAKE_SHARE``, EA4OP's add–reorder–drop of 1 to
+    ``ADD_SHAKE_SEGMENTS`` segments (:meth:`Neighbourhood.add_reorder_drop`), else the
+    ILS's removal of 1 to ⌈L/3⌉ consecutive interior visits of the L-node route (where the
     nodes around the gap are joined by an edge and a tour keeps three other nodes).
     """
     nb = Neighbourhood.of(problem)
@@ -711,6 +812,13 @@ def _kicked(problem: Any, route: list[int], rng: np.random.Generator, kicks: int
     for _ in range(kicks):
         if time_up is not None and time_up():
             break
+        if rng.random() < ADD_SHAKE_SHARE:
+            shaken = nb.add_reorder_drop(best, rng.random(int(rng.integers(1, ADD_SHAKE_SEGMENTS + 1))))
+            candidate = improve(problem, shaken, time_up)
+            score = nb.score(candidate)
+            if _better(score[0], score[1], best_score[0], best_score[1]):
+                best, best_score = candidate, score
+            continue
         interior = len(best) - 2
         if interior < 1:
             break

@@ -62,7 +62,10 @@ class _Insertions:
     A step inserts the unvisited node c between consecutive route nodes a, b that
     maximises added prize / added time, ``(p_ac + p_cb − p_ab + p_c) / (t_ac + t_cb − t_ab)``,
     over the insertions over no missing edge, with a positive added prize and within the
-    budget; ties go to the lowest node, then the earliest position. Instead of scanning
+    budget; ties go to the lowest node, then the earliest position. A task edge u–v with
+    neither end in the route pays nothing when one end is inserted alone, so each step
+    also weighs inserting the whole task, oriented either way, as a→u→v→b
+    (:meth:`_best_task`); the better ratio of the two kinds wins, a node on a tie. Instead of scanning
     every (node, edge) pair at every step (k × route length), each edge of the route keeps
     its insertions sorted by (ratio descending, node), made once when the edge enters the
     route, and a pointer to its best one still allowed. A node once in the route stays
@@ -89,6 +92,8 @@ class _Insertions:
         self.rt = _route_time(problem, self.route)
         for a, b in zip(self.route[:-1], self.route[1:], strict=True):
             self.order.append(self._add_edge(a, b))
+        u, v = np.nonzero(np.triu(problem.task_matrix & problem.adjacency & (problem.edge_prize_matrix > 0)))
+        self.task_ends = (np.concatenate([u, v]), np.concatenate([v, u]))  # each task, both ways
 
     def _add_edge(self, a: int, b: int) -> int:
         """A slot for route edge a→b: its allowed-by-graph insertions, sorted; its head."""
@@ -145,12 +150,47 @@ class _Insertions:
                 self._advance(slot)
             ratio = self.head_ratio[live]
             best = ratio.max()
+            task = self._best_task(rt, context)
+            if task is not None and task[0] > best:
+                _, u, v, position = task
+                self._insert(u, position)
+                self._insert(v, position + 1)
+                continue
             if best == -np.inf:
                 return route
             tied = ratio == best
             node = self.head_node[live[tied]].min()
             position = int(np.argmax(tied & (self.head_node[live] == node)))
             self._insert(int(node), position)
+
+    def _best_task(self, rt: float, context: SolveContext) -> tuple[float, int, int, int] | None:
+        """The best insertion of a whole task u→v between route nodes a, b (neither end in
+        the route yet): (added prize / added time, u, v, position of a), or ``None``.
+
+        Scans every such task, both orientations, against every route edge: (edges ×
+        2 tasks) at once, with the same rules as a node's insertion (no missing edge, a
+        positive added prize, within the budget); ties go to the earliest candidate.
+        """
+        u, v = self.task_ends
+        free = ~self.in_route[u] & ~self.in_route[v]
+        if not free.any():
+            return None
+        u, v = u[free], v[free]
+        problem = self.problem
+        times, prizes, adjacency = problem.time_matrix, problem.edge_prize_matrix, problem.adjacency
+        a = np.asarray(self.route[:-1])[:, None]
+        b = np.asarray(self.route[1:])[:, None]
+        context.n_evals += a.size * u.size
+        added_time = times[a, u] + times[u, v] + times[v, b] - times[a, b]
+        added_prize = (prizes[a, u] + prizes[u, v] + prizes[v, b] - prizes[a, b]
+                       + problem.node_prizes[u] + problem.node_prizes[v])
+        usable = (adjacency[a, u] & adjacency[u, v] & adjacency[v, b] & (added_prize > 0)
+                  & (rt + added_time <= self.limit))
+        if not usable.any():
+            return None
+        ratio = np.where(usable, added_prize / np.maximum(added_time, 1e-12), -np.inf)
+        position, column = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
+        return float(ratio[position, column]), int(u[column]), int(v[column]), int(position)
 
     def _insert(self, node: int, position: int) -> None:
         a, b = self.route[position], self.route[position + 1]

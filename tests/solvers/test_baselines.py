@@ -35,6 +35,34 @@ def test_greedy_takes_the_only_detour_worth_its_time():
     assert riimpii.solve(problem, "greedy").solution == {"route": [0, 2, 1]}
 
 
+def test_greedy_inserts_a_task_whose_ends_are_both_off_the_route():
+    # The task 2–3 sits beside the direct path 0 → 1: either end alone adds no prize,
+    # the whole task adds 5 for 0→2→3→1 = 5.83 + 4 + 5.83 = 15.66 s (budget 20).
+    nodes = [[0, 0], [10, 0], [3, 3], [7, 3]]
+    problem = RouteProblem(nodes=nodes, start=0, end=1, budget=20.0, edge_prize=[[2, 3, 5.0]])
+    result = riimpii.solve(problem, "greedy")
+    assert result.solution == {"route": [0, 2, 3, 1]}
+    assert result.objective == pytest.approx(5.0)
+
+
+@given(st.integers(0, 2**31), st.floats(30, 400))
+def test_greedy_with_task_edges_is_feasible_and_never_beats_brute_force(seed, budget):
+    rng = np.random.default_rng(seed)
+    nodes = rng.uniform(0, 100, size=(6, 2))
+    pairs = [(2, 3), (4, 5), (2, 5)]
+    problem = RouteProblem(nodes=nodes, start=0, end=1, budget=budget,
+                           edge_prize=[[i, j, float(w)] for (i, j), w in zip(pairs, rng.uniform(1, 9, 3))])
+    best, _ = brute_force_route(problem)
+    result = riimpii.solve(problem, "greedy")
+    if best is None:
+        assert result.status == "infeasible"
+    else:
+        assert result.status == "feasible" and result.evaluation["feasible"]
+        assert result.objective <= best + 1e-9
+        if best > 0:  # a task fits in some route, so (triangle inequality) 0→u→v→1 fits
+            assert result.objective > 0
+
+
 def test_greedy_follows_sparse_edges():
     problem = RouteProblem(nodes=[[0, 0], [10, 0], [5, 5]], start=0, end=1, budget=100.0,
                            edges=[[0, 2], [2, 1]])

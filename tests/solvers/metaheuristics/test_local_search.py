@@ -207,3 +207,21 @@ def test_a_memetic_search_stops_within_one_move_batch_when_the_clock_runs_out(mo
     assert events[:4] == [False, "batch", False, "batch"]
     assert "batch" not in events[events.index(True):]
     assert len(result.history) == 1
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 10_000), st.booleans(), st.booleans(), st.integers(1, 3))
+def test_add_reorder_drop_keeps_the_route_feasible_and_adds_before_it_drops(seed, tour, sparse, count):
+    rng = np.random.default_rng(seed)
+    problem = _problem(rng, 12, tour, sparse, asymmetric=False, budget=250.0)
+    nb = ls.Neighbourhood.of(problem)
+    route = ls.improve(problem, [0, 0] if tour else [0, 1])
+    if tour and len(route) < 4:
+        route = [0]
+    filled = ls.overfill(np.asarray(route if len(route) > 1 else [0, 0], dtype=np.int64), rng.random(count),
+                         nb.times, nb.adjacency, nb.edge_prize, nb.node_prize, nb.seg_x, nb.seg_y, nb.budget)
+    assert len(filled) >= len(route) and len(set(filled[1:-1].tolist())) == len(filled) - 2
+    assert set(route) <= set(filled.tolist())
+    shaken = nb.add_reorder_drop(route if len(route) > 1 else [0, 0], rng.random(count))
+    evaluation = problem.evaluate({"route": shaken if not (tour and len(shaken) < 4) else [0]})
+    assert evaluation["feasible"]
