@@ -17,7 +17,7 @@ from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
-from riimpii.errors import DataError
+from riimpii.errors import DataError, ProblemError, SolutionError
 from riimpii.io import write_text
 from riimpii.mission.report import MissionReport
 from riimpii.models.land import LandMask
@@ -69,6 +69,55 @@ def plot_pair(items: Sequence[tuple[Problem, Result]], land: LandMask | None = N
                                      strict=True):
         plot_problem(problem, result, land=land, ax=ax)
         ax.set_title(f"{problem.kind}: {result.backend}, {result.status}", fontsize=10)
+    return figure
+
+
+STATE_PANELS = (("surge", "surge u (m/s)"), ("sway", "sway v (m/s)"),
+                ("yaw_rate", "yaw rate (rad/s)"), ("depth", "depth z (m)"))
+"""Panels of :func:`plot_vehicle_state`, top to bottom: a key of the evaluation's ``state``
+and its axis label."""
+
+
+def plot_vehicle_state(problem: TrajectoryProblem, *solutions: Mapping[str, Any] | Result,
+                       labels: Sequence[str] | None = None) -> Figure:
+    """Fig. 9: surge, sway, yaw rate and depth of each path over its flight time, with the limits.
+
+    Each solution (or result) is evaluated by ``problem.evaluate``, and its ``state`` is
+    drawn against the time since the start (s), one line per path in each panel. The
+    Eq. 10 limits are red dashed lines (gid ``"limit"``): ``max_surge``, ± ``max_sway``,
+    ± ``max_yaw_rate`` and the depth band. The surge never reaches its limit (at most
+    the vehicle's speed V, drawn dotted, gid ``"speed"``: ``docs/physics.md``). ``labels``
+    name the paths (default: each result's backend, else "path 1", "path 2", ...).
+    """
+    if not isinstance(problem, TrajectoryProblem):
+        raise ProblemError(f"problem: the vehicle state is a trajectory's, got a {problem.kind} problem")
+    if not solutions:
+        raise SolutionError("solutions: give at least one solution or result")
+    if labels is None:
+        labels = [s.backend if isinstance(s, Result) else f"path {i + 1}" for i, s in enumerate(solutions)]
+    elif len(labels) != len(solutions):
+        raise SolutionError(f"labels: {len(labels)} given for {len(solutions)} solutions")
+    vehicle = problem.vehicle
+    limits = {"surge": (vehicle.max_surge,), "sway": (-vehicle.max_sway, vehicle.max_sway),
+              "yaw_rate": (-vehicle.max_yaw_rate, vehicle.max_yaw_rate),
+              "depth": (vehicle.min_depth, vehicle.max_depth)}
+    figure = Figure(figsize=(8.0, 8.5), layout="constrained")
+    axes = figure.subplots(len(STATE_PANELS), 1, sharex=True)
+    for i, (solution, label) in enumerate(zip(solutions, labels, strict=True)):
+        evaluation = problem.evaluate(solution.solution if isinstance(solution, Result) else solution)
+        flight_time = np.asarray(evaluation["samples"])[:, 3] - problem.start_time
+        for ax, (key, _) in zip(axes, STATE_PANELS, strict=True):
+            ax.plot(flight_time, evaluation["state"][key], color=f"C{i % 10}", linewidth=1.4, label=label)
+    for ax, (key, title) in zip(axes, STATE_PANELS, strict=True):
+        for j, limit in enumerate(limits[key]):
+            ax.axhline(limit, color="#d22", linestyle="--", linewidth=1.0, gid="limit",
+                       label="limit" if j == 0 else None)
+        ax.set_ylabel(title, fontsize=9)
+    axes[0].axhline(vehicle.speed, color="#777", linestyle=":", linewidth=1.0, gid="speed",
+                    label="speed V (surge ≤ V)")
+    axes[-1].invert_yaxis()  # depth grows downwards
+    axes[-1].set_xlabel("flight time (s)")
+    axes[0].legend(fontsize=8, loc="best")
     return figure
 
 

@@ -76,7 +76,7 @@ from numba.extending import intrinsic
 
 from riimpii import _numba_cache  # noqa: F401  (numba's cache folder: set before any @njit(cache=True))
 from riimpii.errors import ProblemError
-from riimpii.models.bspline import MAX_DEGREE, basis_matrix
+from riimpii.models.bspline import MAX_DEGREE, basis_matrix, leg_spans, spline_degree
 from riimpii.models.currents import (
     CurrentField,
     GridTerm,
@@ -89,7 +89,7 @@ from riimpii.models.land import LandMask
 from riimpii.models.obstacles import ObstacleSet
 from riimpii.models.vehicle import Vehicle
 
-__all__ = ["OUTPUT_COLUMNS", "FlightWorld", "flight_world", "fly_samples", "fly_splines"]
+__all__ = ["OUTPUT_COLUMNS", "FlightWorld", "SplineLadder", "flight_world", "fly_samples", "fly_splines"]
 
 OUTPUT_COLUMNS = ("depth", "surge", "sway", "yaw_rate", "collision", "current",
                   "time", "length", "violation", "cost")
@@ -180,8 +180,12 @@ class FlightWorld:
     obstacles: np.ndarray
 
     def arrays(self) -> tuple[np.ndarray, ...]:
-        """The fields in kernel argument order."""
-        return tuple(getattr(self, name) for name in self.__dataclass_fields__)
+        """The fields in kernel argument order (built once: a batch's call reads them every time)."""
+        fields = self.__dict__.get("_arrays")
+        if fields is None:
+            fields = tuple(getattr(self, name) for name in self.__dataclass_fields__)
+            self.__dict__["_arrays"] = fields
+        return fields
 
 
 def flight_world(current: CurrentField, land: LandMask | None, obstacles: ObstacleSet,
@@ -341,20 +345,22 @@ def fly_samples(world: FlightWorld, samples: np.ndarray, reach: np.ndarray | Non
     """
     samples = np.require(samples, float, ("C", "W"))  # the kernel's type for them; only read
     pop, n = samples.shape[:2]
-    rows, done, times = np.empty((pop, len(OUTPUT_COLUMNS))), np.empty(pop, np.bool_), np.empty((pop, n))
+    rows, level, times = np.empty((pop, len(OUTPUT_COLUMNS))), np.empty(pop, np.int64), np.empty((pop, n))
     corners = np.full((1, n), np.inf) if reach is None else np.require(reach, float, ("C", "W"))
     _fly_batch(np.zeros((0, 0, 3)), np.zeros((0, n)), np.zeros(0, np.int64), np.zeros(1, np.int64),
-               n, np.inf, True, False, True, *world.arrays(), corners, rows, done, samples, times)
+               np.zeros((1, 4), np.int64), np.array([n]), np.inf, np.ones(0), 0.0, False, True,
+               *world.arrays(), corners, rows, level, samples, times)
     return rows, times
 
 
 def fly_splines(world: FlightWorld, polygons: np.ndarray, n_samples: int, spacing: float,
                 final: bool, keep: bool = False,
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Sample the clamped B-splines of control polygons (pop, k, 3) and fly them.
+    """Sample the clamped B-splines of control polygons (pop, k, 3) at ``n_samples`` points and fly them.
 
     A path whose longest chord exceeds ``spacing`` (metres) is not flown unless ``final``:
-    ``done`` is False for it, and the caller samples it again, finer.
+    ``done`` is False for it, and the caller samples it again, finer
+    (:class:`SplineLadder` does that in the same compiled call).
 
     Returns
     -------
@@ -365,15 +371,84 @@ def fly_splines(world: FlightWorld, polygons: np.ndarray, n_samples: int, spacin
     samples, times : ndarray (pop, n_samples, 3), (pop, n_samples)
         The samples and their clock times, when ``keep`` (else empty).
     """
-    polygons = np.ascontiguousarray(polygons, dtype=float)
-    pop, k = polygons.shape[:2]
-    band, span_first, span_start = _banded_basis(k, n_samples)
-    kept = n_samples if keep else 0
-    rows, done = np.empty((pop, len(OUTPUT_COLUMNS))), np.empty(pop, np.bool_)
-    samples, times = np.empty((pop, kept, 3)), np.empty((pop, kept))
-    _fly_batch(polygons, band, span_first, span_start, n_samples, float(spacing), bool(final), True,
-               keep, *world.arrays(), np.full((1, n_samples), np.inf), rows, done, samples, times)
-    return rows, done, samples, times
+    ladder = SplineLadder(np.shape(polygons)[1], [n_samples], math.inf if final else spacing)
+    rows, level, samples, times = ladder.fly(world, polygons, keep)
+    return rows, level >= 0, samples, times
+
+
+class SplineLadder:
+    """The sampling levels of one problem's B-splines and the basis bands loaded for them.
+
+    Every path is sampled at ``counts[0]`` uniform parameters first; one whose longest
+    chord there exceeds ``spacing`` (metres) is sampled at the refined level j ≥ 1 its
+    speed bound picks (:func:`_refined_level`, the rule of
+    ``TrajectoryProblem._refined_groups``) and flown there. A level's band
+    (:func:`_banded_basis`) is built the first time a path needs it and kept, so that
+    once a problem's usual levels are loaded a whole batch is one compiled call.
+    """
+
+    def __init__(self, n_points: int, counts: Sequence[int], spacing: float) -> None:
+        self.n_points = int(n_points)
+        self.counts = np.array(counts, dtype=np.int64)
+        self.spacing = float(spacing)
+        self.degree = float(spline_degree(self.n_points))
+        self.leg_spans = np.ascontiguousarray(leg_spans(self.n_points), dtype=float)
+        self._loaded: list[int] = []
+        self.bank: tuple[np.ndarray, ...] = ()
+        self.load([0])
+
+    def load(self, levels: Sequence[int]) -> None:
+        """Build the bands of ``levels`` not loaded yet into the bank the kernel reads.
+
+        ``bank``: the bands side by side (width, Σ n_j), the runs' first control points
+        and starts, per level (band column, first run, number of runs (0: not loaded),
+        first run start), and the ``corners`` row of paths without corners.
+        """
+        new = sorted(set(int(j) for j in levels) - set(self._loaded))
+        if not new:
+            return
+        self._loaded = sorted(self._loaded + new)
+        parts = [(j, *_banded_basis(self.n_points, int(self.counts[j]))) for j in self._loaded]
+        table = np.zeros((len(self.counts), 4), dtype=np.int64)
+        column = first = start = 0
+        for j, band, span_first, span_start in parts:
+            table[j] = (column, first, len(span_first), start)
+            column, first, start = column + band.shape[1], first + len(span_first), start + len(span_start)
+        widest = max(band.shape[1] for _, band, _, _ in parts)
+        self.bank = (np.ascontiguousarray(np.hstack([band for _, band, _, _ in parts])),
+                     np.concatenate([span_first for _, _, span_first, _ in parts]),
+                     np.concatenate([span_start for _, _, _, span_start in parts]), table,
+                     np.full((1, widest), np.inf))  # no corners: +inf reach at every sample
+
+    def fly(self, world: FlightWorld, polygons: np.ndarray, keep: bool = False,
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Fly the B-splines of control polygons (pop, k, 3), each at its level of the ladder.
+
+        Returns the rows (pop, len(OUTPUT_COLUMNS)), each path's level (−1: not flown,
+        with a single level whose chords are too long), and with ``keep`` the samples
+        (pop, n, 3) and their clock times (pop, n), n the most samples of a level flown,
+        path p's in its first ``counts[level[p]]`` (else both empty).
+        """
+        polygons = np.ascontiguousarray(polygons, dtype=float)
+        rows, level, samples, times = self._fly(world, polygons, keep)
+        waiting = np.flatnonzero(level < -1)  # −2 − j: needs level j, not loaded yet
+        if len(waiting):
+            self.load(-2 - level[waiting])
+            if keep:  # the samples' width grows: fly all again (a level's first use only)
+                return self._fly(world, polygons, keep)
+            rows[waiting], level[waiting], _, _ = self._fly(world, polygons[waiting], keep)
+        return rows, level, samples, times
+
+    def _fly(self, world: FlightWorld, polygons: np.ndarray, keep: bool,
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        band, span_first, span_start, table, corners = self.bank
+        pop = len(polygons)
+        kept = corners.shape[1] if keep else 0
+        rows, level = np.empty((pop, len(OUTPUT_COLUMNS))), np.empty(pop, np.int64)
+        samples, times = np.empty((pop, kept, 3)), np.empty((pop, kept))
+        _fly_batch(polygons, band, span_first, span_start, table, self.counts, self.spacing, self.leg_spans,
+                   self.degree, True, keep, *world.arrays(), corners, rows, level, samples, times)
+        return rows, level, samples, times
 
 
 @lru_cache(maxsize=64)
@@ -397,36 +472,57 @@ def _banded_basis(n_points: int, n_samples: int) -> tuple[np.ndarray, np.ndarray
 
 
 @numba.njit(cache=True, fastmath=_CONTRACT)
-def _fly_batch(polygons, band, span_first, span_start, n, spacing, final, from_splines, keep, settings,
+def _fly_batch(polygons, band, span_first, span_start, levels, counts, spacing, spans, degree,
+               from_splines, keep, settings,
                node_kind, node_first, node_count, node_gate, params,
                gate_schedule, gate_position, gate_parent, schedule_times, schedule_count,
                schedule_linear, grid_shape, grid_axes, grid_steps, grid_values,
                land_distance, land_frame, land_block_min, obstacles, corners,
-               rows, done, samples, times):
+               rows, level, samples, times):
     """The batch: one path after another, each in one scratch block (samples as rows x, y, z).
 
-    ``samples`` are read (given samples, not ``from_splines``) or written (spline samples
-    when ``keep``); ``times`` are written when ``keep``; ``corners`` (pop, n) are the
-    polylines' corner reaches, or one row of +inf for every path.
+    Splines (``from_splines``) are sampled at level 0 of a :class:`SplineLadder` (its
+    ``bank``: ``band``, ``span_first``, ``span_start``, the per-level table ``levels``;
+    ``counts`` samples per level) and, where a chord there exceeds ``spacing``, at the
+    refined level :func:`_refined_level` picks (``spans``, ``degree``: the polygon's
+    knot spans and the spline's degree). ``level[p]`` gets the level path p was flown
+    at, −1 when its chords are too long and the ladder has no refined level, −2 − j
+    when it needs level j and j is not loaded (neither is flown). Given samples
+    (not ``from_splines``) are read from ``samples`` and flown as they are. ``samples``
+    (spline samples) and ``times`` are written when ``keep``; ``corners`` (pop, n) are
+    the polylines' corner reaches, or one row of +inf for every path.
     """
-    pop, m = rows.shape[0], n - 1
-    scratch = np.empty((_SCRATCH_ROWS, n))
+    pop = rows.shape[0]
+    n_max = samples.shape[1] if not from_splines else 0
+    for j in range(len(counts)):
+        if from_splines and levels[j, 2] > 0:
+            n_max = max(n_max, counts[j])
+    scratch = np.empty((_SCRATCH_ROWS, n_max))
     path_times = scratch[_TIMES]
     start_time = settings[_START]
     timed = len(gate_schedule) > 0  # some weight or grid depends on the midpoints' times
     for g in range(grid_shape.shape[0]):
         timed = timed or grid_shape[g, 0] > 1
     for p in range(pop):
+        j, n = 0, n_max
         if from_splines:
-            _spline_samples(polygons[p], band, span_first, span_start, scratch)
+            n = counts[0]
+            _spline_samples(polygons[p], band, span_first, span_start, levels[0], n, scratch)
         else:
             for s in range(n):
                 scratch[_PX, s], scratch[_PY, s] = samples[p, s, 0], samples[p, s, 1]
                 scratch[_PZ, s] = samples[p, s, 2]
         longest, xmin, xmax, ymin, ymax, zmin, zmax = _chords(settings[_SPEED_V], scratch, n)
-        done[p] = final or longest <= spacing
-        if not done[p]:
-            continue
+        if longest > spacing:
+            j = _refined_level(polygons[p], spans, degree, spacing, counts) if len(counts) > 1 else -1
+            if j < 0 or levels[j, 2] == 0:
+                level[p] = -1 if j < 0 else -2 - j
+                continue
+            n = counts[j]
+            _spline_samples(polygons[p], band, span_first, span_start, levels[j], n, scratch)
+            longest, xmin, xmax, ymin, ymax, zmin, zmax = _chords(settings[_SPEED_V], scratch, n)
+        level[p] = j
+        m = n - 1
         for _ in range(int(settings[_PASSES])):
             if timed:
                 _midpoint_times(start_time, scratch, m)
@@ -437,10 +533,10 @@ def _fly_batch(polygons, band, span_first, span_start, n, spacing, final, from_s
             _ground_speed(settings[_SPEED_V], scratch, m)
         travel_time = _sample_times(start_time, scratch, n)
         if keep:
-            times[p] = path_times
+            times[p, :n] = path_times[:n]
             if from_splines:
                 for d in range(3):
-                    samples[p, :, d] = scratch[_PX + d]
+                    samples[p, :n, d] = scratch[_PX + d, :n]
         out = rows[p]
         # max over samples of min_depth − z and z − max_depth: rounding is monotone
         out[0] = max(settings[_MIN_DEPTH] - zmin, zmax - settings[_MAX_DEPTH])
@@ -458,19 +554,46 @@ def _fly_batch(polygons, band, span_first, span_start, n, spacing, final, from_s
         out[9] = out[6] + violation  # Eq. 10
 
 
+@numba.njit(cache=True)
+def _refined_level(polygon, spans, degree, spacing, counts):
+    """``TrajectoryProblem._refined_groups``' level of one control polygon (k, 3), 1 … len(counts) − 1.
+
+    The bound max_i p |P_{i+1} − P_i| / span_i of the spline's speed (m per unit
+    parameter) over ``spacing``, searched among the refined counts − 1 as
+    ``np.searchsorted`` does (the first not below it; the last level when none is).
+    Compiled without contraction, so that every rounding is numpy's.
+    """
+    speed = 0.0
+    for i in range(polygon.shape[0] - 1):
+        dx, dy, dz = polygon[i + 1, 0] - polygon[i, 0], polygon[i + 1, 1] - polygon[i, 1], \
+            polygon[i + 1, 2] - polygon[i, 2]
+        speed = max(speed, degree * math.sqrt(dx * dx + dy * dy + dz * dz) / spans[i])
+    chords = speed / spacing
+    for j in range(1, len(counts)):
+        if counts[j] - 1 >= chords:
+            return j
+    return len(counts) - 1
+
+
 @numba.njit(cache=True, fastmath=_CONTRACT)
-def _spline_samples(polygon, band, span_first, span_start, scratch):
-    """Samples of a clamped B-spline (Eq. 9): band of the basis × control polygon, span by span."""
+def _spline_samples(polygon, band, span_first, span_start, level, n, scratch):
+    """Samples of a clamped B-spline (Eq. 9): band of the basis × control polygon, span by span.
+
+    ``level``: the level's row of the ladder's table (band column, first run, runs,
+    first run start); its ``n`` samples are written to the scratch rows.
+    """
     width = band.shape[0]
+    column, first, runs, start = level[0], level[1], level[2], level[3]
     px, py, pz = scratch[_PX], scratch[_PY], scratch[_PZ]
-    for span in range(len(span_first)):
-        f, s0, s1 = span_first[span], span_start[span], span_start[span + 1]
+    for span in range(runs):
+        f, s0, s1 = span_first[first + span], span_start[start + span], span_start[start + span + 1]
         if width == 4:  # cubic: the four terms written out
             x0, x1, x2, x3 = polygon[f, 0], polygon[f + 1, 0], polygon[f + 2, 0], polygon[f + 3, 0]
             y0, y1, y2, y3 = polygon[f, 1], polygon[f + 1, 1], polygon[f + 2, 1], polygon[f + 3, 1]
             z0, z1, z2, z3 = polygon[f, 2], polygon[f + 1, 2], polygon[f + 2, 2], polygon[f + 3, 2]
             for s in range(s0, s1):
-                b0, b1, b2, b3 = band[0, s], band[1, s], band[2, s], band[3, s]
+                b0, b1, b2, b3 = (band[0, column + s], band[1, column + s], band[2, column + s],
+                                  band[3, column + s])
                 px[s] = b0 * x0 + b1 * x1 + b2 * x2 + b3 * x3
                 py[s] = b0 * y0 + b1 * y1 + b2 * y2 + b3 * y3
                 pz[s] = b0 * z0 + b1 * z1 + b2 * z2 + b3 * z3
@@ -481,7 +604,7 @@ def _spline_samples(polygon, band, span_first, span_start, scratch):
                 for i in range(width):
                     point = polygon[f + i, d]
                     for s in range(s0, s1):
-                        out[s] += band[i, s] * point
+                        out[s] += band[i, column + s] * point
 
 
 @numba.njit(cache=True, fastmath=_CONTRACT)

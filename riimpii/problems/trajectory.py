@@ -15,7 +15,9 @@ a turn between chords sweeps, and a polyline's corner must fit the arc its yaw r
 allows; depth is checked at every sample, land and obstacles along every chord, each
 obstacle at the time the vehicle is there. Each violation is the largest excess over the
 path, in its own unit (m, m/s, rad/s); the Eq. 10 cost is
-C = T + Σ ε_k · violation_k with the weights ``penalty``.
+C = T + Σ ε_k · violation_k with the weights ``penalty``. The surge, sway, yaw rate and
+depth those limits are checked on are returned per sample as the evaluation's
+``state`` (``_vehicle_state`` defines them; the violations are its largest excesses).
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ import dataclasses
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -54,6 +56,11 @@ VIOLATIONS = ("depth", "surge", "sway", "yaw_rate", "collision", "current")
 (rad/s), collision penetration into land or an obstacle's uncertainty disc (m), and
 ``current``: how much faster than the vehicle's speed the current would have to be
 beaten to hold the path (m/s), where the cross-current exceeds the speed."""
+
+STATE = ("surge", "sway", "yaw_rate", "depth")
+"""Keys of ``evaluate``'s ``state``: the vehicle's surge and sway (m/s), yaw rate (rad/s)
+and depth (m) at each sample, the quantities the Eq. 10 limits are checked on
+(``docs/physics.md``, "The vehicle's state at each sample")."""
 
 DEFAULT_PENALTY = {
     "depth": 100.0,
@@ -289,11 +296,17 @@ class TrajectoryProblem(Problem):
     # -- evaluation -------------------------------------------------------------------
 
     def evaluate(self, solution: Any) -> dict[str, Any]:
-        """Travel time, length, Eq. 10 cost, every violation and the flown samples."""
+        """Travel time, length, Eq. 10 cost, every violation, the flown samples and the vehicle's state.
+
+        ``state`` holds, per entry of ``samples``, the surge, sway (m/s), yaw rate (rad/s)
+        and depth (m) the limits are checked on (``STATE``; ``docs/physics.md``): each
+        violation of ``depth``, ``surge``, ``sway`` and ``yaw_rate`` is the largest
+        excess of its state over the vehicle's limit.
+        """
         form, points = self.parse_solution(solution)
         if form == "control_points":
             flight, samples = self._fly_splines(points[None], keep_samples=True)
-            samples = samples[0]
+            samples, reach = samples[0], None
         else:
             samples, reach = self._polyline_samples(points)
             flight = self._fly(samples[None], reach[None])
@@ -308,7 +321,18 @@ class TrajectoryProblem(Problem):
             "violations": violations,
             "violation": float(flight["violation"][0]),
             "samples": np.column_stack([samples, times]).tolist(),
+            "state": self._state(samples, reach),
         }
+
+    def _state(self, samples: np.ndarray, reach: np.ndarray | None) -> dict[str, list[float]]:
+        """:func:`_vehicle_state` of one sampled path (n, 3), flown by the numpy reference.
+
+        The compiled kernel keeps only each limit's worst excess; the reference's chords
+        are the kernel's to rounding (``riimpii.problems.flight_kernel``).
+        """
+        chords = self._chords_numpy(samples[None])
+        state = _vehicle_state(samples[None], chords, None if reach is None else reach[None])
+        return {name: state[name][0].tolist() for name in STATE}
 
     def evaluate_batch(self, population: Any) -> BatchEvaluation:
         """Evaluate control points of a population, array (pop, m, 3), in one pass.
@@ -341,54 +365,50 @@ class TrajectoryProblem(Problem):
 
         Returns the per-individual ``cost``, ``violation``, ``time``, ``length``,
         ``feasible``, every violation and per-sample ``times`` (the latter, and the
-        samples, only with ``keep_samples``: one array per individual).
+        samples, only with ``keep_samples``: one array per individual). The kernel
+        flies a whole batch, whatever level each individual takes, in one call
+        (``flight_kernel.SplineLadder``).
         """
         from riimpii.problems.flight_kernel import OUTPUT_COLUMNS
 
         pop = len(interior)
         world = self._flight_world()
-        groups = (self._numpy_groups(interior) if world is None
-                  else self._kernel_groups(world, interior, keep_samples))
-        table = np.empty((pop, len(OUTPUT_COLUMNS)))
         samples: list[np.ndarray] = [np.empty((0, 3))] * pop
         times: list[np.ndarray] = [np.empty(0)] * pop
-        for indices, rows, shaped, flown_times in groups:
-            if indices is None:  # one group of everyone, in order
-                table, indices = rows, range(pop)
-            else:
+        if world is None:
+            table = np.empty((pop, len(OUTPUT_COLUMNS)))
+            for indices, rows, shaped, flown_times in self._numpy_groups(interior):
                 table[indices] = rows
+                if keep_samples:
+                    for row, i in enumerate(indices):
+                        samples[i], times[i] = shaped[row], flown_times[row]
+        else:
+            ladder = self._ladder()
+            table, level, shaped, flown_times = ladder.fly(world, self._polygons(interior), keep_samples)
             if keep_samples:
-                for row, i in enumerate(indices):
-                    samples[i], times[i] = shaped[row], flown_times[row]
+                counts = ladder.counts[level]
+                samples = [shaped[i, :n] for i, n in enumerate(counts)]
+                times = [flown_times[i, :n] for i, n in enumerate(counts)]
         result = dict(zip(OUTPUT_COLUMNS, np.ascontiguousarray(table.T), strict=True))
         result["feasible"] = result["violation"] == 0
         result["times"] = times
         return result, (samples if keep_samples else None)
 
-    def _kernel_groups(self, world, interior: np.ndarray, keep_samples: bool):
-        """Like :meth:`_spline_groups`, flown by the kernel: (indices, rows, samples, times).
+    def _ladder(self) -> Any:
+        """The kernel's ``SplineLadder`` of this problem's sampling levels, built on first use."""
+        if "_spline_ladder" not in self.__dict__:
+            from riimpii.problems.flight_kernel import SplineLadder
 
-        ``rows`` (k, len(OUTPUT_COLUMNS)) are the kernel's per-path outputs; ``indices``
-        is ``None`` when every individual fits the base sampling (one group, in order).
-        """
-        from riimpii.problems import flight_kernel
-
-        polygons = self._polygons(interior)
-        rows, done, samples, times = flight_kernel.fly_splines(
-            world, polygons, self._base_samples(), self.sample_spacing, False, keep_samples)
-        if done.all():
-            yield None, rows, samples, times
-            return
-        flown = np.flatnonzero(done)
-        if len(flown):
-            yield flown, rows[flown], samples[flown], times[flown]
-        for indices, n in self._refined_groups(polygons, np.flatnonzero(~done)):
-            rows, _, samples, times = flight_kernel.fly_splines(
-                world, polygons[indices], n, self.sample_spacing, True, keep_samples)
-            yield indices, rows, samples, times
+            ladder = SplineLadder(self.n_control + 2, [self._base_samples(), *self._refined_counts()],
+                                  self.sample_spacing)
+            object.__setattr__(self, "_spline_ladder", ladder)
+        return self.__dict__["_spline_ladder"]
 
     def _numpy_groups(self, interior: np.ndarray):
-        """Like :meth:`_kernel_groups` (never one ``None`` group), flown by :meth:`_fly_numpy`."""
+        """(indices, rows, samples, times) of :meth:`_spline_groups`' groups, flown by :meth:`_fly_numpy`.
+
+        ``rows`` (k, len(OUTPUT_COLUMNS)) are the flight kernel's per-path columns.
+        """
         from riimpii.problems.flight_kernel import OUTPUT_COLUMNS
 
         for indices, shaped in self._spline_groups(interior):
@@ -427,12 +447,16 @@ class TrajectoryProblem(Problem):
         degree = spline_degree(polygons.shape[1])
         legs = np.linalg.norm(np.diff(polygons[indices], axis=1), axis=-1)
         speed = (degree * legs / leg_spans(polygons.shape[1])).max(axis=1)  # m per unit u, ≥ max |C′(u)|
-        first = self._base_samples() - 1
-        counts = np.array([math.ceil(first * 2.0 ** (j / LEVELS_PER_DOUBLING)) + 1
-                           for j in range(1, MAX_REFINEMENTS + 1)])
+        counts = self._refined_counts()
         level = np.minimum(np.searchsorted(counts - 1, speed / self.sample_spacing), MAX_REFINEMENTS - 1)
         for j in np.unique(level):
             yield indices[level == j], int(counts[j])
+
+    def _refined_counts(self) -> np.ndarray:
+        """Samples n_j = ⌈(n₀ − 1) 2^(j/4)⌉ + 1 of the refined levels j = 1 … ``MAX_REFINEMENTS``."""
+        first = self._base_samples() - 1
+        return np.array([math.ceil(first * 2.0 ** (j / LEVELS_PER_DOUBLING)) + 1
+                         for j in range(1, MAX_REFINEMENTS + 1)])
 
     def _polyline_samples(self, waypoints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Samples (n, 3) of the polyline start, waypoints, goal, and each sample's corner reach.
@@ -497,10 +521,9 @@ class TrajectoryProblem(Problem):
             object.__setattr__(self, "_world", world)
         return self.__dict__["_world"]
 
-    def _fly_numpy(self, samples: np.ndarray, reach: np.ndarray | None = None) -> dict[str, np.ndarray]:
-        """The numpy reference of :meth:`_fly`, for every current field."""
-        vehicle = self.vehicle
-        speed = vehicle.speed
+    def _chords_numpy(self, samples: np.ndarray) -> _Chords:
+        """Fly sampled paths (pop, n, 3) chord by chord by the rule in this module's docstring (numpy)."""
+        speed = self.vehicle.speed
         delta = np.diff(samples, axis=1)
         lengths = np.linalg.norm(delta, axis=-1)
         moving = lengths > 0
@@ -515,37 +538,36 @@ class TrajectoryProblem(Problem):
             mid_times = self.start_time + (elapsed - 0.5 * chord_time)
             current = self._currents(midpoints, mid_times)
             s = ground_speed(tangent, current, speed)
-            held = np.isfinite(s) | ~moving
             s_used = np.where(np.isfinite(s), s, STALLED_SPEED_FRACTION * speed)
             chord_time = np.where(moving, lengths / s_used, 0.0)
         # Elapsed times from the leg's start: the travel time never passes through the
         # absolute clock, whose rounding at a large start_time would swamp it.
         elapsed = np.concatenate([np.zeros((len(samples), 1)), np.cumsum(chord_time, axis=1)], axis=1)
-        times = self.start_time + elapsed
+        return _Chords(lengths, tangent, current, s, chord_time, elapsed)
 
-        along = np.einsum("pnk,pnk->pn", current, tangent)
-        heading = _filled_heading(tangent)
-        sway = current[..., 0] * np.sin(heading) - current[..., 1] * np.cos(heading)
-        surge = np.where(held & moving, s_used - along, 0.0)
+    def _fly_numpy(self, samples: np.ndarray, reach: np.ndarray | None = None) -> dict[str, np.ndarray]:
+        """The numpy reference of :meth:`_fly`, for every current field.
+
+        The surge, sway and yaw-rate excesses are those of :func:`_vehicle_state` (Eq. 10).
+        """
+        vehicle = self.vehicle
+        chords = self._chords_numpy(samples)
+        times = self.start_time + chords.elapsed
+        state = _vehicle_state(samples, chords, reach)
+
+        current = chords.current
+        held = np.isfinite(chords.ground) | (chords.lengths == 0)
+        along = np.einsum("pnk,pnk->pn", current, chords.tangent)
         cross = np.sqrt(np.maximum(np.einsum("pnk,pnk->pn", current, current) - along**2, 0.0))
         needed = np.where(along > 0, cross, np.linalg.norm(current, axis=-1))
-        current_excess = np.where(held, 0.0, np.maximum(needed - speed, 2 * VIOLATION_TOLERANCE))
+        current_excess = np.where(held, 0.0, np.maximum(needed - vehicle.speed, 2 * VIOLATION_TOLERANCE))
 
-        turn = np.abs(np.angle(np.exp(1j * np.diff(heading, axis=1))))
-        turn_time = 0.5 * (chord_time[:, 1:] + chord_time[:, :-1])
-        yaw_rate = np.divide(turn, turn_time, out=np.zeros_like(turn), where=turn_time > 0)
-        if reach is not None:
-            yaw_rate = np.maximum(yaw_rate, _corner_yaw_rate(turn, lengths, chord_time, reach[:, 1:-1]))
-        unit = np.stack([np.cos(heading), np.sin(heading)], axis=-1)
-        swept = [np.where(moving[:, side], _swept_sway(current[:, side, :2], unit[:, :-1], unit[:, 1:]), 0.0)
-                 for side in (slice(None, -1), slice(1, None))]
-
-        depth = samples[..., 2]
-        excess = {
+        depth = state["depth"]
+        excess = {  # Eq. 10
             "depth": np.maximum(vehicle.min_depth - depth, depth - vehicle.max_depth),
-            "surge": surge - vehicle.max_surge,
-            "sway": np.concatenate([np.where(moving, np.abs(sway), 0.0), *swept], axis=1) - vehicle.max_sway,
-            "yaw_rate": yaw_rate - vehicle.max_yaw_rate,
+            "surge": state["surge"] - vehicle.max_surge,
+            "sway": np.abs(state["sway"]) - vehicle.max_sway,
+            "yaw_rate": np.abs(state["yaw_rate"]) - vehicle.max_yaw_rate,
             "collision": self._penetration(samples, times),
             "current": current_excess,
         }
@@ -556,8 +578,8 @@ class TrajectoryProblem(Problem):
             worst = np.where(worst > VIOLATION_TOLERANCE, worst, 0.0)
             out[name] = worst
             violation += self.penalty[name] * worst
-        out["time"] = elapsed[:, -1]
-        out["length"] = lengths.sum(axis=1)
+        out["time"] = chords.elapsed[:, -1]
+        out["length"] = chords.lengths.sum(axis=1)
         out["violation"] = violation
         out["cost"] = out["time"] + violation  # Eq. 10
         out["feasible"] = violation == 0
@@ -650,18 +672,94 @@ def _penalty(value: Mapping[str, float] | None) -> dict[str, float]:
     return merged
 
 
-def _swept_sway(current: np.ndarray, before: np.ndarray, after: np.ndarray) -> np.ndarray:
-    """Largest |sway| while the heading turns from ``before`` to ``after`` (unit (..., 2)) in ``current``.
+class _Chords(NamedTuple):
+    """Sampled paths (pop, n, 3) flown chord by chord (m = n − 1 chords each)."""
 
-    |sway| = |c × h| = |c|·|sin(ψ − φ)| over the headings swept the shorter way (less
-    than π): it reaches |c| exactly where c·h changes sign between the two headings
-    (the sweep passes a heading across the current; of a reversal either way does),
-    and is otherwise largest at an end.
+    lengths: np.ndarray
+    """(pop, m) chord lengths, m."""
+    tangent: np.ndarray
+    """(pop, m, 3) unit chord tangents, 0 on chords of no length."""
+    current: np.ndarray
+    """(pop, m, 3) current at each chord's midpoint when the vehicle is there, m/s (z: 0)."""
+    ground: np.ndarray
+    """(pop, m) ground speed along the tangent, m/s; NaN where the current cannot be beaten."""
+    chord_time: np.ndarray
+    """(pop, m) time on each chord, s."""
+    elapsed: np.ndarray
+    """(pop, n) time since the start at each sample, s."""
+
+
+def _vehicle_state(samples: np.ndarray, chords: _Chords,
+                   reach: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """Surge u, sway v (m/s), yaw rate ψ̇ (rad/s) and depth z (m) at each sample (pop, n).  # Eq. 10
+
+    The vehicle's axis is on the path (ψ of each chord from its tangent, Eq. 9) and it
+    moves through the water at w = s t̂ − c (``docs/physics.md``). On a chord
+    u = w·t̂ = s − c·t̂ (0 where the current cannot be beaten: the ``current`` violation
+    covers it) and v = w·n̂ = c_x sin ψ − c_y cos ψ, n̂ = (−sin ψ, cos ψ, 0). Each
+    sample takes what the vehicle meets there: an end sample its chord's u and v, an
+    inner sample the larger u of the two chords that meet there and the v of largest
+    magnitude over the headings its turn sweeps in both chords' currents
+    (:func:`_swept_sway`); ψ̇ is the turn between the two chords, signed
+    (anticlockwise positive), over the time between their midpoints, or at a polyline
+    corner (``reach`` (pop, n) finite) the tightest arc's rate if faster
+    (:func:`_corner_yaw_rate`); 0 at the start and the goal. Eq. 10's excesses are
+    u − u_max and the magnitudes of v and ψ̇ less their limits, the largest over the
+    samples.
     """
-    ends = [np.abs(current[..., 0] * h[..., 1] - current[..., 1] * h[..., 0]) for h in (before, after)]
+    lengths, tangent, chord_time = chords.lengths, chords.tangent, chords.chord_time
+    moving = lengths > 0
+    heading = _filled_heading(tangent)
+    unit = np.stack([np.cos(heading), np.sin(heading)], axis=-1)
+    current = chords.current[..., :2]
+    along = np.einsum("pnk,pnk->pn", chords.current, tangent)
+    surge = np.where(np.isfinite(chords.ground) & moving, chords.ground - along, 0.0)
+    sway = np.where(moving, _cross(current, unit), 0.0)
+    before, after = unit[:, :-1], unit[:, 1:]
+    swept = [np.where(moving[:, side], _swept_sway(current[:, side], before, after), 0.0)
+             for side in (slice(None, -1), slice(1, None))]
+    turn = np.arctan2(_cross(before, after), np.einsum("pnk,pnk->pn", before, after))
+    turn_time = 0.5 * (chord_time[:, 1:] + chord_time[:, :-1])
+    yaw_rate = np.divide(turn, turn_time, out=np.zeros_like(turn), where=turn_time > 0)
+    if reach is not None:
+        corner = _corner_yaw_rate(np.abs(turn), lengths, chord_time, reach[:, 1:-1])
+        yaw_rate = np.where(corner > np.abs(yaw_rate), np.copysign(corner, turn), yaw_rate)
+    ends = np.zeros((len(samples), 1))
+    return {
+        "surge": np.concatenate([surge[:, :1], np.maximum(surge[:, :-1], surge[:, 1:]), surge[:, -1:]],
+                                axis=1),
+        "sway": np.concatenate([sway[:, :1], _larger(*swept), sway[:, -1:]], axis=1),
+        "yaw_rate": np.concatenate([ends, yaw_rate, ends], axis=1),
+        "depth": samples[..., 2].copy(),
+    }
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a_x b_y − a_y b_x of horizontal vectors (..., 2)."""
+    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+
+
+def _larger(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Elementwise, whichever of a and b has the larger magnitude (a on a tie)."""
+    return np.where(np.abs(b) > np.abs(a), b, a)
+
+
+def _swept_sway(current: np.ndarray, before: np.ndarray, after: np.ndarray) -> np.ndarray:
+    """Sway of largest magnitude in ``current`` while the heading turns from ``before`` to ``after``.
+
+    The headings are unit vectors (..., 2), the current (..., 2), m/s.
+
+    sway = c × h = ‖c‖ sin(ψ − φ) over the headings swept the shorter way (less than π):
+    its magnitude reaches ‖c‖ exactly where c·h changes sign between the two headings
+    (the sweep passes a heading across the current; of a reversal either way does),
+    with the sign it has at the sweep's bisector (within π/2 of that heading; + for a
+    reversal), and is otherwise largest at an end.
+    """
+    ends = [_cross(current, h) for h in (before, after)]
     along = [np.einsum("...k,...k->...", current, h) for h in (before, after)]
-    return np.where(along[0] * along[1] <= 0.0, np.hypot(current[..., 0], current[..., 1]),
-                    np.maximum(*ends))
+    full = np.hypot(current[..., 0], current[..., 1])
+    across = np.where(_cross(current, before + after) < 0.0, -full, full)
+    return np.where(along[0] * along[1] <= 0.0, across, _larger(*ends))
 
 
 def _corner_yaw_rate(turn: np.ndarray, lengths: np.ndarray, chord_time: np.ndarray,

@@ -446,3 +446,39 @@ def test_interleaved_extremes_and_sums(count):
     row = np.random.default_rng(count).normal(0.0, 1e3, count + 3)  # entries past count are ignored
     assert _extremes(row, count) == (row[:count].min(), row[:count].max())
     assert _total(row, count) == pytest.approx(math.fsum(row[:count]), rel=1e-15, abs=1e-12)
+
+
+@given(st.integers(0, 2**32 - 1), st.sampled_from(CURRENTS))
+def test_one_ladder_call_flies_each_path_at_its_own_level(seed, kind):
+    """The compiled level choice is ``_refined_groups``' and each row is the path flown alone there.
+
+    Paths of all levels in one batch (spreads from metres to the box): a path whose
+    chords fit n₀ is flown at n₀, any other at the level the numpy rule picks, and its
+    row is exactly the one ``fly_splines`` gives at that count for the path alone.
+    Levels are loaded as they are first needed, then kept.
+    """
+    from riimpii.problems.flight_kernel import fly_splines
+
+    problem = random_problem(seed, kind)
+    rng = np.random.default_rng(seed)
+    line = problem.straight_control_points()
+    spread = np.array([1.0, 100.0, 1000.0, 5000.0]).repeat(3)[:, None, None]
+    points = np.clip(line + spread * rng.normal(0.0, 1.0, (12, *line.shape)), problem.bounds_low,
+                     problem.bounds_high)
+    polygons = problem._polygons(points)
+    world, ladder = problem._flight_world(), problem._ladder()
+    rows, level, _, _ = ladder.fly(world, polygons)
+    expected = np.zeros(len(points), dtype=np.int64)
+    fits = np.array([fly_splines(world, polygon[None], problem._base_samples(), problem.sample_spacing,
+                                 False)[1][0] for polygon in polygons])
+    for indices, n in problem._refined_groups(polygons, np.flatnonzero(~fits)):
+        expected[indices] = 1 + np.flatnonzero(problem._refined_counts() == n)[0]
+    np.testing.assert_array_equal(level, expected)
+    for i, polygon in enumerate(polygons):
+        alone = fly_splines(world, polygon[None], int(ladder.counts[level[i]]), problem.sample_spacing, True)
+        np.testing.assert_array_equal(rows[i], alone[0][0])
+    loaded = ladder.bank[3][:, 2] > 0
+    assert set(np.flatnonzero(loaded)) >= set(level.tolist())
+    again, level_again, _, _ = ladder.fly(world, polygons)
+    np.testing.assert_array_equal(again, rows)
+    np.testing.assert_array_equal(level_again, level)
