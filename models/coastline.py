@@ -100,18 +100,22 @@ class Coastline:
     def rings_lonlat(self) -> list[np.ndarray]:
         """The rings as ``(n, 2)`` arrays of (lon, lat) degrees."""
         lonlat = np.column_stack([self.lon, self.lat])
-        return np.split(lonlat, self.offsets[1:-1])
+        return np.split(lonlat, self.offsets[1:-1]) if self.n_rings else []
 
     def rings_in(self, projection: LocalTangentProjection) -> list[np.ndarray]:
         """The rings as ``(n, 2)`` arrays of (x, y) metres in ``projection``."""
         x, y = projection.forward(self.lon, self.lat)
-        return np.split(np.column_stack([x, y]), self.offsets[1:-1])
+        return np.split(np.column_stack([x, y]), self.offsets[1:-1]) if self.n_rings else []
 
 
 @lru_cache(maxsize=1)
 def load_coastline() -> Coastline:
     """Read the shipped Whitsunday coastline (cached: the file is read once)."""
-    resource = files("riimpii.models") / "data" / "whitsunday_coast.npz"
+    return read_coastline(files("riimpii.models") / "data" / "whitsunday_coast.npz")
+
+
+def read_coastline(resource: Any) -> Coastline:
+    """Read a ring file (the layout of ``models/data/README.md``) from a path or resource."""
     try:
         with resource.open("rb") as handle, np.load(handle, allow_pickle=False) as data:
             arrays = {key: data[key] for key in data.files}
@@ -201,6 +205,13 @@ class MapWindow:
             "projection": projection["projection"],
             "origin": projection["origin"],
         }
+
+
+def load_region(bounds: Any, resolution: float | None = None) -> Any:
+    """Coastline and land of any lon/lat window: :func:`riimpii.models.region.load_region`."""
+    from riimpii.models.region import load_region as load
+
+    return load(bounds, resolution)
 
 
 WHITSUNDAY_WINDOW = MapWindow.square(148.88, -20.38)

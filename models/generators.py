@@ -11,7 +11,13 @@ import math
 import numpy as np
 
 from riimpii.errors import ProblemError
-from riimpii.models.currents import LAMB_PEAK_FACTOR, LambVortex, LambVortexField
+from riimpii.models.currents import (
+    LAMB_PEAK_FACTOR,
+    CurrentField,
+    LambVortex,
+    LambVortexField,
+    SumCurrent,
+)
 from riimpii.models.currents import LAMB_PEAK_RADIUS as LAMB_PEAK_RADIUS  # public here too
 from riimpii.models.land import LandMask
 from riimpii.models.obstacles import Obstacle, ObstacleSet
@@ -128,6 +134,34 @@ def lamb_vortices(
         return raw
     peak = peak_field_speed(raw, bounds)
     return raw if peak <= limit else field(limit / peak)
+
+
+def perturbed_copy(
+    field: CurrentField,
+    bounds: tuple[float, float, float, float],
+    seed: int | np.random.SeedSequence | None,
+    amplitude: float = 0.1,
+    n_vortices: int = 6,
+    radius: tuple[float, float] = (400.0, 1500.0),
+) -> SumCurrent:
+    """A "true ocean" that is ``field`` (a forecast) plus a stated, seeded error.
+
+    The error is :func:`lamb_vortices` drawn from ``seed``: ``n_vortices`` Lamb
+    vortices (Eq. 8) with centres uniform in ``bounds`` (metres), core radii uniform
+    in ``radius`` (m) and peak speeds uniform in [``amplitude``/2, ``amplitude``], scaled
+    so that the error's speed nowhere in ``bounds`` exceeds ``amplitude`` (m/s). Being
+    divergence-free it moves water around without sources, as a forecast's eddies that
+    are misplaced or missing would. The result is ``SumCurrent((field, error))``, whose
+    JSON form lists the vortices, so a scenario flown on it replays exactly.
+    """
+    if not amplitude > 0:
+        raise ProblemError(f"amplitude: must be > 0 m/s, got {amplitude:g}")
+    if not isinstance(field, CurrentField):
+        raise ProblemError(f"field: expected a CurrentField, got {type(field).__name__}")
+    rng = np.random.default_rng(seed)
+    error = lamb_vortices(rng, bounds, n_vortices, radius=radius,
+                          peak_speed=(0.5 * amplitude, amplitude), max_current=amplitude)
+    return SumCurrent((field, error))
 
 
 PEAK_GRID_POINTS = 201

@@ -27,6 +27,7 @@ from scipy import ndimage
 from riimpii.errors import DataError, ProblemError
 from riimpii.io import check_input_file
 from riimpii.models.coastline import WHITSUNDAY_WINDOW, MapWindow, load_coastline
+from riimpii.models.region import RegionWindow, region_coastline, region_resolution
 from riimpii.models.segmentation import exception_reason, read_image, segment_chart
 from riimpii.validation import check_keys, finite_array, integer, non_negative, positive
 
@@ -44,6 +45,7 @@ FIELD = "land"
 # Required and optional keys (besides "type") of each object form of the "land" entry.
 _ENTRY_FIELDS = {
     "whitsunday": ((), ("window", "resolution")),
+    "region": (("lonlat_bounds",), ("resolution",)),
     "mask": (("path", "bounds", "resolution"), ()),
     "chart": (("path", "bounds"), ()),
 }
@@ -299,6 +301,22 @@ class LandMask:
         return _whitsunday(window, positive(resolution, f"{FIELD}.resolution"))
 
     @classmethod
+    def for_window(cls, window: MapWindow, resolution: float | None = None) -> LandMask:
+        """The land of a map window (cached): GSHHG's for a region, the shipped Whitsunday
+        coastline's otherwise.
+
+        A :class:`~riimpii.models.region.RegionWindow` is rasterised on its
+        ``bounds`` in its own frame at ``resolution`` metres (``None``: the finest within
+        the region memory budget, :func:`~riimpii.models.region.region_resolution`); its
+        ``"land"`` entry is ``{"type": "region", "lonlat_bounds": [...], "resolution": r}``.
+        A window with no water is an error. Any other window is :meth:`whitsunday`
+        (``None``: 10 m).
+        """
+        if isinstance(window, RegionWindow):
+            return _region(window, region_resolution(window, resolution, field=f"{FIELD}.resolution"))
+        return cls.whitsunday(window, DEFAULT_RESOLUTION if resolution is None else resolution)
+
+    @classmethod
     def from_chart(
         cls, image: Any, bounds: Sequence[float], base_dir: str | os.PathLike | None = None
     ) -> LandMask:
@@ -350,7 +368,9 @@ class LandMask:
 
         ``None`` (no land) → ``None``; ``"whitsunday"`` → the default window at 10 m;
         ``{"type": "whitsunday", "window": [lon_min, lat_min, lon_max, lat_max],
-        "resolution": r}`` (both optional); ``{"type": "mask", "path", "bounds",
+        "resolution": r}`` (both optional); ``{"type": "region", "lonlat_bounds": [lon_min,
+        lat_min, lon_max, lat_max], "resolution": r}`` (GSHHG anywhere, :meth:`for_window`;
+        the resolution optional); ``{"type": "mask", "path", "bounds",
         "resolution"}``; ``{"type": "chart", "path", "bounds"}``. Relative paths are
         resolved against ``base_dir`` (the problem file's folder).
         """
@@ -378,6 +398,9 @@ class LandMask:
                 window = MapWindow.from_list(window, f"{FIELD}.window")
             resolution = value.get("resolution", DEFAULT_RESOLUTION)
             return cls.whitsunday(window or WHITSUNDAY_WINDOW, resolution)
+        if kind == "region":
+            window = RegionWindow.from_list(value["lonlat_bounds"], f"{FIELD}.lonlat_bounds")
+            return cls.for_window(window, value.get("resolution"))
         if kind == "mask":
             path = _path(value["path"])
             return cls.from_file(path, value["bounds"], value["resolution"], base_dir)
@@ -474,6 +497,17 @@ def _whitsunday(window: MapWindow, resolution: float) -> LandMask:
         coastline.rings_in(window.projection), coastline.levels, window.bounds, resolution,
         source,
     )
+
+
+@lru_cache(maxsize=8)
+def _region(window: RegionWindow, resolution: float) -> LandMask:
+    coastline = region_coastline(window)
+    source = {"type": "region", "lonlat_bounds": list(window.lonlat_bounds), "resolution": resolution}
+    mask = LandMask.from_polygons(coastline.rings_in(window.projection), coastline.levels, window.bounds,
+                                  resolution, source)
+    if mask.land.all():
+        raise ProblemError(f"region: {list(window.lonlat_bounds)} holds no water (all land in GSHHG)")
+    return mask
 
 
 def _bounds(value: Any, field_name: str) -> Bounds:

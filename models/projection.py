@@ -162,6 +162,27 @@ def check_lonlat(points: Any, field: str) -> np.ndarray:
     return rows
 
 
+def box_outline(lonlat_box: Any, samples: int = 33) -> tuple[np.ndarray, np.ndarray]:
+    """Points along the edges of ``[x0, y0, x1, y1]`` (``samples`` per edge, corners and midpoints
+    included for odd counts): the outline whose image bounds the image of the whole box."""
+    x0, y0, x1, y1 = (float(v) for v in lonlat_box)
+    t = np.linspace(0.0, 1.0, samples)
+    x = np.concatenate([x0 + t * (x1 - x0), np.full_like(t, x1), x1 - t * (x1 - x0), np.full_like(t, x0)])
+    y = np.concatenate([np.full_like(t, y0), y0 + t * (y1 - y0), np.full_like(t, y1), y1 - t * (y1 - y0)])
+    return x, y
+
+
+def projected_extent(lonlat_box: Any, projection: Projection, samples: int = 33) -> tuple[float, ...]:
+    """``(xmin, ymin, xmax, ymax)`` metres of the box holding a lon/lat box's image.
+
+    The box's edges are sampled (:func:`box_outline`); in a transverse Mercator frame
+    centred on the box, parallels and meridians bulge outwards with their extremes at
+    the corners or the midpoints, which the odd sample counts include.
+    """
+    x, y = projection.forward(*box_outline(lonlat_box, samples))
+    return float(x.min()), float(y.min()), float(x.max()), float(y.max())
+
+
 def to_local(points: Any, projection: Projection, field: str) -> list[list[float]]:
     """``[lon, lat(, depth)]`` rows (degrees, metres) → ``[x, y(, depth)]`` metres.
 

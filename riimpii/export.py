@@ -6,7 +6,7 @@ right-hand rule (exterior rings counterclockwise, holes clockwise) and are close
 Every feature's ``properties.kind`` says what it is:
 
 - a mission report (``riimpii mission``): ``window`` (the map window), ``land`` (the
-  shipped coastline clipped to the window, when the map is the shipped one),
+  coastline used, clipped to the window: the shipped Whitsunday one or a region's GSHHG),
   ``waypoint`` points, ``task`` edges, ``route`` (the flown route through its
   waypoints), ``leg`` (each flown path with its ``times`` on the mission clock and
   ``depths`` per vertex, s and m) and ``obstacle`` discs (at their reference time).
@@ -30,8 +30,9 @@ import numpy as np
 
 from riimpii import io
 from riimpii.errors import DataError, RiimpiiError
-from riimpii.models.coastline import MAP_SOURCE, load_coastline
+from riimpii.models.coastline import MAP_SOURCE, Coastline, load_coastline
 from riimpii.models.projection import Projection, projection_from_dict, to_lonlat
+from riimpii.models.region import REGION_SOURCE, clip_ring, region_coastline, window_from_dict
 
 DECIMALS = 7
 """Decimals of each coordinate (10⁻⁷ degree ≈ 1.1 cm)."""
@@ -106,7 +107,9 @@ def _report_features(report: Mapping[str, Any], scenario: Mapping[str, Any], win
     features = [_feature(_polygon([box]), kind="window", source=window.get("source"),
                          projection=window.get("projection"), origin=window.get("origin"))]
     if window.get("source") == MAP_SOURCE:
-        features += _land_features(bounds)
+        features += _land_features(bounds, load_coastline())
+    elif window.get("source") == REGION_SOURCE:
+        features += _land_features(bounds, region_coastline(window_from_dict(window, "scenario.map")))
     route = [int(node) for node in report["route"]]
     flown = {(min(leg["from"], leg["to"]), max(leg["from"], leg["to"])) for leg in report["legs"]}
     start, end = scenario.get("start"), scenario.get("end")
@@ -140,9 +143,8 @@ def _report_features(report: Mapping[str, Any], scenario: Mapping[str, Any], win
     return features
 
 
-def _land_features(bounds: Sequence[float]) -> list[dict]:
-    """The shipped coastline's polygons clipped to the window (each exterior with its holes)."""
-    coastline = load_coastline()
+def _land_features(bounds: Sequence[float], coastline: Coastline) -> list[dict]:
+    """The coastline's polygons clipped to the window (each exterior with its holes)."""
     polygons: list[tuple[int, list[np.ndarray]]] = []
     for ring, level, hole in zip(coastline.rings_lonlat(), coastline.levels, coastline.is_hole,
                                  strict=True):
@@ -163,29 +165,10 @@ def _clip(ring: np.ndarray, bounds: Sequence[float]) -> np.ndarray | None:
     A concave ring cut into several pieces comes back as one ring joined along the box's
     edge (the area inside the box is right; the joins have zero width).
     """
-    lon_min, lat_min, lon_max, lat_max = bounds
-    if (ring[:, 0].max() < lon_min or ring[:, 0].min() > lon_max
-            or ring[:, 1].max() < lat_min or ring[:, 1].min() > lat_max):
+    points = clip_ring(ring, tuple(bounds))
+    if points is None or len(np.unique(points, axis=0)) < 3 or abs(_area(points)) == 0:
         return None
-    points = ring
-    for axis, limit, keep_above in ((0, lon_min, True), (0, lon_max, False),
-                                    (1, lat_min, True), (1, lat_max, False)):
-        if len(points) == 0:
-            return None
-        inside = points[:, axis] >= limit if keep_above else points[:, axis] <= limit
-        if inside.all():
-            continue
-        out = []
-        previous, previous_inside = points[-1], inside[-1]
-        for point, point_inside in zip(points, inside, strict=True):
-            if point_inside != previous_inside:
-                t = (limit - previous[axis]) / (point[axis] - previous[axis])
-                out.append(previous + t * (point - previous))
-            if point_inside:
-                out.append(point)
-            previous, previous_inside = point, point_inside
-        points = np.array(out).reshape(-1, 2)
-    return points if len(np.unique(points, axis=0)) >= 3 and abs(_area(points)) > 0 else None
+    return points
 
 
 def _area(ring: np.ndarray) -> float:

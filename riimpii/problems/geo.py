@@ -7,8 +7,9 @@ vortex centres. Distances, radii, speeds and gradients stay in metres and m/s (a
 current's x/y are measured from the frame's origin). The positions are mapped once,
 at load, into a local metric frame:
 
-- a scenario, or a trajectory problem on the shipped Whitsunday land, uses its map
-  window's frame (the land raster lives in it);
+- a scenario, or a trajectory problem on the shipped Whitsunday land or a region's
+  land (``{"type": "region", ...}``), uses its map window's frame (the land raster
+  lives in it);
 - any other problem a transverse Mercator frame centred on its data (pyproj).
 
 The frame is recorded as the problem's ``projection`` (written by ``to_dict`` beside the
@@ -32,9 +33,11 @@ from riimpii.models.projection import (
     as_projection,
     check_lonlat,
     parse_crs,
+    projected_extent,
     to_local,
     to_lonlat,
 )
+from riimpii.models.region import RegionWindow
 from riimpii.validation import check_keys, mapping
 
 EDGE_SAMPLES = 33
@@ -140,9 +143,11 @@ def _with_projection(values: dict[str, Any], projection: Projection | None) -> d
 
 
 def _land_frame(land: Any) -> Projection | None:
-    """The frame of a Whitsunday land entry's map window (``None`` for other land)."""
+    """The frame of a Whitsunday or region land entry's map window (``None`` for other land)."""
     if land == "whitsunday":
         return WHITSUNDAY_WINDOW.projection
+    if isinstance(land, Mapping) and land.get("type") == "region":
+        return RegionWindow.from_list(land.get("lonlat_bounds"), "land.lonlat_bounds").projection
     if isinstance(land, Mapping) and land.get("type") == "whitsunday":
         window = land.get("window")
         return WHITSUNDAY_WINDOW.projection if window is None else \
@@ -158,14 +163,8 @@ def _metric_box(low: np.ndarray, high: np.ndarray, projection: Projection) -> di
                                f"got {high[axis]:g}")
     if low.shape != (3,) or high.shape != (3,):
         raise ProblemError("bounds: expected corners [lon, lat, depth]")
-    t = np.linspace(0.0, 1.0, EDGE_SAMPLES)
-    lon = np.concatenate([low[0] + t * (high[0] - low[0]), np.full_like(t, high[0]),
-                          high[0] - t * (high[0] - low[0]), np.full_like(t, low[0])])
-    lat = np.concatenate([np.full_like(t, low[1]), low[1] + t * (high[1] - low[1]),
-                          np.full_like(t, high[1]), high[1] - t * (high[1] - low[1])])
-    x, y = projection.forward(lon, lat)
-    return {"low": [float(x.min()), float(y.min()), float(low[2])],
-            "high": [float(x.max()), float(y.max()), float(high[2])]}
+    xmin, ymin, xmax, ymax = projected_extent([low[0], low[1], high[0], high[1]], projection, EDGE_SAMPLES)
+    return {"low": [xmin, ymin, float(low[2])], "high": [xmax, ymax, float(high[2])]}
 
 
 def _obstacles(obstacles: Any, projection: Projection) -> Any:

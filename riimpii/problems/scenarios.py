@@ -15,7 +15,7 @@ import numpy as np
 from riimpii.errors import ProblemError
 from riimpii.io import loads
 from riimpii.models import generators
-from riimpii.models.coastline import WHITSUNDAY_WINDOW
+from riimpii.models.coastline import WHITSUNDAY_WINDOW, MapWindow
 from riimpii.models.land import LandMask
 from riimpii.models.vehicle import Vehicle
 from riimpii.problems.files import problem_from_dict
@@ -27,6 +27,8 @@ PAPER_ROUTE_BUDGET = 34_200.0
 
 DEFAULT_SEED = 1
 MAX_GENERATED = 1000
+MAX_END_DRAWS = 10_000
+"""Pairs of water points :func:`paper_trajectory_problem` draws before giving up."""
 """Most vortices or obstacles a generated leg may have."""
 
 
@@ -38,6 +40,7 @@ def paper_route_problem(
     objective: str = "prize",
     speed: float = 2.0,
     task_edges: str = "nearest",
+    window: MapWindow | None = None,
 ) -> RouteProblem:
     """The TAMP problem of §2.2: ``n_nodes`` waypoints in water, ``n_tasks`` tasks.
 
@@ -46,18 +49,21 @@ def paper_route_problem(
     weighs 1 (Eq. 6); start and end are the first two waypoints. ``task_edges`` is the
     task layout of :func:`riimpii.models.generators.task_edges`: ``"nearest"`` (tasks
     between near neighbours) or ``"any"`` (tasks on any edge, Eq. 5; the name then
-    ends in ``-any``).
+    ends in ``-any``). ``window``: another map (a
+    :class:`~riimpii.models.region.RegionWindow` anywhere); the problem then records
+    its frame as ``projection``, so results add lon/lat.
     """
     if not 2 <= n_nodes <= MAX_NODES:
         raise ProblemError(f"n_nodes: must lie in 2..{MAX_NODES}, got {n_nodes}")
     rng = np.random.default_rng(seed)
-    land = LandMask.whitsunday()
+    land = LandMask.whitsunday() if window is None else LandMask.for_window(window)
     nodes = generators.waypoints(rng, land, n_nodes)
     tasks = generators.task_edges(rng, nodes, n_tasks, layout=task_edges)
     return RouteProblem(
         nodes=nodes, start=0, end=1, budget=PAPER_ROUTE_BUDGET if budget is None else budget,
         speed=speed, edge_prize=tasks, edge_prize_default=1.0, objective=objective,
         name=f"paper-route-seed{seed}" + ("" if task_edges == "nearest" else f"-{task_edges}"),
+        projection=None if window is None else window.projection,
     )
 
 
@@ -97,6 +103,8 @@ def paper_trajectory_problem(
     n_obstacles: int | None = None,
     distance: tuple[float, float] = (3000.0, 7000.0),
     max_current: float | None = None,
+    window: MapWindow | None = None,
+    depth: tuple[float, float] = (0.0, 100.0),
 ) -> TrajectoryProblem:
     """The OPP problem of §2.3: a leg between two water points of the Whitsunday window.
 
@@ -104,20 +112,26 @@ def paper_trajectory_problem(
     real coast as land; start and goal are at least 200 m from land and
     ``distance`` metres apart. ``max_current`` caps the field's speed in the window
     (m/s; ``None``: 0.8, ``math.inf``: uncapped, see
-    :func:`riimpii.models.generators.lamb_vortices`).
+    :func:`riimpii.models.generators.lamb_vortices`). ``window``: another map (a
+    :class:`~riimpii.models.region.RegionWindow` anywhere), its land and frame
+    (recorded as ``projection``) instead of the Whitsunday window's. Start and goal
+    depths are drawn from U(``depth``) m, by default Eq. 4's U(0, 100), the vehicle's band.
     """
     for name, count in (("n_vortices", n_vortices), ("n_obstacles", n_obstacles)):
         if count is not None and not 0 <= count <= MAX_GENERATED:
             raise ProblemError(f"{name}: must lie in 0..{MAX_GENERATED}, got {count}")
     rng = np.random.default_rng(seed)
-    land = LandMask.whitsunday()
-    while True:
+    land = LandMask.whitsunday() if window is None else LandMask.for_window(window)
+    for _ in range(MAX_END_DRAWS):
         ends = land.water_points(rng, 2, clearance=200.0)
         if distance[0] <= np.linalg.norm(ends[1] - ends[0]) <= distance[1]:
             break
-    depths = rng.uniform(5.0, 60.0, size=2)
+    else:
+        raise ProblemError(f"distance: no two water points {distance[0]:g}–{distance[1]:g} m apart "
+                           f"found in {MAX_END_DRAWS} draws; is the window that large?")
+    depths = rng.uniform(depth[0], depth[1], size=2)
     start, goal = np.column_stack([ends, depths])
-    bounds = WHITSUNDAY_WINDOW.bounds
+    bounds = (WHITSUNDAY_WINDOW if window is None else window).bounds
     current = generators.lamb_vortices(
         rng, bounds, int(rng.integers(5, 11)) if n_vortices is None else n_vortices,
         max_current=max_current)
@@ -130,6 +144,7 @@ def paper_trajectory_problem(
         bounds={"low": [bounds[0], bounds[1], vehicle.min_depth],
                 "high": [bounds[2], bounds[3], vehicle.max_depth]},
         n_control=8, name=f"paper-trajectory-seed{seed}",
+        projection=None if window is None else window.projection,
     )
 
 
@@ -146,9 +161,9 @@ def default_route_problem() -> RouteProblem:
 def default_trajectory_problem() -> TrajectoryProblem:
     """The embedded default OPP problem, as shipped.
 
-    It is ``paper_trajectory_problem(seed=1, max_current=math.inf)``, the uncapped
-    field: a shipped default stays fixed for its users whatever the generator's own
-    defaults (its cross-currents of 0.7–1.1 m/s exceed the sway limit
+    It is ``paper_trajectory_problem(seed=1, max_current=math.inf, depth=(5.0, 60.0))``:
+    the uncapped field, depths from U(5, 60) m. A shipped default stays fixed for its
+    users whatever the generator's own defaults (its cross-currents of 0.7–1.1 m/s exceed the sway limit
     along the straight line, which the quickstart shows).
     """
     return _embedded("default_trajectory.json")

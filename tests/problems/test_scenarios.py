@@ -14,7 +14,7 @@ from riimpii.problems import scenarios
 def test_embedded_default_is_the_seed_1_draw():
     assert scenarios.default_route_problem().to_dict() == scenarios.paper_route_problem(seed=1).to_dict()
     assert (scenarios.default_trajectory_problem().to_dict()
-            == scenarios.paper_trajectory_problem(seed=1, max_current=math.inf).to_dict())
+            == scenarios.paper_trajectory_problem(seed=1, max_current=math.inf, depth=(5.0, 60.0)).to_dict())
 
 
 def test_the_current_cap_weakens_the_same_vortices():
