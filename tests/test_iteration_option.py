@@ -68,7 +68,7 @@ def test_a_reroute_sets_the_declared_options_and_leaves_the_same_named_one(round
     world = generate_mission_scenario(seed=3, n_waypoints=12, n_tasks=8)
     settings = MissionSettings(tamp=rounds.name, opp="straight", count_compute=False, replan_iter=3,
                                tamp_options=tamp_options, replan_rules=(every_arrival,))
-    report = run_mission(world, settings, seed=1)
+    report = run_mission(world, settings, seed=1, warm_up=False)  # count the mission's calls only
     assert len(rounds.calls) == len(report.plans) > 2
     (first, cold), *again = rounds.calls
     assert cold is None and (first.rounds, first.max_iter) == (50, 100)

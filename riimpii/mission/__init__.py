@@ -2,8 +2,9 @@
 
 :mod:`.loop` flies a mission (``run_mission`` with ``MissionSettings``),
 :mod:`.rules` decides when it re-routes, :mod:`.scenario` is the world it flies in,
-:mod:`.report` what it records, and :mod:`.sweep` the Monte Carlo sweeps over planner
-pairings.
+:mod:`.report` what it records, :mod:`.sensing` what the vehicle senses on its way,
+:mod:`.online` the OPP re-planning inside a leg, and :mod:`.sweep` the Monte Carlo
+sweeps over planner pairings.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ _EXPORTS = {
     "generate_mission_scenario": "scenario",
     "MissionReport": "report", "LegRecord": "report", "PlanRecord": "report",
     "ReplanRule": "rules", "MissionState": "rules", "DEFAULT_RULES": "rules",
+    "SensingModel": "sensing",
 }
 
 __all__ = sorted(_EXPORTS)

@@ -20,11 +20,12 @@ visited). No leg is flown that breaks a limit in the sensed ocean: OPP plans wit
 sway limit tightened by ``MissionSettings.sway_margin``, a plan that breaks a limit
 goes down the fallback chain (``FALLBACK_STEPS``), and an edge no plan can fly is
 closed and the mission re-routes without it. A leg is flown only if the fastest known
-way home from its goal (the reserve, its legs planned by OPP when its slack is thin,
-``RESERVE_CHECK``) still fits the budget after it; otherwise the mission re-routes, and
-once the re-routes at a waypoint are spent (``MAX_REROUTES_PER_NODE``) it follows the
-reserve from there. A mission ends ``over_budget`` only when the fastest known way home
-could not make it, ``infeasible`` (without flying) when none from the start can.
+way home from its goal (the reserve, every leg of it known to be feasible by a plan
+when its slack is thin, ``RESERVE_CHECK``) still fits the budget after it; otherwise
+the mission re-routes, and once the re-routes at a waypoint are spent
+(``MAX_REROUTES_PER_NODE``) it follows the reserve from there. A mission ends
+``over_budget`` only when the fastest known way home could not make it, ``infeasible``
+(without flying) when none from the start can.
 """
 
 from __future__ import annotations
@@ -43,14 +44,17 @@ import numpy as np
 
 from riimpii.api import solve
 from riimpii.backend import Backend
-from riimpii.errors import OptionError, RiimpiiError
+from riimpii.errors import OptionError, ProblemError, RiimpiiError
 from riimpii.mission.edge_costs import EdgeCosts, WaterLattice
-from riimpii.mission.report import LegRecord, MissionReport, PlanRecord
+from riimpii.mission.online import fly_leg
+from riimpii.mission.report import LegRecord, MissionReport, PlanRecord, planning_wait
 from riimpii.mission.rules import DEFAULT_RULES, MissionState, ReplanRule
 from riimpii.mission.scenario import MissionScenario
+from riimpii.mission.sensing import detected
 from riimpii.models.bspline import fit_interior_points
 from riimpii.models.currents import CurrentField
 from riimpii.models.kinematics import ground_speed
+from riimpii.models.obstacles import ObstacleSet
 from riimpii.options import resolve_options
 from riimpii.problems.route import MAX_EDGE_TIME, RouteProblem
 from riimpii.problems.trajectory import MAX_CONTROL_POINTS, TrajectoryProblem
@@ -72,6 +76,12 @@ OPP with its other trajectory encoding (``frame``); other backends (``straight``
 another metaheuristic). A leg none of them makes safe is never flown: its edge is closed."""
 FALLBACK_BUDGET_FACTOR = 2
 """The ``budget`` fallback's iterations, as a multiple of the OPP's own."""
+CHECK_BUDGET_FACTOR = 0.25
+"""The share of the OPP's iterations with which a leg of the way home is first planned
+when it is only checked (:meth:`_Mission.known_reserve_time`; the fallback chain follows
+as for a flown leg): a short search finds a plan that keeps the limits as often as the
+full one, a few per cent slower (measured on generated worlds), so the way home it
+prices is, if anything, longer."""
 FALLBACK_METAHEURISTICS = ("de", "pso")
 """The ``backend`` fallback's metaheuristics, the first registered one that is not the OPP."""
 FALLBACK_REFERENCE_OPTIONS = {"max_nodes": 40_000, "refine_evals": 500}
@@ -80,8 +90,9 @@ refinement than its defaults, as it runs inside the mission's planning time."""
 RESERVE_CHECK = 1.0
 """A leg is flown only if the fastest known way home from its goal still fits after it;
 when that way home's slack is less than this share of its expected time (an estimate
-that far off would break it), its first leg is planned by OPP first, so the end game
-rests on planned times, not estimates."""
+that far off would break it), its legs are planned first
+(:meth:`_Mission.known_reserve_time`), so the end game rests on the times of plans known
+to keep the limits, not estimates."""
 SWAY_MARGIN = 0.05
 """Default ``MissionSettings.sway_margin``, m/s: the cross-current change a map update
 brings to a leg in flight is rarely more (chosen by measurement on generated worlds)."""
@@ -129,6 +140,13 @@ class MissionSettings:
     count_compute
         Add the planners' compute time to the clock (Eq. 11). Off makes a mission
         exactly reproducible from its seed; on is the paper's accounting.
+    concurrent_planning
+        How the planners' time is waited for (:func:`riimpii.mission.report.planning_wait`):
+        off, TAMP and OPP run in turn at the waypoint; on, OPP plans each leg while the
+        vehicle flies the one before (the plan is made with what the vehicle knows on
+        arrival, its compute charged as if it ran during that flight), so only the part
+        beyond that flight is waited for (legs record ``kept_up``). It sets the departure
+        times when ``count_compute`` is on, and the compute term of C_M (Eq. 11) always.
     replan_iter
         Iterations (the backend's ``iteration_option``: ``max_iter``, generations, for
         the metaheuristics) of a re-route, which starts from the rest of the current
@@ -167,6 +185,7 @@ class MissionSettings:
     replan_iter: int | None = REPLAN_ITER
     replan_rules: tuple[ReplanRule, ...] = DEFAULT_RULES
     sway_margin: float = SWAY_MARGIN
+    concurrent_planning: bool = False
 
     def __post_init__(self) -> None:
         def set_(name: str, value: Any) -> None:
@@ -184,8 +203,9 @@ class MissionSettings:
         if not 1 <= self.n_control <= MAX_CONTROL_POINTS:
             raise OptionError(f"n_control: must be in [1, {MAX_CONTROL_POINTS}], got {self.n_control}")
         set_("leg_padding", non_negative(self.leg_padding, "leg_padding", OptionError))
-        if not isinstance(self.count_compute, bool):
-            raise OptionError(f"count_compute: expected true or false, got {self.count_compute!r}")
+        for name in ("count_compute", "concurrent_planning"):
+            if not isinstance(getattr(self, name), bool):
+                raise OptionError(f"{name}: expected true or false, got {getattr(self, name)!r}")
         if self.replan_iter is not None:
             set_("replan_iter", integer(self.replan_iter, "replan_iter", OptionError))
             if self.replan_iter < 1:
@@ -301,6 +321,8 @@ class PlannedLeg(NamedTuple):
     feasible: bool = True
     violations: Mapping[str, float] = {}
     attempts: tuple[Mapping[str, Any], ...] = ()
+    note: str = ""
+    """Why no plan could be made at all (its problem could not be built), else empty."""
 
 
 class _Mission:
@@ -326,8 +348,11 @@ class _Mission:
         self.sensed_map = sum(1 for t in scenario.update_times if t <= 0.0)
         self.closed: set[tuple[int, int]] = set()  # edges no OPP plan could fly safely
         self.known: dict[tuple[int, int], int] = {}  # planned edge times: edge -> sensed map
-        self.reserve_plans: dict[tuple[int, int, float, int], PlannedLeg] = {}  # from, to, departure, map
         self.late_note = ""  # why the mission could not end on time, once it knows
+        self.detected: set[int] = set()  # unknown obstacles the sonar has detected
+        self.stop_note = ""  # where and why the vehicle stopped mid-leg, if it did
+        self.carried_compute = 0.0  # TAMP compute of a re-route made mid-leg, charged on arrival
+        self.sense(scenario.waypoints[scenario.start], 0.0)
 
     def next_seed(self) -> np.random.SeedSequence:
         return self.seeds.spawn(1)[0]
@@ -336,13 +361,18 @@ class _Mission:
         """Every edge's expected time and water path in the current map sensed now.
 
         The lattice's fastest times (:mod:`riimpii.mission.edge_costs`) times
-        ``time_margin``; ``inf`` where no water path keeps the sway limit (:meth:`graph`
-        leaves such an edge out of TAMP's graph).
+        ``time_margin``; ``inf`` where no water path keeps the sway limit or the
+        scenario's graph has no such edge (:meth:`graph` leaves such an edge out of
+        TAMP's graph).
         """
         scenario = self.scenario
         self.edge_costs: EdgeCosts = self.lattice.costs(
             scenario.vehicle, scenario.sensed_current(self.clock), self.clock)
         self.estimates = self.settings.time_margin * self.edge_costs.times
+        # an edge not in the scenario's graph (MissionScenario.edges) is infinite both ways
+        missing = ~scenario.adjacency
+        np.fill_diagonal(missing, False)
+        self.estimates[missing] = np.inf
 
     # -- TAMP ---------------------------------------------------------------------------
 
@@ -478,12 +508,21 @@ class _Mission:
         fraction = flown / flown[-1] if flown[-1] > 0 else np.zeros(len(path))
         return np.column_stack([path, a[2] + fraction * (b[2] - a[2])])
 
-    def leg_problem(self, goal: int, current: CurrentField) -> TrajectoryProblem:
+    def leg_problem(self, goal: int, current: CurrentField, start: np.ndarray | None = None,
+                    start_time: float | None = None, reference: np.ndarray | None = None
+                    ) -> TrajectoryProblem:
         """The leg to ``goal``: its box holds the edge's water path with a margin of
-        ``leg_padding`` (at least half the leg's length), clipped to the map."""
+        ``leg_padding`` (at least half the leg's length), clipped to the map; its
+        obstacles are those the vehicle knows (:meth:`known_obstacles`).
+
+        ``start``, ``start_time``, ``reference``: a leg from another position (m) and
+        time (s) than the current node's now, its box around the path ``reference``
+        (n, 3) instead of the edge's water path (an in-leg re-plan, ``riimpii.mission.online``).
+        """
         scenario = self.scenario
-        a, b = scenario.waypoints[self.node], scenario.waypoints[goal]
-        path = self.water_path(goal)[:, :2]
+        a = scenario.waypoints[self.node] if start is None else np.asarray(start, dtype=float)
+        b = scenario.waypoints[goal]
+        path = (self.water_path(goal) if reference is None else np.vstack([a, reference]))[:, :2]
         pad = max(self.settings.leg_padding, 0.5 * float(np.linalg.norm(b[:2] - a[:2])))
         xmin, ymin, xmax, ymax = scenario.window.bounds
         low = np.maximum(path.min(axis=0) - pad, [xmin, ymin])
@@ -491,36 +530,71 @@ class _Mission:
         vehicle = scenario.vehicle
         return TrajectoryProblem(
             start=a, goal=b, vehicle=vehicle, current=current, land=scenario.land,
-            obstacles=scenario.obstacles, n_control=self.settings.n_control, start_time=self.clock,
+            obstacles=self.known_obstacles(), n_control=self.settings.n_control,
+            start_time=self.clock if start_time is None else start_time,
             bounds={"low": [*low, vehicle.min_depth], "high": [*high, vehicle.max_depth]},
             name=f"leg-{self.node}-{goal}",
         )
 
+    def known_obstacles(self) -> ObstacleSet:
+        """The obstacles the vehicle knows now: all but the scenario's unknown ones not yet detected."""
+        unknown = set(self.scenario.unknown_obstacles) - self.detected
+        if not unknown:
+            return self.scenario.obstacles
+        return ObstacleSet(tuple(obstacle for i, obstacle in enumerate(self.scenario.obstacles.obstacles)
+                                 if i not in unknown))
+
+    def undetected(self) -> set[int]:
+        """The scenario's unknown obstacles the sonar has not detected yet."""
+        return set(self.scenario.unknown_obstacles) - self.detected
+
+    def sense(self, position: np.ndarray, at: float) -> list[int]:
+        """Read the sonar at ``position`` (m) and time ``at`` (s): the unknown obstacles
+        detected for the first time, which the vehicle knows from then on."""
+        undetected = self.undetected()
+        if not undetected:
+            return []
+        found = [int(i) for i in detected(self.scenario.obstacles, position, at,
+                                          self.scenario.sensing.sonar_range) if int(i) in undetected]
+        self.detected.update(found)
+        return found
+
     def warm_start(self, problem: TrajectoryProblem, earlier: PlannedLeg | None,
-                   goal: int) -> dict[str, Any] | None:
+                   goal: int, reference: np.ndarray | None = None) -> dict[str, Any] | None:
         """The ``earlier`` plan of this very leg (to ``goal``), else the better in the
-        sensed ocean of the edge's water path fitted by a B-spline and the previous leg's
-        control points carried into this leg's frame (§4.2); better: feasible first,
-        then lower cost."""
+        sensed ocean of the edge's water path (or ``reference``, (n, 3) from the problem's
+        start to its goal) fitted by a B-spline and the previous leg's control points
+        carried into this leg's frame (§4.2); better: feasible first, then lower cost, with
+        the tightened limits OPP plans with (:meth:`with_margin`)."""
         opp = get_backend(self.settings.opp, "trajectory")
         if not opp.capabilities.supports_warm_start:
             return None
         if earlier is not None:
             return _warm_from(earlier.solution, problem)
-        candidates = [fit_interior_points(self.water_path(goal), problem.n_control)]
+        path = self.water_path(goal) if reference is None else reference
+        candidates = [fit_interior_points(path, problem.n_control)]
         if self.previous_leg is not None:
             before, points = self.previous_leg
             candidates.append(_transfer(points, before.start, before.goal, problem.start, problem.goal))
         candidates = np.clip(candidates, problem.bounds_low, problem.bounds_high)
-        batch = problem.evaluate_batch(candidates)
+        batch = self.with_margin(problem).evaluate_batch(candidates)
         best = min(range(len(candidates)), key=lambda i: (not batch.feasible[i], batch.cost[i]))
         return {"control_points": candidates[best].tolist()}
 
     def plan_leg(self, goal: int, earlier: PlannedLeg | None,
-                 sensed: CurrentField | None = None) -> PlannedLeg:
+                 sensed: CurrentField | None = None, problem: TrajectoryProblem | None = None,
+                 reference: np.ndarray | None = None, checking: bool = False) -> PlannedLeg:
         """OPP's plan of the leg to ``goal``; ``earlier``: a plan of it from here at this
         time (dropped by a re-route, or made to check a way home); ``sensed``: the current
-        to plan in (default: the map sensed now).
+        to plan in (default: the map sensed now); ``problem``: the leg's problem, when it
+        is not the one from the current node (:meth:`leg_problem`); ``reference``: the
+        path the warm start fits (:meth:`warm_start`); ``checking``: the plan only checks
+        a way home (:meth:`known_reserve_time`), so the ``plan`` step runs
+        ``CHECK_BUDGET_FACTOR`` of the OPP's iterations (the chain and its choice are
+        those of a flown leg, which is planned again in full before it is flown).
+
+        A leg whose problem cannot be built (a waypoint inside a known obstacle's disc
+        at the planning time) is not planned: it is infeasible and its ``note`` says why.
 
         While the vehicle waits at a waypoint its clock and sensed ocean stay as they
         are, so a re-route that keeps the next goal asks for the same leg again: a
@@ -530,20 +604,27 @@ class _Mission:
         OPP plans in the sensed ocean with the limits tightened by the margins
         (:meth:`with_margin`); while its best plan breaks one, the next step of
         ``FALLBACK_STEPS`` tries again (:meth:`fallbacks`). The chosen plan is the first
-        that keeps the tightened limits, else the best tried (fewest violations, then
+        that keeps the tightened limits, else the best tried (one that keeps the
+        vehicle's own limits before one that does not, then fewest violations, then
         fastest); the leg is flown only if that one keeps the vehicle's own limits.
         """
         opp = get_backend(self.settings.opp, "trajectory")
         if earlier is not None and not opp.capabilities.is_stochastic:
             return earlier._replace(compute=0.0)
-        problem = self.leg_problem(goal, sensed or self.scenario.sensed_current(self.clock))
+        if problem is None:
+            try:
+                problem = self.leg_problem(goal, sensed or self.scenario.sensed_current(self.clock))
+            except ProblemError as error:
+                return self.unplannable(goal, error)
         planning = self.with_margin(problem)
         started = time.perf_counter()
         attempts: list[dict[str, Any]] = []
-        best: tuple[tuple[float, float, float], Mapping[str, Any], str, dict[str, Any]] | None = None
+        best: tuple[tuple[bool, float, float, float], Mapping[str, Any], str, dict[str, Any]] | None = None
         for step, name, options in self.fallbacks():
+            if checking and step == "plan":
+                options = self.check_options(name, options)
             if step == "plan":
-                warm = self.warm_start(problem, earlier, goal)
+                warm = self.warm_start(problem, earlier, goal, reference)
             else:
                 warm = None if best is None else _warm_from(best[1], problem)
             if not get_backend(name, "trajectory").capabilities.supports_warm_start:
@@ -559,15 +640,16 @@ class _Mission:
                 continue
             if result.solution is None:
                 solution = {"control_points": problem.straight_control_points().tolist()}
-                tightened = planning.evaluate(solution)
+                tightened = planning.evaluate(solution, state=False)
             else:
                 solution, tightened = result.solution, result.evaluation  # solve() evaluated it
-            evaluation = problem.evaluate(solution) if planning is not problem else tightened
+            evaluation = problem.evaluate(solution, state=False) if planning is not problem else tightened
             attempts.append({"step": step, "backend": name, "status": result.status,
                              "feasible": bool(tightened["feasible"]),
                              "planned_feasible": bool(evaluation["feasible"]),
                              "time": evaluation["time"], "violation": evaluation["violation"]})
-            rank = (tightened["violation"], evaluation["violation"], evaluation["time"])
+            rank = (not evaluation["feasible"], tightened["violation"], evaluation["violation"],
+                    evaluation["time"])
             if best is None or rank < best[0]:
                 best = (rank, solution, result.status, evaluation)
             if tightened["feasible"]:
@@ -577,6 +659,16 @@ class _Mission:
         return PlannedLeg(problem, solution, evaluation["time"], time.perf_counter() - started, status,
                           feasible=bool(evaluation["feasible"]), violations=dict(evaluation["violations"]),
                           attempts=tuple(attempts))
+
+    def unplannable(self, goal: int, error: ProblemError) -> PlannedLeg:
+        """The leg to ``goal`` that cannot even be posed now (``error``: why its problem
+        could not be built, e.g. a waypoint inside a moving obstacle's disc): infeasible,
+        with one errored attempt and a note; the loop closes its edge and re-routes."""
+        attempt = {"step": "plan", "backend": self.settings.opp, "status": "error", "feasible": False,
+                   "planned_feasible": False, "time": None, "violation": None, "error": str(error)}
+        note = f"the leg {self.node}-{goal} cannot be planned at t = {self.clock:.0f} s ({error})"
+        return PlannedLeg(None, {}, math.inf, 0.0, "infeasible", feasible=False,  # type: ignore[arg-type]
+                          attempts=(attempt,), note=note)
 
     def with_margin(self, problem: TrajectoryProblem) -> TrajectoryProblem:
         """``problem`` with the vehicle's sway limit lowered by ``sway_margin`` (to ≥ 0)."""
@@ -628,8 +720,7 @@ class _Mission:
         reserves: set[int] = set()  # first hops of the reserve ways home taken at this node
         while len(self.plan) > 1:
             goal = self.plan[1]
-            earlier = planned.get(goal) or self.reserve_plans.pop(
-                (self.node, goal, self.clock, self.sensed_map), None)
+            earlier = planned.get(goal)
             leg = planned[goal] = self.plan_leg(goal, earlier)
             opp_compute += leg.compute  # a dropped plan's compute time is charged too
             if not leg.feasible:
@@ -637,7 +728,7 @@ class _Mission:
                 continue
             self.estimates[self.node, goal] = leg.time
             self.known[self.node, goal] = self.sensed_map
-            wait = tamp_compute + opp_compute if self.settings.count_compute else 0.0
+            wait = self.wait(tamp_compute, opp_compute)
             arrival = self.clock + wait + leg.time
             reserve = self.reserve_time(goal)
             if scenario.budget - arrival - reserve < RESERVE_CHECK * reserve:
@@ -674,13 +765,19 @@ class _Mission:
             f"the last leg ended {self.clock - scenario.budget:.0f} s past the budget"))
 
     def known_reserve_time(self, source: int, arrival: float) -> tuple[float, float]:
-        """The fastest known way home from ``source`` (reached at ``arrival``) with every
-        leg planned by OPP: (its expected time, s; OPP's compute, s).
+        """The fastest known-feasible way home from ``source`` (reached at ``arrival``):
+        (its expected time, s; the planners' compute, s).
 
-        The first of its legs not yet planned in the current sensed map is planned as it
-        would be flown (the fallback chain included, departing when the way home reaches
-        it); its planned time replaces the estimate, or its edge is closed when no plan
-        keeps the limits, and the way home is sought again.
+        Known-feasible: every leg of it has a plan, made in the current map sensed now
+        and departing when the way home reaches the leg, that keeps every limit of the
+        vehicle there (the evaluator's verdict, as for a leg that is flown); its time is
+        that plan's. The first leg not yet planned in the current map is planned: by
+        OPP's warm start alone when that keeps the tightened limits (:meth:`seed_plan`:
+        OPP's own plan would then be no slower), else by OPP (:meth:`plan_leg`,
+        ``checking``: a short search first, then the fallback chain, choosing as for a
+        flown leg: the tightened limits first). Its time replaces the estimate, or its edge is closed when
+        no plan keeps the limits, and the way home is sought again. A leg of the way home
+        that is later flown is planned again in full.
         """
         compute = 0.0
         while source != self.scenario.end:
@@ -697,10 +794,9 @@ class _Mission:
             sensed = self.scenario.sensed_current(clock)  # the map known now, not the one then
             self.node, self.clock = edge[0], depart  # plan as if there
             try:
-                leg = self.plan_leg(edge[1], None, sensed)
+                leg = self.seed_plan(edge[1], sensed) or self.plan_leg(edge[1], None, sensed, checking=True)
             finally:
                 self.node, self.clock = node, clock
-            self.reserve_plans[edge[0], edge[1], depart, self.sensed_map] = leg  # if flown then
             compute += leg.compute
             self.known[edge] = self.sensed_map
             if leg.feasible:
@@ -709,13 +805,48 @@ class _Mission:
                 self.closed.add((min(edge), max(edge)))
         return 0.0, compute
 
+    def seed_plan(self, goal: int, current: CurrentField) -> PlannedLeg | None:
+        """The leg to ``goal`` from the current node and clock in ``current``, planned
+        without a search: OPP's warm start (:meth:`warm_start`) when it keeps the
+        tightened limits (:meth:`with_margin`), else ``None`` (also when the leg cannot
+        be posed, which :meth:`plan_leg` then reports).
+
+        OPP's search starts from that warm start and keeps its best plan (the
+        metaheuristics do), so OPP's own plan of the leg keeps those limits too and is
+        no slower (the Eq. 10 cost of a plan that keeps them is its time): one
+        evaluation stands in for a search.
+        """
+        started = time.perf_counter()
+        try:
+            problem = self.leg_problem(goal, current)
+        except ProblemError:
+            return None
+        warm = self.warm_start(problem, None, goal)
+        if warm is None:
+            return None
+        evaluation = self.with_margin(problem).evaluate(warm, state=False)
+        if not evaluation["feasible"]:
+            return None
+        return PlannedLeg(problem, warm, evaluation["time"], time.perf_counter() - started, "feasible")
+
+    def check_options(self, name: str, options: Mapping[str, Any]) -> dict[str, Any]:
+        """``options`` of the trajectory backend ``name`` with ``CHECK_BUDGET_FACTOR`` of
+        its iterations (its ``iteration_option``; unchanged without one)."""
+        backend = get_backend(name, "trajectory")
+        if backend.iteration_option is None:
+            return dict(options)
+        own = {key: value for key, value in options.items() if key not in SOLVE_KEYWORDS}
+        iterations = getattr(resolve_options(backend.Options, own, name), backend.iteration_option)
+        return {**options, backend.iteration_option: max(1, math.ceil(CHECK_BUDGET_FACTOR * iterations))}
+
     def close_edge(self, leg: PlannedLeg) -> float:
         """Close the edge of ``leg``, which no plan could fly within the limits, and re-route
         from the current node without it; returns compute s."""
         a, b = int(self.node), int(self.plan[1])
         self.closed.add((min(a, b), max(a, b)))
         broken = ", ".join(f"{name} {value:.3g}" for name, value in leg.violations.items() if value)
-        reason = (f"edge {a}-{b} closed: none of {len(leg.attempts)} plans keeps the limits "
+        reason = (f"edge {a}-{b} closed: {leg.note}" if leg.note else
+                  f"edge {a}-{b} closed: none of {len(leg.attempts)} plans keeps the limits "
                   f"in the sensed ocean (best: {broken})")
         return self.route(reason, closed=[a, b], attempts=leg.attempts)
 
@@ -738,6 +869,8 @@ class _Mission:
 
     def no_way_home(self) -> str:
         """Why no way from the current node reaches the end in time (the ``infeasible`` note)."""
+        if self.stop_note:
+            return self.stop_note
         scenario = self.scenario
         where = "the start" if self.node == scenario.start and not self.legs else f"waypoint {self.node}"
         closed = (f" ({len(self.closed)} edges closed: no plan kept the limits in the sensed ocean)"
@@ -754,28 +887,47 @@ class _Mission:
                 f"the {scenario.budget - self.clock:.0f} s left of the budget{closed}")
 
     def fly(self, leg: PlannedLeg, tamp_compute: float, opp_compute: float) -> None:
-        """Wait for the planners (Eq. 11), then fly the leg through the true ocean."""
+        """Wait for the planners (Eq. 11), then fly the leg through the true ocean, with
+        the OPP online inside it (:func:`riimpii.mission.online.fly_leg`).
+
+        A leg the vehicle turned back on ends at its first waypoint: its edge is closed
+        and the mission re-routes from there (its TAMP compute charged on the next leg);
+        a leg it stopped on ends the mission (``stop_note`` says where and why).
+        """
         goal = self.plan[1]
-        wait = tamp_compute + opp_compute if self.settings.count_compute else 0.0
+        wait = self.wait(tamp_compute, opp_compute)
         depart = self.clock + wait
-        flown = dataclasses.replace(leg.problem, current=self.scenario.true_current,
-                                    start_time=depart).evaluate(leg.solution)
+        flight = fly_leg(self, leg, goal, depart)
+        flown = flight.evaluation
         edge = (min(self.node, goal), max(self.node, goal))
         self.legs.append(LegRecord(
-            start=self.node, goal=goal, start_time=depart,
+            start=self.node, goal=goal if flight.reached is None else flight.reached, start_time=depart,
             expected_time=float(self.plan_arrivals[1] - self.plan_arrivals[0]),
             planned_time=leg.time, flown_time=flown["time"], wait=wait,
             tamp_compute=tamp_compute, opp_compute=opp_compute, opp_status=leg.status,
             feasible=flown["feasible"], cost=flown["cost"], violations=flown["violations"],
             planned_feasible=leg.feasible, attempts=leg.attempts,
-            prize=self.tasks.pop(edge, 0.0),
+            prize=self.tasks.pop(edge, 0.0) if flight.reached == goal else 0.0,
             kept_up=not self.legs or opp_compute <= self.legs[-1].flown_time,
             samples=flown["samples"],
             samples_lonlat=self.scenario.lonlat(flown["samples"]) if self.scenario.report_lonlat else None,
+            replans=tuple(flight.replans),
         ))
-        if "control_points" in leg.solution:
-            self.previous_leg = (leg.problem, np.asarray(leg.solution["control_points"]))
         self.clock = depart + flown["time"]
+        if flight.reached != goal:
+            a, b = int(self.node), int(goal)
+            if flight.reached is None:
+                self.stop_note = flight.note
+                self.plan, self.plan_arrivals = [self.node], [self.clock]
+                return
+            self.closed.add(edge)
+            self.carried_compute += self.route(
+                f"edge {a}-{b} closed: {flight.replans[-1]['reason']}", closed=[a, b])
+            return
+        last = flight.segment
+        points = np.asarray(last.solution.get("control_points", np.zeros((0, 3))))
+        if len(points) == self.settings.n_control:  # a remainder with a heading point has one more
+            self.previous_leg = (last.problem, points)
         self.estimates[self.node, goal] = flown["time"]
         self.node = goal
         self.visited.append(goal)
@@ -792,7 +944,8 @@ class _Mission:
             self.sensed_map = sensed
             self.estimate_edges()
         reason = self.replan_reason(map_changed=changed)
-        return 0.0 if reason is None else self.route(reason)
+        carried, self.carried_compute = self.carried_compute, 0.0
+        return carried + (0.0 if reason is None else self.route(reason))
 
     def replan_reason(self, next_leg_time: float | None = None, map_changed: bool = False) -> str | None:
         """The first reason one of ``replan_rules`` gives to re-route now, or ``None``.
@@ -813,6 +966,14 @@ class _Mission:
                                   f"string) or None, got {reason!r}")
             return reason
         return None
+
+    def wait(self, tamp_compute: float, opp_compute: float) -> float:
+        """Seconds the vehicle waits here for its planners before the next leg (Eq. 11;
+        0 unless ``count_compute``)."""
+        if not self.settings.count_compute:
+            return 0.0
+        previous = self.legs[-1].flown_time if self.legs else None
+        return planning_wait(tamp_compute, opp_compute, previous, self.settings.concurrent_planning)
 
     def report(self, status: str, note: str = "") -> MissionReport:
         return MissionReport(
@@ -868,8 +1029,18 @@ def run_mission(
     settings: MissionSettings | None = None,
     seed: int | np.random.SeedSequence | None = None,
     progress: Callable[[str], None] | None = None,
+    warm_up: bool = True,
 ) -> MissionReport:
-    """Fly one mission; every planner call gets a seed spawned from ``seed``."""
+    """Fly one mission; every planner call gets a seed spawned from ``seed``.
+
+    ``warm_up``: first compile the kernels the mission's planners run
+    (:func:`riimpii.mission.warmup.warm_up`, once per process), so that no compile time
+    is charged on the mission clock.
+    """
     settings = (settings or MissionSettings()).resolved()
     sequence = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    if warm_up:
+        from riimpii.mission import warmup  # imports this module
+
+        warmup.warm_up(scenario, settings)
     return _Mission(scenario, settings, sequence, progress).run()

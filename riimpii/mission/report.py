@@ -26,18 +26,49 @@ report stays reproducible from its seed. A fallback that failed has status ``"er
 and its one-line message under ``"error"``."""
 
 
+def planning_wait(tamp_compute: float, opp_compute: float, previous_flown: float | None,
+                  concurrent: bool = False) -> float:
+    """Seconds the vehicle waits at a waypoint for its planners before a leg (Eq. 11).
+
+    In turn (``concurrent=False``): TAMP's and OPP's compute, one after the other.
+    Concurrently: OPP plans the leg while the vehicle flies the one before
+    (``previous_flown`` s; ``None`` for the first leg, planned before departure), so
+    only the part of its compute beyond that flight is waited for; TAMP, which re-plans
+    on arrival, is always waited for.
+    """
+    if not concurrent or previous_flown is None:
+        return tamp_compute + opp_compute
+    return tamp_compute + max(0.0, opp_compute - previous_flown)
+
+
+REPLAN_KEYS = ("time", "position", "reason", "compute")
+"""One in-leg re-plan: the clock ``time`` (s) and ``position`` ``[x, y, z]`` (m) of the
+vehicle when it re-planned the rest of the leg, the ``reason`` (what changed in the
+sensed ocean, and what the re-plan decided when it did not take a new remainder) and the
+planners' ``compute`` time (s). The vehicle flies on while the OPP re-plans, so that time
+is neither waited for nor in the leg's ``opp_compute`` (what it waited for at the leg's
+first waypoint)."""
+
+
 @dataclasses.dataclass(frozen=True)
 class LegRecord:
     """One flown leg. Times in seconds; ``samples`` are ``[x, y, z, t]`` in the true ocean.
 
     The vehicle waits ``wait`` seconds at the leg's first waypoint for its planners
-    (``tamp_compute`` + ``opp_compute`` when compute time is counted) and departs at
-    ``start_time``; ``opp_compute`` includes plans of this leg dropped by a re-route.
+    (:func:`planning_wait` of ``tamp_compute`` and ``opp_compute`` when compute time is
+    counted, else 0) and departs at ``start_time``; ``opp_compute`` includes plans of
+    this leg dropped by a re-route. ``kept_up``: ``opp_compute`` is at most the previous
+    leg's flown time (always true for the first leg), so OPP planning this leg during the
+    previous one would have been ready on arrival.
     ``feasible`` and ``violations`` are the leg flown in the true ocean;
     ``planned_feasible`` is the same path in the ocean as sensed at departure, so a leg
     with ``planned_feasible`` and not ``feasible`` broke a limit only because the ocean
     changed under it. ``attempts`` are the OPP plans tried for the leg, in order
-    (:data:`ATTEMPT_KEYS`; one unless the first broke a limit). ``samples_lonlat``:
+    (:data:`ATTEMPT_KEYS`; one unless the first broke a limit). ``replans``: the in-leg
+    re-plans (:data:`REPLAN_KEYS`, ``riimpii.mission.online``), in order; with any, the
+    leg's samples, time and violations are those of the whole path flown (each plan up
+    to where the next took over), and a leg the vehicle turned back on ends at its first
+    waypoint (``goal`` = ``start``), one it stopped on short of ``goal``. ``samples_lonlat``:
     ``[[lon, lat], ...]`` of the samples, for a scenario given in lon/lat (else ``None``,
     and left out of the dict).
     """
@@ -61,9 +92,11 @@ class LegRecord:
     planned_feasible: bool = True
     attempts: Sequence[Mapping[str, Any]] = ()
     samples_lonlat: Sequence[Sequence[float]] | None = None
+    replans: Sequence[Mapping[str, Any]] = ()
 
     def to_dict(self) -> dict[str, Any]:
         data = dataclasses.asdict(self)
+        data["replans"] = [dict(entry) for entry in self.replans]
         data["from"], data["to"] = data.pop("start"), data.pop("goal")
         if data["samples_lonlat"] is None:
             del data["samples_lonlat"]
@@ -73,6 +106,7 @@ class LegRecord:
     def from_dict(cls, data: Mapping[str, Any]) -> LegRecord:
         values = dict(data)
         values["start"], values["goal"] = values.pop("from"), values.pop("to")
+        values["replans"] = tuple(dict(entry) for entry in values.get("replans", ()))
         return cls(**values)
 
 
@@ -138,11 +172,45 @@ class MissionReport:
         return float(sum(leg.tamp_compute + leg.opp_compute for leg in self.legs))
 
     @property
+    def flown_time(self) -> float:
+        """Σ of the legs' flown times, s: the mission's time under way (no waiting)."""
+        return float(sum(leg.flown_time for leg in self.legs))
+
+    @property
+    def charged_compute(self) -> float:
+        """Σ T_compute of Eq. 11, s: the planning time the vehicle waits for, leg by leg
+        (:func:`planning_wait`, with the mission's ``concurrent_planning`` setting),
+        whether or not the clock counted it (``count_compute``)."""
+        concurrent = bool(self.settings.get("concurrent_planning", False))
+        total, previous = 0.0, None
+        for leg in self.legs:
+            total += planning_wait(leg.tamp_compute, leg.opp_compute, previous, concurrent)
+            previous = leg.flown_time
+        return total
+
+    @property
+    def kept_up(self) -> int:
+        """Legs whose OPP planning took no longer than the leg flown before it (the first
+        leg counts as kept up): with ``concurrent_planning`` those left the vehicle no
+        OPP time to wait for."""
+        return sum(1 for leg in self.legs if leg.kept_up)
+
+    @property
     def cost(self) -> float:
-        """Eq. 11 with Φ1 = Φ2 = 1 and times relative to the budget:
-        ``|T − T_total|/T_total + 1/max(prize, 1) + Σ T_compute / T_total``."""
-        return (abs(self.elapsed - self.budget) / self.budget + 1.0 / max(self.prize, 1.0)
-                + self.compute_time / self.budget)
+        """C_M of Eq. 11 with Φ1 = Φ2 = 1 and the times divided by T_total:
+        ``|Σ T_flown − T_total|/T_total + 1/max(prize, 1) + Σ T_compute/T_total``, with
+        ``Σ T_flown`` the time under way (:attr:`flown_time`) and ``Σ T_compute`` the
+        planning time waited for (:attr:`charged_compute`), so compute time raises C_M
+        whether or not it delayed the legs (docs/model.md)."""
+        return (abs(self.flown_time - self.budget) / self.budget + 1.0 / max(self.prize, 1.0)
+                + self.charged_compute / self.budget)
+
+    @property
+    def paper_cost(self) -> float:
+        """C_M on the paper's scale: Eq. 11 as written, the time terms in seconds,
+        ``|Σ T_flown − T_total| + 1/max(prize, 1) + Σ T_compute``
+        (= T_total · (``cost`` − 1/max(prize, 1)) + 1/max(prize, 1))."""
+        return abs(self.flown_time - self.budget) + 1.0 / max(self.prize, 1.0) + self.charged_compute
 
     @property
     def feasible(self) -> bool:
@@ -170,6 +238,25 @@ class MissionReport:
             "settings": dict(self.settings),
             "scenario": dict(self.scenario),
         })
+
+    def without_timings(self) -> dict[str, Any]:
+        """:meth:`to_dict` less what the wall clock measures: the compute times (the
+        mission's, each plan's, each leg's and each in-leg re-plan's), whether planning
+        kept up, and the mission cost that charges them (Eq. 11).
+
+        With ``count_compute`` off, two runs from the same seed give equal results here.
+        """
+        data = self.to_dict()
+        for key in ("compute_time", "cost"):
+            data.pop(key)
+        for leg in data["legs"]:
+            for key in ("tamp_compute", "opp_compute", "kept_up"):
+                leg.pop(key)
+            for replan in leg.get("replans", ()):
+                replan.pop("compute", None)
+        for plan in data["plans"]:
+            plan.pop("compute")
+        return data
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> MissionReport:

@@ -295,13 +295,14 @@ class TrajectoryProblem(Problem):
 
     # -- evaluation -------------------------------------------------------------------
 
-    def evaluate(self, solution: Any) -> dict[str, Any]:
+    def evaluate(self, solution: Any, *, state: bool = True) -> dict[str, Any]:
         """Travel time, length, Eq. 10 cost, every violation, the flown samples and the vehicle's state.
 
         ``state`` holds, per entry of ``samples``, the surge, sway (m/s), yaw rate (rad/s)
         and depth (m) the limits are checked on (``STATE``; ``docs/physics.md``): each
         violation of ``depth``, ``surge``, ``sway`` and ``yaw_rate`` is the largest
-        excess of its state over the vehicle's limit.
+        excess of its state over the vehicle's limit. ``state=False`` leaves it out, for
+        callers that need only the figures (it costs one to two times the rest).
         """
         form, points = self.parse_solution(solution)
         if form == "control_points":
@@ -321,7 +322,7 @@ class TrajectoryProblem(Problem):
             "violations": violations,
             "violation": float(flight["violation"][0]),
             "samples": np.column_stack([samples, times]).tolist(),
-            "state": self._state(samples, reach),
+            **({"state": self._state(samples, reach)} if state else {}),
         }
 
     def _state(self, samples: np.ndarray, reach: np.ndarray | None) -> dict[str, list[float]]:

@@ -70,6 +70,7 @@ from scipy.sparse.csgraph import dijkstra
 from riimpii.backend import Backend, Capabilities, Outcome, SolveContext
 from riimpii.errors import OptionError, ProblemError
 from riimpii.models.kinematics import ground_speed
+from riimpii.models.vehicle import Vehicle
 from riimpii.options import option
 from riimpii.problems.trajectory import TrajectoryProblem
 from riimpii.registry import register_backend
@@ -163,13 +164,15 @@ def lattice_path(problem: TrajectoryProblem, options: LatticeOptions | None = No
              "passes": passes}
     links = _links(grid, points, options.neighbours)
     table = _half_grid_current(problem, grid)
-    timed = None
+    usable = None
     for done in range(passes):
         if done and _past(deadline):
             break
-        if timed is None or table is None:
-            timed = _link_times(problem, table, links, points, arrival, options.sway_limit)
-        graph = _graph(problem, grid, points, links, arrival, timed)
+        if usable is None or table is None:
+            link_time, keep = _link_times(problem, table, links, points, arrival, options.sway_limit,
+                                          grid.spacing)
+            usable = (links.tail[keep], links.head[keep], link_time[keep], links.length[keep])
+        graph = _graph(problem, grid, points, arrival, usable)
         times, predecessors = dijkstra(graph, indices=grid.start_index, return_predecessors=True)
         facts["edges"] = int(graph.nnz)
         if not np.isfinite(times[goal_index]):
@@ -179,7 +182,7 @@ def lattice_path(problem: TrajectoryProblem, options: LatticeOptions | None = No
             chain.append(int(predecessors[chain[-1]]))
         vertices = _with_depth(problem, _simplified(points[chain[::-1]]))
         solution = {"waypoints": vertices[1:-1].tolist()}
-        evaluation = problem.evaluate(solution)
+        evaluation = problem.evaluate(solution, state=False)
         rank = path_rank(evaluation)
         if best is None or rank < best[0]:
             best = (rank, solution, evaluation)
@@ -256,7 +259,7 @@ class RefinedPolyline:
         if _past(self.deadline):
             raise _OutOfTime
         self.evals += 1
-        return self.problem.evaluate(self._solution(vertices))
+        return self.problem.evaluate(self._solution(vertices), state=False)
 
     def _offer(self, vertices: np.ndarray) -> dict:
         """Evaluate ``vertices`` and keep them when they are no worse than the incumbent."""
@@ -315,8 +318,11 @@ def _moving(problem: TrajectoryProblem) -> bool:
 
 def _grid(problem: TrajectoryProblem, options: LatticeOptions) -> _Grid:
     low, high, start = problem.bounds_low, problem.bounds_high, problem.start
-    area = float((high[0] - low[0]) * (high[1] - low[1]))
-    spacing = options.spacing or max(problem.sample_spacing, math.sqrt(area / options.max_nodes))
+    width, height = float(high[0] - low[0]), float(high[1] - low[1])
+    # the smallest s with (width/s + 1)(height/s + 1) <= max_nodes: a grid holds at most that many
+    n = options.max_nodes
+    fits = ((width + height) + math.sqrt((width + height) ** 2 + 4 * n * width * height)) / (2 * n)
+    spacing = options.spacing or max(problem.sample_spacing, fits)
     axes, offsets = [], []
     for axis in (0, 1):
         below = math.floor((start[axis] - low[axis]) / spacing + 1e-9)
@@ -342,40 +348,43 @@ def _directions(neighbours: int) -> np.ndarray:
 
 @dataclasses.dataclass(frozen=True)
 class _Links:
-    """Directed links tail → head; grid links also know where they lie on the half-grid.
+    """Directed links tail → head: the grid links, one block per stencil direction, then the goal's.
 
-    The half-grid has spacing h/2, so a grid link's tail, middle and head are its cells
-    ``cell``, ``cell + step`` and ``cell + 2 step`` (row, column). The goal's links
-    (``on_grid`` False) join it from every grid node within the stencil's reach.
+    Block k holds the links along ``directions[k]`` = (di, dj) (columns, rows), from
+    every node whose head stays on the grid, in node order: its tails are the nodes
+    (j, i) of a rectangle, so the block's current on the half-spacing grid is three
+    strided slices (:func:`_grid_link_times`). The goal's links (the last
+    ``len(tail) − n_grid``) join it from every grid node within the stencil's reach.
+    ``length``: each link's length, m.
     """
 
     tail: np.ndarray
     head: np.ndarray
-    cell: np.ndarray
-    step: np.ndarray
-    on_grid: np.ndarray
+    length: np.ndarray
+    directions: np.ndarray
+    n_grid: int
 
 
 def _links(grid: _Grid, points: np.ndarray, neighbours: int) -> _Links:
     ny, nx = grid.shape
     jj, ii = np.divmod(np.arange(grid.size), nx)
     directions = _directions(neighbours)
-    tails, heads, steps = [], [], []
+    tails, heads, lengths = [], [], []
     for di, dj in directions:
         inside = (ii + di >= 0) & (ii + di < nx) & (jj + dj >= 0) & (jj + dj < ny)
         tail = np.flatnonzero(inside)
         tails.append(tail)
         heads.append(tail + dj * nx + di)
-        steps.append(np.broadcast_to([dj, di], (len(tail), 2)))
+        lengths.append(np.full(len(tail), grid.spacing * math.hypot(di, dj)))
+    n_grid = sum(len(tail) for tail in tails)
     reach = float(np.abs(directions).max()) * grid.spacing * math.sqrt(2.0)
-    near_goal = np.flatnonzero(np.linalg.norm(points[:-1] - points[-1], axis=1) <= reach)
+    to_goal = np.linalg.norm(points[:-1] - points[-1], axis=1)
+    near_goal = np.flatnonzero(to_goal <= reach)
     tails.append(near_goal)
     heads.append(np.full(len(near_goal), len(points) - 1))
-    steps.append(np.zeros((len(near_goal), 2), dtype=int))
-    tail = np.concatenate(tails)
-    on_grid = np.arange(len(tail)) < len(tail) - len(near_goal)
-    cell = 2 * np.column_stack(np.divmod(np.minimum(tail, grid.size - 1), nx))
-    return _Links(tail, np.concatenate(heads), cell, np.concatenate(steps), on_grid)
+    lengths.append(to_goal[near_goal])
+    return _Links(np.concatenate(tails), np.concatenate(heads), np.concatenate(lengths), directions,
+                  n_grid)
 
 
 def _half_grid_current(problem: TrajectoryProblem, grid: _Grid) -> np.ndarray | None:
@@ -392,61 +401,94 @@ def _half_grid_current(problem: TrajectoryProblem, grid: _Grid) -> np.ndarray | 
     return problem.current.velocity(np.stack([xx, yy], axis=-1))
 
 
-def _link_currents(problem: TrajectoryProblem, table: np.ndarray | None, links: _Links,
-                   a: np.ndarray, b: np.ndarray, t: np.ndarray, duration: np.ndarray) -> list:
-    """The current (E, 2) at the tail, middle and head of every link, at the time there."""
-    found = []
-    for fraction in (0, 1, 2):
-        xy = a + 0.5 * fraction * (b - a)
-        if table is None:
-            found.append(problem.current.velocity(xy, t + 0.5 * fraction * duration))
+def _timed(tangent: np.ndarray, length: np.ndarray | float, currents: list[np.ndarray],
+           vehicle: Vehicle, sway_limit: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Time (s) of straight links of ``length`` (m) along unit ``tangent`` (E, 2) flown
+    in the current (E, 2) at their tail, middle and head (``currents``, m/s), and
+    which of them the vehicle can hold (see :func:`_link_times`); ``inf`` where not.
+
+    The ground speed is :func:`~riimpii.models.kinematics.ground_speed`'s with the middle
+    current (horizontal vectors); a zero-length link takes no time.
+    """
+    speed = ground_speed(tangent, currents[1], vehicle.speed)
+    moving = np.broadcast_to(np.asarray(length) > 0, speed.shape)
+    keep = np.isfinite(speed) | ~moving
+    if sway_limit:
+        tx, ty = tangent[:, 0], tangent[:, 1]
+        for current in currents:
+            keep &= np.abs(tx * current[:, 1] - ty * current[:, 0]) <= vehicle.max_sway
+    time = np.where(moving, length / np.where(keep & moving, speed, 1.0), 0.0)
+    return np.where(keep, time, np.inf), keep
+
+
+def _grid_link_times(table: np.ndarray, links: _Links, spacing: float, vehicle: Vehicle,
+                     sway_limit: bool) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_timed` for the grid links, block by block, their currents read off ``table``.
+
+    A block's links all have one direction and length, and their tails, middles and
+    heads are the half-grid nodes (2j + f·dj, 2i + f·di), f = 0, 1, 2, over the
+    rectangle of tails: three strided slices of the table, no gather.
+    """
+    ny, nx = (table.shape[0] + 1) // 2, (table.shape[1] + 1) // 2
+    times, keeps = [], []
+    for di, dj in links.directions:
+        i0, i1 = max(0, -di), nx - max(0, di)
+        j0, j1 = max(0, -dj), ny - max(0, dj)
+        if i1 <= i0 or j1 <= j0:
             continue
-        values = np.empty(a.shape)
-        cells = links.cell[links.on_grid] + fraction * links.step[links.on_grid]
-        values[links.on_grid] = table[cells[:, 0], cells[:, 1]]
-        values[~links.on_grid] = problem.current.velocity(xy[~links.on_grid])
-        found.append(values)
-    return found
+        norm = math.hypot(di, dj)
+        currents = [table[2 * j0 + f * dj:2 * (j1 - 1) + f * dj + 1:2,
+                          2 * i0 + f * di:2 * (i1 - 1) + f * di + 1:2].reshape(-1, 2) for f in (0, 1, 2)]
+        tangent = np.broadcast_to([di / norm, dj / norm], currents[0].shape)
+        time, keep = _timed(tangent, spacing * norm, currents, vehicle, sway_limit)
+        times.append(time)
+        keeps.append(keep)
+    return np.concatenate(times), np.concatenate(keeps)
 
 
-def _graph(problem: TrajectoryProblem, grid: _Grid, points: np.ndarray, links: _Links,
-           arrival: np.ndarray, timed: tuple[np.ndarray, np.ndarray]) -> csr_matrix:
-    """The links the vehicle can fly and that stay clear, weighted by time, as a sparse matrix."""
-    time, keep = timed
-    tail, head, time = links.tail[keep], links.head[keep], time[keep]
+def _link_currents(problem: TrajectoryProblem, a: np.ndarray, b: np.ndarray, t: np.ndarray,
+                   duration: np.ndarray) -> list[np.ndarray]:
+    """The current (E, 2) at the tail, middle and head of every link, at the time there."""
+    return [problem.current.velocity(a + 0.5 * fraction * (b - a), t + 0.5 * fraction * duration)
+            for fraction in (0, 1, 2)]
+
+
+def _graph(problem: TrajectoryProblem, grid: _Grid, points: np.ndarray, arrival: np.ndarray,
+           usable: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]) -> csr_matrix:
+    """The links the vehicle can fly (``usable``: their tails, heads, times and lengths)
+    that stay clear, weighted by time, as a sparse matrix."""
+    tail, head, time, length = usable
     clearance = _clearance(problem, points, arrival)
-    clear = _links_clear(problem, points, tail, head, arrival[tail], time, clearance, grid.spacing)
+    clear = _links_clear(problem, points, tail, head, length, arrival[tail], time, clearance,
+                         grid.spacing)
     n = len(points)
     return csr_matrix((np.maximum(time[clear], 1e-12), (tail[clear], head[clear])), shape=(n, n))
 
 
 def _link_times(problem: TrajectoryProblem, table: np.ndarray | None, links: _Links,
-                points: np.ndarray, arrival: np.ndarray, sway_limit: bool,
+                points: np.ndarray, arrival: np.ndarray, sway_limit: bool, spacing: float,
                 ) -> tuple[np.ndarray, np.ndarray]:
     """Exact time of each straight link in the current at its midpoint (Eq. 2).
 
     Returns the times (s) and which links the vehicle can hold: a finite ground speed
     and, with ``sway_limit``, a cross-current within ``max_sway`` at the link's ends
-    and middle (the evaluator takes the sway at chord midpoints all along it).
+    and middle (the evaluator takes the sway at chord midpoints all along it). With a
+    steady current (``table``, the half-grid current) the grid links are timed block
+    by block (:func:`_grid_link_times`); the rest read the current where and when the
+    vehicle is on them.
     """
-    vehicle = problem.vehicle
-    a, b = points[links.tail], points[links.head]
+    first = 0 if table is None else links.n_grid
+    tail, head, length = links.tail[first:], links.head[first:], links.length[first:]
+    a, b = points[tail], points[head]
     delta = b - a
-    length = np.linalg.norm(delta, axis=1)
-    moving = length > 0
-    tangent = np.zeros((len(a), 3))
-    tangent[moving, :2] = delta[moving] / length[moving, None]
-    duration = length / vehicle.speed
-    currents = _link_currents(problem, table, links, a, b, arrival[links.tail], duration)
-    middle = np.column_stack([currents[1], np.zeros(len(a))])
-    speed = ground_speed(tangent, middle, vehicle.speed)
-    keep = np.isfinite(speed) | ~moving
-    if sway_limit:
-        for current in currents:
-            cross = tangent[:, 0] * current[:, 1] - tangent[:, 1] * current[:, 0]
-            keep &= np.abs(cross) <= vehicle.max_sway
-    time = np.where(moving, length / np.where(keep & moving, speed, 1.0), 0.0)
-    return np.where(keep, time, np.inf), keep
+    tangent = np.divide(delta, length[:, None], out=np.zeros_like(delta), where=length[:, None] > 0)
+    duration = length / problem.vehicle.speed
+    currents = _link_currents(problem, a, b, arrival[tail], duration)
+    time, keep = _timed(tangent, length, currents, problem.vehicle, sway_limit)
+    if table is None:
+        return time, keep
+    grid_time, grid_keep = _grid_link_times(table, links, spacing, problem.vehicle, sway_limit)
+    return np.concatenate([grid_time, time]), np.concatenate([grid_keep, keep])
 
 
 def _clearance(problem: TrajectoryProblem, xy: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -470,10 +512,9 @@ def _drift(problem: TrajectoryProblem) -> float:
 
 
 def _links_clear(problem: TrajectoryProblem, points: np.ndarray, tail: np.ndarray, head: np.ndarray,
-                 t: np.ndarray, duration: np.ndarray, node_clearance: np.ndarray,
+                 length: np.ndarray, t: np.ndarray, duration: np.ndarray, node_clearance: np.ndarray,
                  spacing: float) -> np.ndarray:
-    """Which links keep clear of land and obstacles (see the module notes)."""
-    length = np.linalg.norm(points[head] - points[tail], axis=1)
+    """Which links (``length``, m) keep clear of land and obstacles (see the module notes)."""
     ends = np.minimum(node_clearance[tail], node_clearance[head])
     clear = ends >= LIPSCHITZ * 0.5 * length + _drift(problem) * duration
     doubtful = np.flatnonzero(~clear & (ends > 0))

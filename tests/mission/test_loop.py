@@ -21,16 +21,8 @@ FAST = MissionSettings(tamp="greedy", opp="straight", count_compute=False)
 
 
 def without_timings(report: MissionReport) -> dict:
-    """The report less what the wall clock measures (compute times and what uses them)."""
-    data = json.loads(dumps(report.to_dict()))
-    for key in ("compute_time", "cost"):
-        data.pop(key)
-    for leg in data["legs"]:
-        for key in ("tamp_compute", "opp_compute", "kept_up"):
-            leg.pop(key)
-    for plan in data["plans"]:
-        plan.pop("compute")
-    return data
+    """The report less what the wall clock measures, as its JSON text reads back."""
+    return json.loads(dumps(report.without_timings()))
 
 
 @pytest.fixture(scope="module")
@@ -137,7 +129,7 @@ def test_embedded_default_is_the_seed_1_world():
     from riimpii.mission.scenario import default_mission_scenario
 
     assert (default_mission_scenario().to_dict()
-            == generate_mission_scenario(seed=1, max_current=math.inf).to_dict())
+            == generate_mission_scenario(seed=1, max_current=math.inf, depth=(5.0, 60.0)).to_dict())
 
 
 @pytest.mark.parametrize(("value", "message"), [
@@ -259,8 +251,12 @@ def test_a_leg_planned_again_at_the_same_waypoint_starts_from_its_earlier_plan(m
     for attempts in repeated:
         for (_, first), (warm, again) in attempts:
             assert warm == first.solution
-            order = [(r.evaluation["violation"], r.evaluation["cost"]) for r in (again, first)]
-            assert order[0] <= order[1]  # feasibility first, then cost, as DE's best is kept
+            (violation, cost), (first_violation, first_cost) = [
+                (r.evaluation["violation"], r.evaluation["cost"]) for r in (again, first)]
+            # feasibility first, then cost, as DE's best is kept (to the rounding of the warm
+            # start's round trip through the search's coding)
+            assert violation < first_violation or (
+                violation == first_violation and cost <= first_cost * (1 + 1e-12))
 
 
 def test_a_mission_plans_on_a_forecast_file_and_flies_another(scenario, tmp_path):

@@ -96,8 +96,8 @@ def test_an_edge_no_plan_can_fly_is_closed_and_never_planned_or_flown_again(worl
     closed: list[tuple[int, int]] = []
     planned: list[tuple[int, int]] = []
 
-    def first_edge_unsafe(goal, earlier):
-        leg = real_plan_leg(goal, earlier)
+    def first_edge_unsafe(goal, earlier, sensed=None, **options):
+        leg = real_plan_leg(goal, earlier, sensed, **options)
         edge = (min(mission.node, goal), max(mission.node, goal))
         planned.append(edge)
         if not closed:

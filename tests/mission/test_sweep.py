@@ -19,7 +19,7 @@ from riimpii.mission.sweep import STORE, Store, SweepSpec, run_sweep, summarise
 
 SMALL = {"n_waypoints": 10, "n_tasks": 5, "count_compute": False}
 RIIMPII = str(Path(sys.executable).parent / "riimpii")
-TIMING = ("wall_time", "compute_time", "cost")
+TIMING = ("wall_time", "compute_time", "cost", "tamp_compute", "opp_compute", "kept_up", "paper_cost")
 
 
 def comparable(rows):

@@ -50,8 +50,9 @@ def test_greedy_with_task_edges_is_feasible_and_never_beats_brute_force(seed, bu
     rng = np.random.default_rng(seed)
     nodes = rng.uniform(0, 100, size=(6, 2))
     pairs = [(2, 3), (4, 5), (2, 5)]
+    weights = rng.uniform(1, 9, len(pairs))
     problem = RouteProblem(nodes=nodes, start=0, end=1, budget=budget,
-                           edge_prize=[[i, j, float(w)] for (i, j), w in zip(pairs, rng.uniform(1, 9, 3))])
+                           edge_prize=[[i, j, float(w)] for (i, j), w in zip(pairs, weights, strict=True)])
     best, _ = brute_force_route(problem)
     result = riimpii.solve(problem, "greedy")
     if best is None:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -9,7 +11,7 @@ import riimpii
 from riimpii import TrajectoryProblem
 from riimpii.bench.zermelo import shear_minimum_time, uniform_minimum_time
 from riimpii.errors import OptionError, ProblemError
-from riimpii.models.currents import LambVortex, LambVortexField, LinearCurrent
+from riimpii.models.currents import LambVortex, LambVortexField, LinearCurrent, ScheduledCurrent
 from riimpii.models.kinematics import ground_speed
 from riimpii.models.land import LandMask
 from riimpii.models.vehicle import Vehicle
@@ -74,6 +76,25 @@ def test_more_directions_never_give_a_slower_graph():
     assert times[2] <= times[1] <= times[0]
 
 
+@pytest.mark.parametrize("neighbours", [16, 32])
+def test_steady_grid_links_read_off_the_half_grid_agree_with_reading_each_link(neighbours):
+    """A steady current's grid links are timed block by block from the half-spacing
+    table; the same field behind a schedule (not steady) is read link by link, where and
+    when the vehicle is on it. Both graphs must be the same, sway filter included."""
+    vortices = LambVortexField((LambVortex((2500, 800), 3000.0, 900.0),
+                                LambVortex((1200, -600), -2500.0, 700.0)))
+    steady = dataclasses.replace(leg(vortices), vehicle=Vehicle(max_sway=0.3))
+    scheduled = dataclasses.replace(steady, current=ScheduledCurrent((vortices, vortices), (0.0, 1.0)))
+    assert steady.current.is_steady and not scheduled.current.is_steady
+    by_table = riimpii.solve(steady, "lattice", neighbours=neighbours, refine=False)
+    by_link = riimpii.solve(scheduled, "lattice", neighbours=neighbours, refine=False)
+    assert by_table.solution is not None and by_table.status == by_link.status
+    assert by_table.raw["edges"] == by_link.raw["edges"]
+    assert by_table.raw["edges"] < by_table.raw["nodes"] * neighbours  # the sway limit dropped links
+    assert by_table.raw["graph_time"] == pytest.approx(by_link.raw["graph_time"], rel=1e-12)
+    assert by_table.solution == by_link.solution
+
+
 def test_goes_around_an_island_and_stays_off_land():
     land = np.zeros((60, 70), dtype=bool)
     land[10:50, 30:36] = True  # a wall across the straight line, 100 m cells
@@ -95,3 +116,22 @@ def test_rejects_a_stencil_it_does_not_have_and_a_grid_too_large():
         riimpii.solve(problem, "lattice", neighbours=12)
     with pytest.raises(ProblemError, match="max_nodes"):
         riimpii.solve(problem, "lattice", spacing=1.0, max_nodes=1000)
+
+
+@pytest.mark.parametrize(("box", "start"), [
+    ((3000.0, 2000.0), (1000.0, 700.0)),
+    ((6446.0, 4011.0), (3.3, 4010.0)),  # a mission leg's box that one node too many used to refuse
+    ((500.0, 9000.0), (250.0, 0.0)),
+])
+def test_the_default_spacing_fits_max_nodes(box, start):
+    """Without ``spacing`` the grid never has more than ``max_nodes`` nodes, and its spacing
+    is within 10 % of sqrt(area / max_nodes) (or the problem's sample spacing, if coarser)."""
+    from riimpii.solvers.trajectory.lattice import LatticeOptions, _grid
+
+    width, height = box
+    problem = TrajectoryProblem(start=[*start, 10], goal=[width - 1.0, height / 2, 10],
+                                bounds={"low": [0, 0, 0], "high": [width, height, 100]})
+    for max_nodes in (1000, 40_000):
+        grid = _grid(problem, LatticeOptions(max_nodes=max_nodes))
+        assert len(grid.x) * len(grid.y) <= max_nodes
+        assert grid.spacing <= max(problem.sample_spacing, 1.1 * (width * height / max_nodes) ** 0.5)
