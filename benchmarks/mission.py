@@ -7,16 +7,17 @@ One run prints, each with wall and CPU time and the load average around it:
   or its cache load, reported apart;
 - **(a) the default mission** as ``riimpii mission`` flies it (the embedded scenario,
   ga + de, planners' seed 1, compute time on the clock), ``--repeats`` times after the
-  first: the median wall and CPU time of ``run_mission``, and apart the report
-  (``report.json`` text and the summary table) and the three figures;
+  first: the median wall and CPU time, split into warm-up, TAMP, OPP, the lattice's edge
+  costs and the ``report.json`` text, and apart the summary table and the three figures;
 - **(c) speed-up from 1 to 2 workers**: one small sweep (``--sweep-runs`` worlds, ga +
   de, compute time off the clock so both sweeps fly identical missions, which is
   checked) through ``run_sweep`` with 1 worker and then 2, each from a fresh process
   pool (spawn, imports and numba cache load included): the ratio of wall times, the
-  workers' CPU time, the concurrency (Σ task wall time / sweep wall time: 2 when both
-  workers fly all the time), the CPU share a worker got while flying (workers' CPU
+  CPU time of this process and its workers, the concurrency (Σ task wall time / sweep wall time: 2 when both
+  workers fly all the time), the CPU share a worker got while flying (that CPU
   time / Σ task wall time: 1 on an idle machine, less when other work takes the
-  cores) and the threads each worker runs (numba, BLAS);
+  cores), the start-up (the wall time no mission covers) and the threads each worker
+  runs (numba, BLAS);
 - **(b) the full 150 × 16 sweep's projection**: every pairing of ``riimpii
   montecarlo``'s defaults flies the first ``--worlds`` worlds of the seed-0 sweep in
   this process (``run_task``, each backend warmed up first, its compile apart);
@@ -27,6 +28,9 @@ One run prints, each with wall and CPU time and the load average around it:
 tasks, re-plans, TAMP compute and wall time over planner seeds on the default world
 and ``--compare-worlds`` drawn worlds, for several re-route budgets.
 
+The measuring is :mod:`riimpii.bench.throughput`'s, which ``riimpii bench mission`` and
+``riimpii bench sweep`` run too (there with a reference workload timed around each figure).
+
 Run: ``python benchmarks/mission.py [--repeats 5] [--worlds 1] [--sweep-runs 8] [--cold]
 [--compare]``. On a shared machine the 1 → 2 worker speed-up is bounded by the free
 cores: rerun it when the load average is below 0.5.
@@ -36,12 +40,10 @@ from __future__ import annotations
 
 import argparse
 import os
-import resource
 import statistics
 import sys
 import tempfile
 import time
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -93,51 +95,43 @@ def load() -> str:
     return "/".join(f"{value:.2f}" for value in os.getloadavg())
 
 
-def timed(call: Callable[..., Any], *args: Any, **kwargs: Any) -> tuple[Any, float, float]:
-    """``call(*args, **kwargs)``, its wall time and this process's CPU time (s)."""
-    wall, cpu = time.perf_counter(), time.process_time()
-    value = call(*args, **kwargs)
-    return value, time.perf_counter() - wall, time.process_time() - cpu
-
-
 def default_mission(repeats: int, cold: bool) -> None:
     """(a): the default mission, its first run (compile) apart, then the report and figures."""
     from riimpii import plotting
-    from riimpii.io import dumps
+    from riimpii.bench.throughput import clocked, time_mission
     from riimpii.mission.loop import MissionSettings, run_mission
     from riimpii.mission.scenario import default_mission_scenario
 
     world = default_mission_scenario()
-    settings = MissionSettings()
+    settings = MissionSettings().resolved()
 
-    print(f"\n(a) default mission: embedded world, {settings.resolved().tamp} + "
-          f"{settings.resolved().opp}, seed 1, compute time on the clock; load {load()}")
-    report, first_wall, first_cpu = timed(run_mission, world, settings, seed=1)
-    runs = [timed(run_mission, world, settings, seed=1) for _ in range(repeats)]
-    wall = statistics.median(r[1] for r in runs)
-    cpu = statistics.median(r[2] for r in runs)
-    print(f"{'run':>5} {'wall s':>7} {'cpu s':>6} {'TAMP s':>7} {'OPP s':>6} {'legs':>5} {'re-plans':>8} "
-          f"{'prize':>6} {'status':>9}")
-    for i, (mission, w, c) in enumerate([(report, first_wall, first_cpu), *runs]):
-        tamp = sum(plan.compute for plan in mission.plans)
-        opp = sum(leg.opp_compute for leg in mission.legs)
-        print(f"{'first' if i == 0 else i:>5} {w:7.2f} {c:6.2f} {tamp:7.2f} {opp:6.2f} "
-              f"{len(mission.legs):5d} {mission.replans:8d} {mission.prize:6.1f} {mission.status:>9}")
+    print(f"\n(a) default mission: embedded world, {settings.tamp} + {settings.opp}, seed 1, compute time "
+          f"on the clock; load {load()}")
+    runs = [time_mission(world, settings, seed=1) for _ in range(1 + repeats)]
+    first, rest = runs[0], runs[1:] or runs[:1]
+    wall = statistics.median(r["total"] for r in rest)
+    cpu = statistics.median(r["cpu"] for r in rest)
+    print(f"{'run':>5} {'wall s':>7} {'cpu s':>6} {'warm-up':>7} {'TAMP s':>7} {'OPP s':>6} {'lattice':>7} "
+          f"{'write':>6} {'legs':>5} {'prize':>6} {'status':>9} {'load':>5}")
+    for i, r in enumerate(runs):
+        print(f"{'first' if i == 0 else i:>5} {r['total']:7.2f} {r['cpu']:6.2f} {r['warm_up']:7.2f} "
+              f"{r['tamp']:7.2f} {r['opp']:6.2f} {r['lattice']:7.2f} {r['writing']:6.3f} {r['legs']:5d} "
+              f"{r['prize']:6.1f} {r['status']:>9} {r['load']:5.2f}")
     print(f"median of {repeats} after the first: wall {wall:.2f} s, cpu {cpu:.2f} s "
           f"(criterion: wall <= 2 s: {'met' if wall <= 2.0 else 'NOT met'})")
     print(f"first mission over the median ({'cold compile' if cold else 'compile or cache load'}): "
-          f"wall {first_wall - wall:.2f} s, cpu {first_cpu - cpu:.2f} s")
-    mission = runs[-1][0] if runs else report
-    _, text_wall, text_cpu = timed(lambda: (dumps(mission.to_dict()), mission.summary()))
+          f"wall {first['total'] - wall:.2f} s, cpu {first['cpu'] - cpu:.2f} s")
+    mission = run_mission(world, settings, seed=1)
+    _, text_wall, text_cpu = clocked(mission.summary)
     with tempfile.TemporaryDirectory() as folder:
         def figures():
             plotting.save_figure(plotting.plot_mission_map(mission), Path(folder) / "map.png")
             plotting.save_figure(plotting.plot_mission_timing(mission), Path(folder) / "timing.png")
             plotting.save_figure(plotting.plot_mission_costs(mission), Path(folder) / "costs.png")
 
-        _, figure_wall, figure_cpu = timed(figures)
-    print(f"apart from the mission: report.json text + summary wall {text_wall:.3f} s "
-          f"(cpu {text_cpu:.3f} s); three figures wall {figure_wall:.2f} s (cpu {figure_cpu:.2f} s)")
+        _, figure_wall, figure_cpu = clocked(figures)
+    print(f"apart from the mission: the summary table wall {text_wall:.3f} s (cpu {text_cpu:.3f} s); "
+          f"three figures wall {figure_wall:.2f} s (cpu {figure_cpu:.2f} s)")
 
 
 def worker_threads() -> dict[str, Any]:
@@ -149,22 +143,9 @@ def worker_threads() -> dict[str, Any]:
             "blas": sorted({(pool["internal_api"], pool["num_threads"]) for pool in threadpool_info()})}
 
 
-def children_cpu() -> float:
-    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return usage.ru_utime + usage.ru_stime
-
-
-def reap_children() -> None:
-    """Wait for the pool's exited workers, so their CPU time is counted."""
-    import multiprocessing
-
-    deadline = time.monotonic() + 30
-    while multiprocessing.active_children() and time.monotonic() < deadline:
-        time.sleep(0.05)
-
-
 def worker_speedup(runs: int) -> float:
     """(c): the same sweep with 1 and with 2 workers; returns the wall-time ratio."""
+    from riimpii.bench.throughput import reap_children, time_sweep
     from riimpii.mission import sweep as montecarlo
 
     with montecarlo.process_pool(1) as pool:
@@ -173,25 +154,23 @@ def worker_speedup(runs: int) -> float:
     spec = montecarlo.SweepSpec(runs=runs, tamp=("ga",), opp=("de",), count_compute=False)
     print(f"\n(c) speed-up: {runs} worlds x ga + de through run_sweep, compute time off the clock; "
           f"worker threads {threads}")
-    print(f"{'workers':>7} {'wall s':>7} {'workers cpu s':>13} {'Σ task wall s':>13} {'concurrency':>11} "
-          f"{'cpu share':>9} {'load before':>16}")
+    print(f"{'workers':>7} {'wall s':>7} {'cpu s':>7} {'Σ task wall s':>13} {'concurrency':>11} "
+          f"{'cpu share':>9} {'start-up s':>10} {'load before':>11}")
     results = {}
     for workers in (1, 2):
-        before = load()
-        cpu = children_cpu()
-        with tempfile.TemporaryDirectory() as folder:
-            rows, wall, _ = timed(montecarlo.run_sweep, spec, folder, workers=workers)
-        reap_children()
-        task_wall = sum(row["wall_time"] for row in rows)
-        results[workers] = (rows, wall)
-        errors = [row["error"] for row in rows if row["error"]]
-        cpu = children_cpu() - cpu
-        print(f"{workers:7d} {wall:7.2f} {cpu:13.2f} {task_wall:13.2f} {task_wall / wall:11.2f} "
-              f"{cpu / task_wall:9.2f} {before:>16}" + (f"  errors: {errors}" if errors else ""))
-    timing = ("wall_time", "compute_time", "cost")
-    same = ([{k: v for k, v in row.items() if k not in timing} for row in sorted(results[1][0], key=key)]
-            == [{k: v for k, v in row.items() if k not in timing} for row in sorted(results[2][0], key=key)])
-    ratio = results[1][1] / results[2][1]
+        timed = results[workers] = time_sweep(spec, workers)
+        errors = [row["error"] for row in timed["rows"] if row["error"]]
+        share = timed["cpu"] / timed["task_wall"]
+        print(f"{workers:7d} {timed['wall']:7.2f} {timed['cpu']:7.2f} {timed['task_wall']:13.2f} "
+              f"{timed['concurrency']:11.2f} {share:9.2f} {timed['startup']:10.2f} "
+              f"{timed['load']:11.2f}" + (f"  errors: {errors}" if errors else ""))
+    timing = ("wall_time", "compute_time", "cost", "tamp_compute", "opp_compute", "paper_cost", "kept_up")
+
+    def missions(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+        return [{k: v for k, v in row.items() if k not in timing} for row in sorted(rows, key=key)]
+
+    same = missions(results[1]["rows"]) == missions(results[2]["rows"])
+    ratio = results[1]["wall"] / results[2]["wall"]
     print(f"speed-up 1 -> 2 workers: {ratio:.2f}x (criterion >= 1.7x: "
           f"{'met' if ratio >= 1.7 else 'NOT met'}); identical missions in both sweeps: {same}; "
           f"load now {load()}")
@@ -204,6 +183,7 @@ def key(row: dict[str, Any]) -> str:
 
 def projection(worlds: int, speedup: float | None) -> None:
     """(b): every default pairing on the first ``worlds`` worlds of the seed-0 sweep."""
+    from riimpii.bench.throughput import clocked
     from riimpii.mission.loop import MissionSettings, run_mission
     from riimpii.mission.scenario import generate_mission_scenario
     from riimpii.mission.sweep import SweepSpec, run_task
@@ -218,13 +198,13 @@ def projection(worlds: int, speedup: float | None) -> None:
             settings = MissionSettings(tamp=name, opp="straight", tamp_options={"max_iter": 2})
         else:
             settings = MissionSettings(tamp="greedy", opp=name, opp_options={"max_iter": 2})
-        warm_up[f"{kind} {name}"] = timed(run_mission, small, settings, seed=0)[1]
+        warm_up[f"{kind} {name}"] = clocked(run_mission, small, settings, seed=0)[1]
     print("warm-up (compile or cache load, one tiny mission each): "
           + ", ".join(f"{name} {seconds:.2f} s" for name, seconds in warm_up.items()))
     data = spec.to_dict()
     per_pairing: dict[tuple[str, str], list[tuple[float, float]]] = {}
     for task in spec.tasks():
-        row, wall, cpu = timed(run_task, task, data)
+        row, wall, cpu = clocked(run_task, task, data)
         if row["error"]:
             print(f"  {task['key']}: {row['error']}")
         per_pairing.setdefault((task["tamp"], task["opp"]), []).append((wall, cpu))
@@ -249,6 +229,7 @@ def compare_replan_budgets(seeds: int, worlds: int) -> None:
     """The replan_iter study: prize and compute of the mission for several re-route budgets."""
     import numpy as np
 
+    from riimpii.bench.throughput import clocked
     from riimpii.mission.loop import MissionSettings, run_mission
     from riimpii.mission.scenario import default_mission_scenario, generate_mission_scenario
 
@@ -264,7 +245,7 @@ def compare_replan_budgets(seeds: int, worlds: int) -> None:
         figures = []
         for _, world in scenarios:
             for seed in range(1, seeds + 1):
-                report, wall, cpu = timed(run_mission, world, settings, seed=seed)
+                report, wall, cpu = clocked(run_mission, world, settings, seed=seed)
                 figures.append((report.prize, report.tasks_completed, report.replans,
                                 sum(plan.compute for plan in report.plans), wall, cpu,
                                 report.status == "completed"))

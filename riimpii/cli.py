@@ -16,7 +16,8 @@ from typing import Any, NoReturn
 
 from riimpii import io
 from riimpii.api import solve
-from riimpii.errors import DataError, RiimpiiError
+from riimpii.errors import DataError, OptionError, ProblemError, RiimpiiError
+from riimpii.mission.scenario import MAX_WAYPOINTS, TOPOLOGIES
 from riimpii.models.generators import TASK_LAYOUTS
 from riimpii.options import option_docs
 from riimpii.problems import files
@@ -43,12 +44,30 @@ def _count(minimum: int):
     return parse
 
 
+def _waypoint_count(text: str) -> int | tuple[int, int]:
+    """An argparse type: ``N`` or ``LOW-HIGH`` waypoints, each in 2..MAX_WAYPOINTS."""
+    low, sep, high = text.partition("-")
+    try:
+        counts = [int(low)] + ([int(high)] if sep else [])
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected N or LOW-HIGH (integers), got {text!r}") from None
+    if any(not 2 <= count <= MAX_WAYPOINTS for count in counts):
+        raise argparse.ArgumentTypeError(f"each count must lie in 2..{MAX_WAYPOINTS}, got {text!r}")
+    if len(counts) == 1:
+        return counts[0]
+    if counts[0] > counts[1]:
+        raise argparse.ArgumentTypeError(f"LOW must not exceed HIGH, got {text!r}")
+    return counts[0], counts[1]
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # one line, exit 2, as argparse does
         self.exit(EXIT_USAGE, f"riimpii: error: {message}\n")
 
 
 PROBLEM_HELP = "problem file: riimpii JSON, OPLib .oplib, or Tsiligirides/Chao .txt"
+REGION_HELP = ("draw the world in this lon/lat window (degrees, 1-200 km a side) on GSHHG's coast "
+               "instead of the Whitsunday window")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -78,6 +97,8 @@ def build_parser() -> argparse.ArgumentParser:
     generate.add_argument("--max-current", type=float, default=None, metavar="M/S",
                           help="trajectory, mission: cap on the vortex field's speed in the window "
                                "(default 0.8; inf: the raw superposition)")
+    generate.add_argument("--region", default=None, metavar="LON0,LAT0,LON1,LAT1",
+                          help=REGION_HELP)
     generate.add_argument("-o", "--output", required=True, type=Path, help="problem file to write")
     generate.set_defaults(run=_generate)
 
@@ -106,6 +127,9 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("result", type=Path, nargs="?", help="result, solution or OPLib .sol file")
     plot.add_argument("--land", default=None,
                       help="route plots: draw this land under the graph (e.g. 'whitsunday')")
+    plot.add_argument("--state", action="store_true",
+                      help="trajectory plots: draw the vehicle's surge, sway, yaw rate and depth over "
+                           "the flight time against their limits (the paper's Fig. 9) instead of the map")
     plot.add_argument("-o", "--output", required=True, type=Path, help="figure file (.png, .pdf, .svg)")
     plot.set_defaults(run=_plot)
 
@@ -123,6 +147,8 @@ def build_parser() -> argparse.ArgumentParser:
                        help="scenario file ('riimpii generate mission'); default: the embedded one")
     world.add_argument("--world", type=int, default=None, metavar="SEED",
                        help="draw a fresh paper-style world from this seed instead")
+    mission.add_argument("--region", default=None, metavar="LON0,LAT0,LON1,LAT1",
+                         help=REGION_HELP + " (the world's seed: --world, default 1)")
     mission.add_argument("--seed", type=int, default=1, help="planners' seed (default 1)")
     mission.add_argument("--tamp", default=None, help="route backend (default: ga, else greedy)")
     mission.add_argument("--opp", default=None, help="trajectory backend (default: de, else straight)")
@@ -141,11 +167,23 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--tamp", default="ga,pso,aco,bbo", help="comma-separated route backends")
     sweep.add_argument("--opp", default="pso,bbo,de,fa", help="comma-separated trajectory backends")
     sweep.add_argument("--seed", type=int, default=0, help="root seed of the sweep (default 0)")
-    sweep.add_argument("--waypoints", type=_count(2), default=40)
+    sweep.add_argument("--waypoints", type=_waypoint_count, default=40, metavar="N|LOW-HIGH",
+                       help="waypoints per world, or a range drawn per run (the paper: 30-50)")
+    sweep.add_argument("--topology", choices=TOPOLOGIES, default="complete",
+                       help="the waypoint graph: complete, a random connected subgraph (sparse), "
+                            "or either drawn per run (varied, the paper's)")
     sweep.add_argument("--tasks", type=_count(0), default=30)
     sweep.add_argument("--budget", type=float, default=10_800.0)
     sweep.add_argument("--no-compute-time", action="store_true",
                        help="do not add planning time to the mission clock (reproducible rows)")
+    sweep.add_argument("--concurrent-planning", action="store_true",
+                       help="OPP plans each leg while the vehicle flies the one before")
+    sweep.add_argument("--preset", choices=("paper",), default=None,
+                       help="planner variants: paper (the literal ones); default: the tuned defaults")
+    sweep.add_argument("--tamp-option", action="append", default=[], metavar="KEY=VALUE",
+                       help="an option of every TAMP backend (repeatable; over the preset's)")
+    sweep.add_argument("--opp-option", action="append", default=[], metavar="KEY=VALUE",
+                       help="an option of every OPP backend (repeatable; over the preset's)")
     where = sweep.add_mutually_exclusive_group()
     where.add_argument("--workers", type=_count(1), default=None, help="local worker processes")
     where.add_argument("--scheduler", default=None, metavar="ADDRESS",
@@ -156,6 +194,23 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--out", type=Path, required=True, help="folder of the store (resumable)")
     sweep.add_argument("--quiet", action="store_true", help="no progress bar")
     sweep.set_defaults(run=_montecarlo)
+
+    warm = commands.add_parser(
+        "warmup", help="compile the planners' kernels into numba's cache (once, after installing)")
+    warm.add_argument("--tamp", default="ga,pso,aco,bbo", help="comma-separated route backends")
+    warm.add_argument("--opp", default="de,pso,bbo,fa", help="comma-separated trajectory backends")
+    warm.set_defaults(run=_warmup)
+
+    repro = commands.add_parser(
+        "reproduce", help="rerun the paper's Section 4 and write its figures beside the paper's values")
+    repro.add_argument("--out", type=Path, required=True, help="output folder (resumed when run again)")
+    repro.add_argument("--quick", action="store_true",
+                       help="a small version: few runs, small budgets, two by two pairings (minutes)")
+    repro.add_argument("--seed", type=_count(0), default=0, help="root seed (default 0)")
+    repro.add_argument("--workers", type=_count(0), default=0,
+                       help="worker processes (default 0: this process)")
+    repro.add_argument("--quiet", action="store_true", help="no progress lines")
+    repro.set_defaults(run=_reproduce)
 
     _add_bench(commands)
 
@@ -173,7 +228,7 @@ BENCH_DEFAULTS = {
 
 
 def _add_bench(commands: Any) -> None:
-    """The ``bench`` command: ``route``, ``path``, ``engine`` and ``report``."""
+    """The ``bench`` command: ``route``, ``path``, ``engine``, ``mission``, ``sweep`` and ``report``."""
     bench = commands.add_parser("bench", help="benchmark backends side by side on standard suites")
     kinds = bench.add_subparsers(dest="bench", required=True, parser_class=_Parser)
     for command, (suite, chosen) in BENCH_DEFAULTS.items():
@@ -208,10 +263,94 @@ def _add_bench(commands: Any) -> None:
                         help="also write the figures to this JSON file (for 'riimpii bench report')")
     engine.set_defaults(run=_bench_engine)
 
+    _add_bench_throughput(kinds)
+
     report = kinds.add_parser("report", help="a Markdown page from stored bench folders")
-    report.add_argument("folders", type=Path, nargs="+", help="folders written by 'riimpii bench route|path'")
+    report.add_argument("folders", type=Path, nargs="+",
+                        help="folders written by 'riimpii bench route|path|mission|sweep'")
     report.add_argument("-o", "--output", type=Path, required=True, help="Markdown file to write")
     report.set_defaults(run=_bench_report)
+
+
+def _add_bench_throughput(kinds: Any) -> None:
+    """``bench mission`` and ``bench sweep``: where the time of a mission and of a sweep goes."""
+    mission = kinds.add_parser(
+        "mission", help="the time per part of the default mission and generated worlds, against a reference")
+    mission.add_argument("--worlds", default="default,1,2", metavar="default|SEED[,...]",
+                         help="'default' (the embedded mission) and world seeds (default default,1,2)")
+    mission.add_argument("--repeats", type=_count(0), default=3,
+                         help="runs of each world timed after its first (default 3)")
+    mission.add_argument("--seed", type=int, default=1, help="planners' seed, every run (default 1)")
+    sweep = kinds.add_parser(
+        "sweep", help="a small Monte Carlo sweep on 1 and 2 workers, projected to the 150 x 16 study")
+    sweep.add_argument("--runs", type=_count(1), default=2, help="worlds per pairing (default 2)")
+    sweep.add_argument("--workers", default="1,2", metavar="N[,N]",
+                       help="worker counts, one sweep each (0: in this process; default 1,2)")
+    sweep.add_argument("--seed", type=int, default=0, help="root seed of the sweep (default 0)")
+    for sub, tamp, opp in ((mission, None, None), (sweep, "ga,pso", "de,pso")):
+        many = "comma-separated " if tamp else ""
+        sub.add_argument("--tamp", default=tamp,
+                         help=f"{many}route backends (default {tamp or 'ga, else greedy'})")
+        sub.add_argument("--opp", default=opp,
+                         help=f"{many}trajectory backends (default {opp or 'de, else straight'})")
+        sub.add_argument("--tamp-option", action="append", default=[], metavar="KEY=VALUE")
+        sub.add_argument("--opp-option", action="append", default=[], metavar="KEY=VALUE")
+        sub.add_argument("--waypoints", type=_count(2), default=40, help="waypoints of a generated world")
+        sub.add_argument("--tasks", type=_count(0), default=30, help="tasks of a generated world")
+        sub.add_argument("--no-startup", action="store_true",
+                         help="leave out the start-up measured in a fresh interpreter")
+        sub.add_argument("--out", type=Path, required=True, help="output folder (reused when run again)")
+        sub.add_argument("--quiet", action="store_true", help="no progress bar")
+    mission.set_defaults(run=_bench_mission)
+    sweep.set_defaults(run=_bench_sweep)
+
+
+def _bench_mission(args: argparse.Namespace) -> int:
+    import contextlib
+
+    from riimpii.bench import throughput
+    from riimpii.mission.loop import OPP_PREFERENCE, TAMP_PREFERENCE, default_backend
+
+    tamp = args.tamp or default_backend(TAMP_PREFERENCE)
+    opp = args.opp or default_backend(OPP_PREFERENCE)
+    bench = throughput.MissionBench(
+        worlds=throughput.parse_worlds(args.worlds, args.waypoints, args.tasks), repeats=args.repeats,
+        tamp=tamp, opp=opp, seed=args.seed, startup=not args.no_startup,
+        tamp_options=_typed_options(tamp, "route", _parse_options(args.tamp_option, "--tamp-option")),
+        opp_options=_typed_options(opp, "trajectory", _parse_options(args.opp_option, "--opp-option")))
+    with contextlib.ExitStack() as stack:
+        bar = None if args.quiet else stack.enter_context(_progress_bar("run"))
+        document = throughput.mission_benchmark(bench, args.out, progress=bar, command_line=args.command_line)
+    print(throughput.text(document))
+    print(f"wrote {args.out}/runs.jsonl, results.json")
+    return 0
+
+
+def _bench_sweep(args: argparse.Namespace) -> int:
+    import contextlib
+
+    from riimpii.bench import throughput
+    from riimpii.mission import sweep
+
+    workers = []
+    for word in args.workers.split(","):
+        try:
+            workers.append(_count(0)(word.strip()))
+        except argparse.ArgumentTypeError as error:
+            raise DataError(f"--workers: {error}") from None
+    unique(workers, "--workers", DataError)
+    tamp, opp = tuple(_names(args.tamp, "--tamp")), tuple(_names(args.opp, "--opp"))
+    spec = sweep.SweepSpec(
+        runs=args.runs, tamp=tamp, opp=opp, seed=args.seed, n_waypoints=args.waypoints, n_tasks=args.tasks,
+        tamp_options=_sweep_options(tamp, "route", args.tamp_option, "--tamp-option"),
+        opp_options=_sweep_options(opp, "trajectory", args.opp_option, "--opp-option"))
+    with contextlib.ExitStack() as stack:
+        bar = None if args.quiet else stack.enter_context(_progress_bar("sweep"))
+        document = throughput.sweep_benchmark(spec, workers, args.out, startup_world=not args.no_startup,
+                                              progress=bar, command_line=args.command_line)
+    print(throughput.text(document))
+    print(f"wrote {args.out}/runs.jsonl, results.json")
+    return 0
 
 
 def _one_line_warning(message: Warning | str, category: type[Warning], *_: object, **__: object) -> None:
@@ -266,9 +405,19 @@ def _backends(args: argparse.Namespace) -> int:
     return 0
 
 
+def _region_window(text: str | None):
+    """The ``--region`` window, or ``None`` without one."""
+    if text is None:
+        return None
+    from riimpii.models.region import RegionWindow, parse_region
+
+    return RegionWindow(parse_region(text, "--region"))
+
+
 def _generate(args: argparse.Namespace) -> int:
     from riimpii.problems import scenarios
 
+    window = _region_window(args.region)
     if args.kind == "mission":
         from riimpii.mission.scenario import MISSION_BUDGET, generate_mission_scenario
 
@@ -276,18 +425,18 @@ def _generate(args: argparse.Namespace) -> int:
             seed=args.seed, n_waypoints=args.nodes, n_tasks=args.tasks,
             budget=MISSION_BUDGET if args.budget is None else args.budget,
             n_vortices=args.vortices, n_obstacles=args.obstacles, max_current=args.max_current,
-            task_edges=args.task_edges)
+            task_edges=args.task_edges, window=window)
         io.write_json(args.output, scenario.to_dict())
         print(f"wrote {args.output}")
         return 0
     if args.kind == "route":
         problem = scenarios.paper_route_problem(
             seed=args.seed, n_nodes=args.nodes, n_tasks=args.tasks, budget=args.budget,
-            objective=args.objective, task_edges=args.task_edges)
+            objective=args.objective, task_edges=args.task_edges, window=window)
     else:
         problem = scenarios.paper_trajectory_problem(
             seed=args.seed, n_vortices=args.vortices, n_obstacles=args.obstacles,
-            max_current=args.max_current)
+            max_current=args.max_current, window=window)
     files.save_problem(problem, args.output)
     print(f"wrote {args.output}")
     return 0
@@ -392,7 +541,15 @@ def _plot(args: argparse.Namespace) -> int:
     problem = files.load_problem(args.problem)
     solution = None if args.result is None else files.load_solution(args.result)
     land = None if args.land is None else LandMask.from_dict(args.land)
-    plotting.save_figure(plotting.plot_problem(problem, solution, land=land), args.output)
+    if args.state:
+        if problem.kind != "trajectory":
+            raise DataError(f"--state: draws a trajectory's vehicle state, not a {problem.kind} problem's")
+        if solution is None:
+            raise DataError("--state: needs a RESULT (or solution) to draw")
+        figure = plotting.plot_vehicle_state(problem, solution)
+    else:
+        figure = plotting.plot_problem(problem, solution, land=land)
+    plotting.save_figure(figure, args.output)
     print(f"wrote {args.output}")
     return 0
 
@@ -418,8 +575,13 @@ def _mission(args: argparse.Namespace) -> int:
     )
 
     _check_output_folder(args.out)
+    if args.region is not None and args.scenario is not None:
+        raise ProblemError("--region: a scenario file names its own map; give one or the other")
     if args.scenario is not None:
         scenario = MissionScenario.from_dict(io.read_json(args.scenario), base_dir=args.scenario.parent)
+    elif args.region is not None:
+        scenario = generate_mission_scenario(seed=1 if args.world is None else args.world,
+                                             window=_region_window(args.region))
     elif args.world is not None:
         scenario = generate_mission_scenario(seed=args.world)
     else:
@@ -458,10 +620,13 @@ def _montecarlo(args: argparse.Namespace) -> int:
     from riimpii.mission import sweep as montecarlo
 
     _check_output_folder(args.out)
+    tamp, opp = tuple(_names(args.tamp, "--tamp")), tuple(_names(args.opp, "--opp"))
     spec = montecarlo.SweepSpec(
-        runs=args.runs, tamp=tuple(_names(args.tamp, "--tamp")), opp=tuple(_names(args.opp, "--opp")),
-        seed=args.seed, n_waypoints=args.waypoints, n_tasks=args.tasks, budget=args.budget,
-        count_compute=not args.no_compute_time)
+        runs=args.runs, tamp=tamp, opp=opp, seed=args.seed, n_waypoints=args.waypoints,
+        n_tasks=args.tasks, budget=args.budget, count_compute=not args.no_compute_time,
+        topology=args.topology, preset=args.preset, concurrent_planning=args.concurrent_planning,
+        tamp_options=_sweep_options(tamp, "route", args.tamp_option, "--tamp-option"),
+        opp_options=_sweep_options(opp, "trajectory", args.opp_option, "--opp-option"))
     with contextlib.ExitStack() as stack:
         executor = None
         if args.scheduler is not None or args.dask is not None:
@@ -477,6 +642,49 @@ def _montecarlo(args: argparse.Namespace) -> int:
     print(text)
     print(f"wrote {args.out}/runs.jsonl, summary.txt, summary.json, boxplots.png")
     return 0
+
+
+def _warmup(args: argparse.Namespace) -> int:
+    """Rehearse each backend once on the default mission world, so that its kernels are in
+    the cache: the list that is longer sets the number of pairings, the other cycles."""
+    from riimpii import _numba_cache
+    from riimpii.mission.warmup import warm_cache
+
+    tamp, opp = _names(args.tamp, "--tamp"), _names(args.opp, "--opp")
+    count = max(len(tamp), len(opp))
+    pairings = [(tamp[i % len(tamp)], opp[i % len(opp)]) for i in range(count)]
+    for route, path, seconds in warm_cache(pairings):
+        print(f"{route} + {path}: {seconds:.1f} s")
+    print(f"numba cache: {_numba_cache.CACHE_DIR or 'numba default'}")
+    return 0
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    from riimpii.bench import reproduce
+
+    _check_output_folder(args.out)
+    config = dataclasses.replace(reproduce.QUICK if args.quick else reproduce.FULL, seed=args.seed)
+    progress = None if args.quiet else (lambda line: print(line, file=sys.stderr))
+    done = reproduce.reproduce(config, args.out, workers=args.workers, progress=progress)
+    print(reproduce.summary_text(done.tables))
+    print(f"ran {done.ran} tasks in {done.wall_time:.0f} s; wrote {args.out}/report.md, report.html, "
+          f"report.json and {reproduce.FIGURE_FOLDER}/")
+    return 0
+
+
+def _sweep_options(names: Sequence[str], kind: str, pairs: Sequence[str], flag: str) -> dict[str, object]:
+    """``flag``'s options, converted and checked against every one of the ``kind`` backends
+    ``names`` (each run gets them): an option one of them lacks is an error naming ``flag``."""
+    given = _parse_options(pairs, flag)
+    typed: dict[str, object] = {}
+    for name in names if given else ():
+        try:
+            typed = _typed_options(name, kind, given) | typed
+        except OptionError as error:
+            raise OptionError(f"{flag}: {error}") from None
+    return typed
 
 
 def _names(text: str, flag: str) -> list[str]:

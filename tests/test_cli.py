@@ -403,6 +403,42 @@ def test_plot_trajectory_writes_a_png(generated, tmp_path, capsys):
     assert [p.name for p in tmp_path.iterdir()] == ["trajectory.png"]
 
 
+def test_solve_and_evaluate_results_carry_the_vehicle_state(generated, capsys):
+    written = strict_json(generated["trajectory_result"].read_text())["evaluation"]
+    status, out, err = run(capsys, "evaluate", generated["trajectory"], generated["trajectory_result"],
+                           "--json")
+    assert status == 0, err
+    evaluated = strict_json(out)["evaluation"]
+    for evaluation in (written, evaluated):
+        assert sorted(evaluation["state"]) == ["depth", "surge", "sway", "yaw_rate"]
+        samples = np.array(evaluation["samples"])
+        for values in evaluation["state"].values():
+            assert len(values) == len(samples)
+        assert evaluation["state"]["depth"] == samples[:, 2].tolist()
+    assert evaluated["state"] == written["state"]
+
+
+def test_plot_state_draws_fig_9_from_a_result_with_or_without_the_state(generated, tmp_path, capsys):
+    data = strict_json(generated["trajectory_result"].read_text())
+    del data["evaluation"]["state"]  # a result written before the state existed
+    old = write(tmp_path / "old_result.json", data)
+    for source in (generated["trajectory_result"], old):
+        figure = tmp_path / f"state_{source.stem}.png"
+        status, _, err = run(capsys, "plot", generated["trajectory"], source, "--state", "-o", figure)
+        assert status == 0, err
+        assert figure.read_bytes().startswith(PNG_MAGIC)
+
+
+def test_plot_state_of_a_route_or_without_a_result_is_a_one_line_error(generated, tmp_path, capsys):
+    figure = tmp_path / "state.png"
+    status, _, err = run(capsys, "plot", generated["route"], generated["route_result"], "--state",
+                         "-o", figure)
+    assert_one_line_error(status, err, "--state", "route")
+    status, _, err = run(capsys, "plot", generated["trajectory"], "--state", "-o", figure)
+    assert_one_line_error(status, err, "--state", "RESULT")
+    assert not figure.exists()
+
+
 def test_demo_writes_the_five_files_with_strict_json(tmp_path, capsys):
     out = tmp_path / "demo"
     status, _, err = run(capsys, "demo", "--out", out)

@@ -15,6 +15,8 @@ the output folder
 :mod:`riimpii.bench.engine` times the metaheuristic engine against a plain numpy loop
 and :mod:`riimpii.bench.peers` against mealpy, pymoo and pygmo (run in another
 interpreter by :mod:`riimpii.bench.peer_worker` where they are not installed here).
+:mod:`riimpii.bench.throughput` (``riimpii bench mission`` and ``bench sweep``) splits a
+mission's and a sweep's time into its parts, each against a reference timed in the same run.
 """
 
 from __future__ import annotations

@@ -1,10 +1,11 @@
 """``riimpii bench report``: a Markdown page from stored benchmark results.
 
-Every number on the page is read from the ``results.json`` a bench wrote (or the JSON
-of ``riimpii bench engine --out``, with its comparison with the peer frameworks);
-nothing is typed by hand. Each section says on what machine and when its runs were
-made, the load average the runs started under (the machine may be shared) and the
-command that made them, and gives CPU time next to wall time.
+Every number on the page is read from the ``results.json`` a bench wrote (``route``,
+``path``, ``mission`` or ``sweep``), or the JSON of ``riimpii bench engine --out``, with
+its comparison with the peer frameworks; nothing is typed by hand. Each section says on
+what machine and when its runs were made, the load average the runs started under (the
+machine may be shared) and the command that made them, and gives CPU time next to wall
+time.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from riimpii.bench import engine, peers, summary
+from riimpii.bench import engine, peers, summary, throughput
 from riimpii.errors import DataError
 from riimpii.io import read_json
 
@@ -28,7 +29,8 @@ def _load(path: Path) -> dict[str, Any]:
     """A bench folder's ``results.json``, or an engine JSON file."""
     file = path / RESULTS if path.is_dir() else path
     if not file.is_file():
-        raise DataError(f"{path}: no {RESULTS} here (run 'riimpii bench route|path --out {path}' first)")
+        raise DataError(f"{path}: no {RESULTS} here (run 'riimpii bench route|path|mission|sweep --out "
+                        f"{path}' first)")
     data = read_json(file)
     if not isinstance(data, dict) or "meta" not in data:
         raise DataError(f"{file}: not the results of 'riimpii bench'")
@@ -130,6 +132,34 @@ def _engine_section(data: Mapping[str, Any], base: Path) -> str:
     return "\n".join(lines)
 
 
+def _throughput_section(data: Mapping[str, Any], base: Path) -> str:
+    """A ``riimpii bench mission`` or ``bench sweep`` document (:mod:`riimpii.bench.throughput`)."""
+    meta = data["meta"]
+    what = "the time per part of a mission" if meta["command"] == "mission" else "a sweep's throughput"
+    command = meta.get("command_line") or f"riimpii bench {meta['command']}"
+    lines = [
+        f"## {meta['command']}: {what}, against a reference timed in the same run", "",
+        f"- command: `{portable_command(command, base)}`",
+        f"- machine: {_machine(meta)}",
+        f"- measured: {meta['started']} to {meta['finished']} (UTC); 1-minute load average "
+        f"{meta['load_start']:.2f} at the start, {meta['load_end']:.2f} at the end",
+        f"- {throughput.headline(data)}", f"- {throughput.explanation(data)}",
+        "", throughput.description(meta["command"]), "",
+        summary.markdown_table(*throughput.table(data)), "",
+        *(f"- {line}" for line in throughput.notes(data, load=False)),
+    ]
+    return "\n".join(lines)
+
+
+def _section(data: Mapping[str, Any], base: Path) -> str:
+    command = data["meta"].get("command")
+    if command == "engine":
+        return _engine_section(data, base)
+    if command in ("mission", "sweep"):
+        return _throughput_section(data, base)
+    return _bench_section(data, base)
+
+
 def report(paths: Sequence[str | Path], command_line: str | None = None) -> str:
     """The Markdown page for the bench folders (and engine JSON files) ``paths``."""
     loaded = [_load(Path(p)) for p in paths]
@@ -145,6 +175,5 @@ def report(paths: Sequence[str | Path], command_line: str | None = None) -> str:
         "was shared with other work: the load average each section ran under is given, with "
         "CPU time next to wall time.",
     ]
-    sections = [_engine_section(d, base) if d["meta"].get("command") == "engine" else _bench_section(d, base)
-                for d in loaded]
+    sections = [_section(d, base) for d in loaded]
     return "\n\n".join(["\n".join(head), *sections]) + "\n"
