@@ -1012,7 +1012,8 @@ class _GridRequest:
 
 
 def _read_netcdf(path: Path, request: _GridRequest) -> dict[str, np.ndarray | None]:
-    """Load u, v, x, y (and time, depth) of a NetCDF file into numpy, checking names and units."""
+    """Load u, v, x, y (and time, depth) of a NetCDF file or a Zarr store (a folder) into
+    numpy, checking names and units."""
     field, shown = request.field, request.shown
     try:
         import xarray
@@ -1022,14 +1023,20 @@ def _read_netcdf(path: Path, request: _GridRequest) -> dict[str, np.ndarray | No
     if not path.exists():
         raise DataError(f"{field}.path: file {shown!r} not found (looked for {str(path)!r})")
     if path.is_dir():
-        raise DataError(f"{field}.path: {shown!r} is a folder (a Zarr store?); the \"grid\" current "
-                        "reads NetCDF files: convert it with xarray.open_zarr(...).to_netcdf(...)")
-    check_input_file(path, f"{field}.path: cannot read {shown!r}")
+        try:
+            import zarr  # noqa: F401  (xarray's Zarr backend)
+        except ImportError:
+            raise DataError(f"{field}.path: {shown!r} is a folder, read as a Zarr store, which needs "
+                            "zarr; pip install 'riimpii[netcdf]'") from None
+        form, opener = "a Zarr store", xarray.open_zarr
+    else:
+        check_input_file(path, f"{field}.path: cannot read {shown!r}")
+        form, opener = "NetCDF", xarray.open_dataset
     try:
-        dataset = xarray.open_dataset(path, decode_times=False, decode_timedelta=False)
+        dataset = opener(path, decode_times=False, decode_timedelta=False)
     except Exception as error:  # any backend failure is one user-facing line
         reason = str(error).splitlines()[0] if str(error) else type(error).__name__
-        raise DataError(f"{field}.path: cannot read {shown!r} as NetCDF: {reason}") from None
+        raise DataError(f"{field}.path: cannot read {shown!r} as {form}: {reason}") from None
     with dataset:
         return _grid_arrays(dataset, request)
 

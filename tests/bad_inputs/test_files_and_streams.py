@@ -89,8 +89,9 @@ def test_data_file_named_by_a_problem_that_is_not_a_plain_file(what, kind, cli, 
         changes = {"land": {"type": "chart", "path": name, "bounds": MASK["bounds"]}}
         prefix = f"chart: cannot read image '{path}': "
     reason = REASONS[kind].replace("256 MiB", "1024 MiB")
-    if what == "netcdf" and kind == "folder":  # a folder may be a Zarr store: say how to convert it
-        prefix, reason = f"current.path: '{name}' is a folder (a Zarr store?)", "to_netcdf"
+    if what == "netcdf" and kind == "folder":  # a folder is read as a Zarr store
+        pytest.importorskip("zarr")
+        prefix, reason = f"current.path: cannot read '{name}' as a Zarr store: ", ""
     problem = cli.problem("leg", changes)
     with pytest.raises(DataError) as raised:
         io.load_problem(problem)

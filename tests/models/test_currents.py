@@ -331,7 +331,10 @@ def write_cf(path, u, v=None, *, layout="copernicus", depth=(0.0,), hours=(0.0,)
                 "time": ("time", time, attrs["time"])})
     for name in (names["u"], names["v"]):
         data[name].encoding.update(encoding)
-    data.to_netcdf(path, engine="h5netcdf")
+    if path.suffix == ".zarr":
+        data.to_zarr(path)
+    else:
+        data.to_netcdf(path, engine="h5netcdf")
     return path
 
 
@@ -370,6 +373,24 @@ def test_uniform_current_on_a_lonlat_grid_gives_the_closed_form_crossing(tmp_pat
                                                   * math.cos(math.radians(48.3)), rel=1e-12)
     assert leg_time(grid, [6000.0, 0.0]) == pytest.approx(6000.0 / 2.5, rel=1e-12)
     assert leg_time(grid, [0.0, 6000.0]) == pytest.approx(6000.0 / math.sqrt(4.0 - 0.25), rel=1e-12)
+
+
+@pytest.mark.parametrize("layout", ["copernicus", "hycom"])
+def test_a_zarr_store_reads_as_the_same_grid_as_its_netcdf_file(tmp_path, layout) -> None:
+    """Zarr (a folder) and NetCDF of one CF dataset: the same axes, values and crossing time."""
+    pytest.importorskip("h5py")
+    pytest.importorskip("zarr")
+    rng = np.random.default_rng(3)
+    u, v = rng.uniform(-0.5, 0.5, (2, 2, 2, 9, 11))
+    entry = {"type": "grid", "origin_lonlat": ORIGIN, "time_origin": "2024-05-01T00:00:00"}
+    grids = []
+    for name in ("cf.nc", "cf.zarr"):
+        write_cf(tmp_path / name, u, v, layout=layout, depth=(0.0, 50.0), hours=(0.0, 2.0))
+        grids.append(current_from_dict({**entry, "path": name}, base_dir=tmp_path))
+    netcdf, zarr_grid = grids
+    for axis in ("x", "y", "depth", "time", "u", "v"):
+        np.testing.assert_array_equal(getattr(zarr_grid, axis), getattr(netcdf, axis))
+    assert leg_time(zarr_grid, [3000.0, 1000.0]) == leg_time(netcdf, [3000.0, 1000.0])
 
 
 def test_depth_varying_current_slows_a_deeper_leg_as_by_hand(tmp_path) -> None:
@@ -488,7 +509,8 @@ def test_cf_grid_without_velocity_names_or_with_a_folder_is_refused(tmp_path) ->
                                         r"standard_name 'eastward_sea_water_velocity' \(has: "):
         current_from_dict({"type": "grid", "path": "c.nc"}, base_dir=tmp_path)
     (tmp_path / "c.zarr").mkdir()
-    with pytest.raises(DataError, match=r"^current\.path: 'c\.zarr' is a folder \(a Zarr store\?\)"):
+    pytest.importorskip("zarr")
+    with pytest.raises(DataError, match=r"^current\.path: cannot read 'c\.zarr' as a Zarr store: "):
         current_from_dict({"type": "grid", "path": "c.zarr"}, base_dir=tmp_path)
     write_grid(tmp_path / "m.nc")
     with pytest.raises(DataError, match=r"^current\.origin_lonlat: the grid's x and y are metres"):
