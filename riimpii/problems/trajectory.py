@@ -384,7 +384,7 @@ class TrajectoryProblem(Problem):
                     for row, i in enumerate(indices):
                         samples[i], times[i] = shaped[row], flown_times[row]
         else:
-            ladder = self._ladder()
+            ladder = self._ladder(interior.shape[1])
             table, level, shaped, flown_times = ladder.fly(world, self._polygons(interior), keep_samples)
             if keep_samples:
                 counts = ladder.counts[level]
@@ -395,15 +395,17 @@ class TrajectoryProblem(Problem):
         result["times"] = times
         return result, (samples if keep_samples else None)
 
-    def _ladder(self) -> Any:
-        """The kernel's ``SplineLadder`` of this problem's sampling levels, built on first use."""
-        if "_spline_ladder" not in self.__dict__:
-            from riimpii.problems.flight_kernel import SplineLadder
+    def _ladder(self, n_interior: int) -> Any:
+        """The kernel's ``SplineLadder`` of this problem's sampling levels for splines of
+        ``n_interior`` interior control points (``n_control``, or another count a solution
+        brings: a reference planner's fitted spline), built on first use."""
+        from riimpii.problems.flight_kernel import SplineLadder
 
-            ladder = SplineLadder(self.n_control + 2, [self._base_samples(), *self._refined_counts()],
-                                  self.sample_spacing)
-            object.__setattr__(self, "_spline_ladder", ladder)
-        return self.__dict__["_spline_ladder"]
+        ladders = self.__dict__.setdefault("_spline_ladders", {})
+        if n_interior not in ladders:
+            counts = [self._base_samples(), *self._refined_counts()]
+            ladders[n_interior] = SplineLadder(n_interior + 2, counts, self.sample_spacing)
+        return ladders[n_interior]
 
     def _numpy_groups(self, interior: np.ndarray):
         """(indices, rows, samples, times) of :meth:`_spline_groups`' groups, flown by :meth:`_fly_numpy`.

@@ -466,7 +466,7 @@ def test_one_ladder_call_flies_each_path_at_its_own_level(seed, kind):
     points = np.clip(line + spread * rng.normal(0.0, 1.0, (12, *line.shape)), problem.bounds_low,
                      problem.bounds_high)
     polygons = problem._polygons(points)
-    world, ladder = problem._flight_world(), problem._ladder()
+    world, ladder = problem._flight_world(), problem._ladder(problem.n_control)
     rows, level, _, _ = ladder.fly(world, polygons)
     expected = np.zeros(len(points), dtype=np.int64)
     fits = np.array([fly_splines(world, polygon[None], problem._base_samples(), problem.sample_spacing,
@@ -482,3 +482,18 @@ def test_one_ladder_call_flies_each_path_at_its_own_level(seed, kind):
     again, level_again, _, _ = ladder.fly(world, polygons)
     np.testing.assert_array_equal(again, rows)
     np.testing.assert_array_equal(level_again, level)
+
+
+@pytest.mark.parametrize("count", [3, 8, 30])
+def test_a_spline_of_another_control_point_count_is_flown_whole(count):
+    """A solution may bring more or fewer control points than ``n_control`` (a reference
+    planner's fitted spline): in still water the straight spline takes distance / V."""
+    problem = TrajectoryProblem(start=[0.0, 0.0, 10.0], goal=[3000.0, 400.0, 10.0], n_control=8)
+    assert problem.uses_compiled_kernel
+    u = np.linspace(0.0, 1.0, count + 2)[1:-1, None]
+    points = problem.start + u * (problem.goal - problem.start)
+    evaluation = problem.evaluate({"control_points": points.tolist()})
+    distance = float(np.linalg.norm(problem.goal - problem.start))
+    assert evaluation["length"] == pytest.approx(distance, rel=1e-9)
+    assert evaluation["time"] == pytest.approx(distance / problem.vehicle.speed, rel=1e-9)
+    assert evaluation["samples"][-1][:3] == pytest.approx(problem.goal.tolist())
