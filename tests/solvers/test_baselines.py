@@ -19,13 +19,20 @@ def test_greedy_route_is_feasible_and_never_beats_brute_force(seed, budget):
     nodes = rng.uniform(0, 100, size=(6, 2))
     problem = RouteProblem(nodes=nodes, start=0, end=1, budget=budget,
                            node_prize=rng.uniform(0, 5, 6).round(2))
+    greedy_against_brute_force(problem)
+
+
+def greedy_against_brute_force(problem: RouteProblem) -> tuple[float | None, float | None]:
+    """Greedy's route is feasible and never beats brute force; proven infeasible when no
+    route exists. Returns (brute force's best, greedy's objective)."""
     best, _ = brute_force_route(problem)
     result = riimpii.solve(problem, "greedy")
     if best is None:
         assert result.status == "infeasible"
-    else:
-        assert result.status == "feasible" and result.evaluation["feasible"]
-        assert result.objective <= best + 1e-9
+        return None, None
+    assert result.status == "feasible" and result.evaluation["feasible"]
+    assert result.objective <= best + 1e-9
+    return best, result.objective
 
 
 def test_greedy_takes_the_only_detour_worth_its_time():
@@ -53,15 +60,9 @@ def test_greedy_with_task_edges_is_feasible_and_never_beats_brute_force(seed, bu
     weights = rng.uniform(1, 9, len(pairs))
     problem = RouteProblem(nodes=nodes, start=0, end=1, budget=budget,
                            edge_prize=[[i, j, float(w)] for (i, j), w in zip(pairs, weights, strict=True)])
-    best, _ = brute_force_route(problem)
-    result = riimpii.solve(problem, "greedy")
-    if best is None:
-        assert result.status == "infeasible"
-    else:
-        assert result.status == "feasible" and result.evaluation["feasible"]
-        assert result.objective <= best + 1e-9
-        if best > 0:  # a task fits in some route, so (triangle inequality) 0→u→v→1 fits
-            assert result.objective > 0
+    best, objective = greedy_against_brute_force(problem)
+    if best is not None and best > 0:  # a task fits in some route, so (triangle inequality) 0→u→v→1 fits
+        assert objective > 0
 
 
 def test_greedy_follows_sparse_edges():
