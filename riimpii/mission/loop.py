@@ -590,8 +590,10 @@ class _Mission:
         is not the one from the current node (:meth:`leg_problem`); ``reference``: the
         path the warm start fits (:meth:`warm_start`); ``checking``: the plan only checks
         a way home (:meth:`known_reserve_time`), so the ``plan`` step runs
-        ``CHECK_BUDGET_FACTOR`` of the OPP's iterations (the chain and its choice are
-        those of a flown leg, which is planned again in full before it is flown).
+        ``CHECK_BUDGET_FACTOR`` of the OPP's iterations and the chain stops at the first
+        plan that keeps the vehicle's own limits (the check asks whether a feasible way
+        exists and how long it takes; a flown leg is planned again in full, tightened
+        limits first, before it is flown).
 
         A leg whose problem cannot be built (a waypoint inside a known obstacle's disc
         at the planning time) is not planned: it is infeasible and its ``note`` says why.
@@ -652,7 +654,7 @@ class _Mission:
                     evaluation["time"])
             if best is None or rank < best[0]:
                 best = (rank, solution, result.status, evaluation)
-            if tightened["feasible"]:
+            if tightened["feasible"] or (checking and evaluation["feasible"]):
                 break
         assert best is not None  # the chain always has its first step
         _, solution, status, evaluation = best
@@ -774,8 +776,8 @@ class _Mission:
         that plan's. The first leg not yet planned in the current map is planned: by
         OPP's warm start alone when that keeps the tightened limits (:meth:`seed_plan`:
         OPP's own plan would then be no slower), else by OPP (:meth:`plan_leg`,
-        ``checking``: a short search first, then the fallback chain, choosing as for a
-        flown leg: the tightened limits first). Its time replaces the estimate, or its edge is closed when
+        ``checking``: a short search first, then the fallback chain up to the first plan
+        that keeps the vehicle's own limits). Its time replaces the estimate, or its edge is closed when
         no plan keeps the limits, and the way home is sought again. A leg of the way home
         that is later flown is planned again in full.
         """

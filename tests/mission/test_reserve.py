@@ -51,11 +51,12 @@ def test_a_leg_whose_warm_start_keeps_the_tightened_limits_is_priced_no_faster_t
     assert seeded >= 2
 
 
-def test_a_checked_leg_runs_the_flown_legs_chain_after_a_shorter_first_search(world, monkeypatch):
+def test_a_checked_leg_stops_at_the_first_plan_in_the_vehicles_limits(world, monkeypatch):
     """With the sway margin as large as the limit, no plan in a current keeps the tightened
-    limits: a checked leg and a flown one both run every step of the chain, the check's
-    first search with ``CHECK_BUDGET_FACTOR`` of the iterations, and both choose a plan
-    that keeps the vehicle's own limits whenever one they tried does."""
+    limits: a flown leg runs every step of the chain and chooses a plan that keeps the
+    vehicle's own limits whenever one it tried does; a checked leg's first search has
+    ``CHECK_BUDGET_FACTOR`` of the iterations and its chain stops at the first plan that
+    keeps the vehicle's own limits (the check needs a feasible way and its time)."""
     settings = dataclasses.replace(SETTINGS, sway_margin=world.vehicle.max_sway).resolved()
     searches: list[tuple[str, dict]] = []
     real_solve = loop.solve
@@ -74,9 +75,14 @@ def test_a_checked_leg_runs_the_flown_legs_chain_after_a_shorter_first_search(wo
         searches.clear()
         leg = mission.plan_leg(goal, None, checking=checking)
         assert searches[0][0] == "de" and searches[0][1]["max_iter"] == first_iterations
-        assert [a["step"] for a in leg.attempts] == steps
+        tried = [a["step"] for a in leg.attempts]
         assert not any(a["feasible"] for a in leg.attempts)
         assert any(a["planned_feasible"] for a in leg.attempts)
+        if checking:
+            first = next(i for i, a in enumerate(leg.attempts) if a["planned_feasible"])
+            assert tried == steps[:first + 1]
+        else:
+            assert tried == steps
         assert leg.feasible and leg.problem.evaluate(leg.solution)["feasible"]
 
 
