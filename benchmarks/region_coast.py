@@ -2,11 +2,13 @@
 
 For a window of about ``--side`` km a side, from a shipped subset (Monterey Bay) and,
 with the ``coast`` extra, from the full GSHHG (the Strait of Bonifacio), it times in one
-process: the GSHHG index read (once per process), the clip (``region_coastline``), the
-raster (``LandMask.from_polygons`` and its signed distance), and ``signed_distance`` on
-10⁶ random points; the reference is a mask of the same shape and resolution built from
-one synthetic circular island, whose times are the denominators of the ratios. It
-prints the shipped data size too. Run::
+process: the GSHHG index read (once per process), the clip (``region_coastline``: the
+source rings read and clipped by shapely, against the same rings clipped one by one by
+the vectorised Sutherland–Hodgman :func:`~riimpii.models.region.clip_ring`), the raster
+(``LandMask.from_polygons`` and its signed distance), and ``signed_distance`` on 10⁶
+random points; the reference is a mask of the same shape and resolution built from one
+synthetic circular island, whose times are the denominators of the ratios. It prints the
+shipped data size too. Run::
 
     python benchmarks/region_coast.py [--side 100] [--points 1000000]
 """
@@ -39,6 +41,27 @@ def timed(function, *args):
     return value, time.perf_counter() - start
 
 
+def best_of(repeat: int, function, *args) -> float:
+    """The shortest of ``repeat`` timed calls, seconds."""
+    return min(timed(function, *args)[1] for _ in range(repeat))
+
+
+def source_rings(window: region.RegionWindow) -> tuple[list[np.ndarray], list[int]]:
+    """The unclipped rings and levels ``region_coastline`` clips for the window."""
+    box = window.clip_box
+    for name, subset_box in region.shipped_subsets():
+        if region._inside(box, subset_box):
+            subset = region._shipped(name)
+            return subset.rings_lonlat(), [int(level) for level in subset.levels]
+    rings, levels, _ = region.gshhg_rings(box, region.gshhg_directory())
+    return rings, levels
+
+
+def clip_each(rings: list[np.ndarray], box: tuple[float, ...]) -> list[np.ndarray]:
+    """Sutherland–Hodgman, ring by ring: the reference for the shapely clip."""
+    return [clipped for ring in rings if (clipped := region.clip_ring(ring, box)) is not None]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--side", type=float, default=100.0, help="window side, km")
@@ -60,6 +83,10 @@ def main() -> None:
         window = region.RegionWindow(window_around(lon, lat, args.side))
         resolution = region.region_resolution(window)
         coast, clip = timed(region.region_coastline, window)
+        rings, levels = source_rings(window)
+        shapely_clip = best_of(5, region.clip_coastline, rings, levels, list(range(len(rings))),
+                               window.clip_box, {})
+        hand_clip = best_of(5, clip_each, rings, window.clip_box)
         rings = coast.rings_in(window.projection)
         land, raster = timed(LandMask.from_polygons, rings, coast.levels, window.bounds, resolution)
         cx, cy = 0.5 * (window.bounds[0] + window.bounds[2]), 0.5 * (window.bounds[1] + window.bounds[3])
@@ -75,6 +102,8 @@ def main() -> None:
         print(f"{name}: {window.width / 1000:.0f} × {window.height / 1000:.0f} km at {resolution:g} m "
               f"({land.shape[0]} × {land.shape[1]} cells, {coast.n_rings} rings, "
               f"{len(coast.lon)} vertices, {100 * land.land_fraction:.1f} % land)")
+        print(f"  clip of {len(rings)} source rings (best of 5): shapely {shapely_clip:.3f} s vs "
+              f"Sutherland–Hodgman {hand_clip:.3f} s (ratio {shapely_clip / hand_clip:.2f})")
         print(f"  clip {clip:.2f} s; raster {raster:.2f} s vs island {raster_ref:.2f} s "
               f"(ratio {raster / raster_ref:.2f}); load_region total {clip + raster:.2f} s")
         print(f"  signed_distance on {args.points:,} points {lookup:.3f} s vs island {lookup_ref:.3f} s "

@@ -762,7 +762,7 @@ def _length_kind(units: str | None, field: str) -> str:
 def _check_degrees(units: dict[str, str], request: _GridRequest) -> None:
     """x in degrees east and y in degrees north, with an origin to map them from."""
     for key in ("x", "y"):
-        if request.origin is None:
+        if request.origin is None and request.frame is None:
             raise DataError(f"{request.field}.{key}: units {units[key]!r} are geographic; project "
                             "the grid to metres (x east, y north) first, or give \"origin_lonlat\": "
                             "[lon0, lat0] to map it to the local frame there")
@@ -946,7 +946,7 @@ class GridCurrent(CurrentField, type_name="grid"):
                   field: str = "current") -> GridCurrent:
         """Read the ``"grid"`` form: ``{"type": "grid", "path": "file.nc", "u": ..., "v": ...,
         "x": ..., "y": ..., "time": ..., "depth": ..., "origin_lonlat": [lon0, lat0],
-        "time_origin": "2024-05-01T00:00:00", "fill_nan": null}``.
+        "projection": {...}, "time_origin": "2024-05-01T00:00:00", "fill_nan": null}``.
 
         A relative ``path`` is resolved against ``base_dir`` (the problem file's
         directory). Each of ``u``, ``v``, ``x``, ``y`` names a variable; when not given,
@@ -961,13 +961,19 @@ class GridCurrent(CurrentField, type_name="grid"):
         time), else the epoch. Depths are metres, positive down (a ``positive: up``
         axis is negated). Length-1 extra dimensions (a single depth level) are dropped.
 
-        x and y in degrees (``degrees_east``/``degrees_north``) need ``origin_lonlat``:
-        they are mapped to metres by the equirectangular local tangent plane there
-        (``riimpii.models.coastline.LocalTangentProjection``), the frame the coast uses.
-        ``fill_nan`` replaces NaN cells; without it they are missing data (land).
+        x and y in degrees (``degrees_east``/``degrees_north``) need ``origin_lonlat`` or
+        ``projection``. With ``origin_lonlat`` (or an ``equirectangular`` projection) they
+        are mapped to metres by the equirectangular local tangent plane there
+        (``riimpii.models.coastline.LocalTangentProjection``), the frame of the shipped
+        coast. A ``transverse_mercator`` projection (the frame of a region's map, which a
+        region scenario writes here) resamples the field once, at load, on a regular x/y
+        grid of that frame and turns its east/north components into the frame's axes by
+        the meridian convergence (:func:`_resample_in_frame`). A metric grid's metres are
+        taken to be in the frame already. ``fill_nan`` replaces NaN cells; without it
+        they are missing data (land).
         """
         check_keys(value, field, ("type", *cls._KEYS, "time", "depth", "fill_nan", "origin_lonlat",
-                                  "time_origin"), required=("path",))
+                                  "projection", "time_origin"), required=("path",))
         names: dict[str, str | None] = {}
         for key in (*cls._KEYS, "time", "depth"):
             given = value.get(key)
@@ -981,13 +987,14 @@ class GridCurrent(CurrentField, type_name="grid"):
             if not (-180.0 <= origin[0] <= 360.0 and -90.0 < origin[1] < 90.0):
                 raise ProblemError(f"{field}.origin_lonlat: expected [lon, lat] in degrees with "
                                    f"-180 <= lon <= 360 and -90 < lat < 90, got {origin.tolist()}")
+        frame = _grid_frame(value.get("projection"), origin, field)
         time_origin = value.get("time_origin")
         if time_origin is not None:
             time_origin = _text(time_origin, f"{field}.time_origin")
         shown = _text(value["path"], f"{field}.path")
         path = Path(base_dir or ".") / shown
         request = _GridRequest(names, [key for key in ("time", "depth") if key in value], origin,
-                               time_origin, field, shown)
+                               time_origin, field, shown, frame)
         arrays = _read_netcdf(path, request)
         if fill is not None:
             for key in ("u", "v"):
@@ -1001,7 +1008,8 @@ class GridCurrent(CurrentField, type_name="grid"):
 class _GridRequest:
     """What a ``"grid"`` entry asks of its file: variable names (``None``: find them),
     the axes named explicitly (``explicit``: ``null`` there means none), the lon/lat
-    origin and t = 0, and the field path and file name for messages."""
+    origin and t = 0, the field path and file name for messages, and the frame (its
+    ``projection``) a lon/lat grid is mapped into."""
 
     names: dict[str, str | None]
     explicit: list[str]
@@ -1009,6 +1017,7 @@ class _GridRequest:
     time_origin: str | None
     field: str
     shown: str
+    frame: Any = None
 
 
 def _read_netcdf(path: Path, request: _GridRequest) -> dict[str, np.ndarray | None]:
@@ -1086,7 +1095,8 @@ def _grid_arrays(dataset: Any, request: _GridRequest) -> dict[str, np.ndarray | 
             raise DataError(f"{field}.x: x and y must both be metres or both degrees "
                             f"(x in {degrees['x']!r}, y in {degrees['y']!r})")
         _check_degrees(degrees, request)
-        arrays["x"], arrays["y"] = _lonlat_to_metres(arrays["x"], arrays["y"], request)
+        if not _transverse(request.frame):
+            arrays["x"], arrays["y"] = _lonlat_to_metres(arrays["x"], arrays["y"], request)
     elif request.origin is not None:
         raise DataError(f"{field}.origin_lonlat: the grid's x and y are metres; "
                         "origin_lonlat is for a grid in degrees")
@@ -1098,6 +1108,8 @@ def _grid_arrays(dataset: Any, request: _GridRequest) -> dict[str, np.ndarray | 
         units = var.attrs.get("units")
         scale = 1.0 if units is None else _speed_scale(str(units), f"{field}.{key}")
         arrays[key] = np.asarray(var.transpose(*order).values, dtype=float) * scale
+    if "deg" in kinds.values() and _transverse(request.frame):
+        return _resample_in_frame(arrays, request)
     return arrays
 
 
@@ -1176,7 +1188,7 @@ def _lonlat_to_metres(lon: np.ndarray, lat: np.ndarray, request: _GridRequest,
     """Longitudes and latitudes (degrees) as x and y metres in the tangent plane at the origin."""
     from riimpii.models.coastline import LocalTangentProjection
 
-    lon0, lat0 = request.origin
+    lon0, lat0 = request.origin if request.origin is not None else (request.frame.lon0, request.frame.lat0)
     if np.any(np.abs(lat) >= 90.0):
         raise DataError(f"{request.field}.y: latitudes must be within (-90, 90)")
     east = (lon - lon0 + 180.0) % 360.0 - 180.0  # the nearest way round
@@ -1184,6 +1196,116 @@ def _lonlat_to_metres(lon: np.ndarray, lat: np.ndarray, request: _GridRequest,
     x, _ = projection.forward(lon0 + east, np.full_like(east, lat0))
     _, y = projection.forward(np.full_like(lat, lon0), lat)
     return x, y
+
+
+RESAMPLE_GROWTH = 4.0
+"""A lon/lat grid resampled in a transverse Mercator frame gets at most this many times
+its nodes (its spacing is widened when the finest source spacing would give more)."""
+RESAMPLE_REACH = 1_000_000.0
+"""Metres: a lon/lat grid resampled in a transverse Mercator frame keeps the rows and
+columns within this distance north, south, east and west of the frame's origin, and one
+beyond each side, so that a basin-wide or global file serves a region (whose windows are
+at most 200 km)."""
+
+
+def _grid_frame(value: Any, origin: np.ndarray | None, field: str) -> Any:
+    """The frame of a ``"grid"`` entry's ``projection`` (``None`` when absent); a given
+    ``origin_lonlat`` must be the frame's origin."""
+    if value is None:
+        return None
+    from riimpii.models.projection import as_projection
+
+    frame = as_projection(value, f"{field}.projection")
+    east = None if origin is None else (origin[0] - frame.lon0 + 180.0) % 360.0 - 180.0  # 0–360 too
+    if origin is not None and not np.allclose([east, origin[1] - frame.lat0], 0.0, rtol=0.0, atol=1e-9):
+        raise ProblemError(f"{field}.origin_lonlat: {origin.tolist()} is not the origin of the grid's "
+                           f"projection {[frame.lon0, frame.lat0]}")
+    return frame
+
+
+def _transverse(frame: Any) -> bool:
+    from riimpii.models.projection import TransverseMercator
+
+    return isinstance(frame, TransverseMercator)
+
+
+def _resample_in_frame(arrays: dict[str, Any], request: _GridRequest) -> dict[str, Any]:
+    """A lon/lat grid as a regular x/y grid of the transverse Mercator ``request.frame``.
+
+    The image of a lon/lat grid is curved, so the field is resampled once: the source
+    is cut to :data:`RESAMPLE_REACH` around the frame's origin, and the target grid
+    spans the box holding the cut's image, at the source's finest spacing in
+    metres (at most :data:`RESAMPLE_GROWTH` times the nodes); each target node reads
+    the source bilinearly at its own lon/lat (scipy's ``RegularGridInterpolator``,
+    clamped to the source's edges as :class:`GridCurrent` clamps), renormalised over
+    the valid (non-NaN) source corners as :meth:`GridCurrent.velocity` does. The east
+    and north components are then turned by the meridian convergence γ at the node
+    (:meth:`~riimpii.models.projection.TransverseMercator.convergence`):
+    u_x = u_e cos γ − v_n sin γ, u_y = u_e sin γ + v_n cos γ. Speeds are not scaled by
+    the frame's scale factor (below 1.3·10⁻⁴ within 100 km of the centre).
+    """
+    from scipy.interpolate import RegularGridInterpolator
+
+    from riimpii.models.coastline import EARTH_RADIUS
+    from riimpii.models.projection import projected_extent
+
+    frame, field = request.frame, request.field
+    lon = frame.lon0 + (arrays["x"] - frame.lon0 + 180.0) % 360.0 - 180.0  # the nearest way round
+    lat = arrays["y"]
+    if np.any(np.abs(lat) >= 90.0):
+        raise DataError(f"{field}.y: latitudes must be within (-90, 90)")
+    for key, axis in (("x", lon), ("y", lat)):
+        if len(np.unique(axis)) != len(axis):
+            raise DataError(f"{field}.{key}: coordinate values must be distinct")
+    half_lat = math.degrees(RESAMPLE_REACH / EARTH_RADIUS)
+    widest = math.cos(math.radians(min(abs(frame.lat0) + half_lat, 89.0)))
+    half_lon = math.degrees(RESAMPLE_REACH / (EARTH_RADIUS * widest))
+    by_lon, by_lat = np.argsort(lon), np.argsort(lat)
+    cut = []
+    for key, axis, order, centre, half, name in (("x", lon, by_lon, frame.lon0, half_lon, "longitudes"),
+                                                 ("y", lat, by_lat, frame.lat0, half_lat, "latitudes")):
+        ordered = axis[order]
+        low = max(int(np.searchsorted(ordered, centre - half, side="right")) - 1, 0)
+        high = min(int(np.searchsorted(ordered, centre + half, side="left")) + 1, len(ordered))
+        if high - low < 2:
+            raise DataError(f"{field}.{key}: a grid mapped into a transverse Mercator frame needs two "
+                            f"or more {name} within {RESAMPLE_REACH / 1000:g} km of the frame's origin "
+                            f"{[frame.lon0, frame.lat0]} and one beyond")
+        cut.append(order[low:high])
+    by_lon, by_lat = cut
+    lon, lat = lon[by_lon], lat[by_lat]
+    speeds = np.stack([arrays["u"], arrays["v"]])[..., by_lat, :][..., by_lon]  # (2, ..., ny, nx)
+    gx, gy = frame.forward(*np.meshgrid(lon, lat))
+    dx = float(np.hypot(np.diff(gx, axis=1), np.diff(gy, axis=1)).min())
+    dy = float(np.hypot(np.diff(gx, axis=0), np.diff(gy, axis=0)).min())
+    xmin, ymin, xmax, ymax = projected_extent((lon[0], lat[0], lon[-1], lat[-1]), frame, 65)
+
+    def counts(dx: float, dy: float) -> tuple[int, int]:
+        return int(np.ceil((xmax - xmin) / dx - 1e-9)) + 1, int(np.ceil((ymax - ymin) / dy - 1e-9)) + 1
+
+    nx, ny = counts(dx, dy)
+    growth = nx * ny / (len(lon) * len(lat))
+    if growth > RESAMPLE_GROWTH:
+        widen = math.sqrt(growth / RESAMPLE_GROWTH)
+        dx, dy = dx * widen, dy * widen
+        nx, ny = counts(dx, dy)
+    x, y = xmin + dx * np.arange(nx), ymin + dy * np.arange(ny)
+    node_lon, node_lat = frame.inverse(*np.meshgrid(x, y))
+    node_lon = frame.lon0 + (node_lon - frame.lon0 + 180.0) % 360.0 - 180.0
+    nodes = np.column_stack([np.clip(node_lat.ravel(), lat[0], lat[-1]),
+                             np.clip(node_lon.ravel(), lon[0], lon[-1])])
+    valid = np.isfinite(speeds).all(axis=0)
+    values = np.concatenate([np.where(valid, speeds, 0.0), valid[None].astype(float)])
+    lead = values.shape[1:-2]
+    table = np.moveaxis(values.reshape(-1, len(lat), len(lon)), 0, -1)
+    sampled = RegularGridInterpolator((lat, lon), table, method="linear")(nodes)
+    sampled = np.moveaxis(sampled, -1, 0).reshape(3, *lead, ny, nx)
+    weight = sampled[2]
+    east = np.divide(sampled[0], weight, out=np.full(weight.shape, np.nan), where=weight > 0.0)
+    north = np.divide(sampled[1], weight, out=np.full(weight.shape, np.nan), where=weight > 0.0)
+    gamma = frame.convergence(node_lon, node_lat)
+    cos, sin = np.cos(gamma), np.sin(gamma)
+    return {**arrays, "x": x, "y": y, "u": east * cos - north * sin, "v": east * sin + north * cos}
 
 
 def _variable(dataset: Any, name: str, field: str, shown: str) -> Any:

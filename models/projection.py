@@ -55,6 +55,15 @@ def _transformer(proj: str) -> Any:
     return Transformer.from_crs("EPSG:4326", proj, always_xy=True)
 
 
+@functools.lru_cache(maxsize=32)
+def _proj(proj: str) -> Any:
+    """The pyproj projection ``proj`` (its scale factors and convergence; cached per frame)."""
+    _transformer(proj)  # the one-line error when pyproj is missing
+    from pyproj import Proj
+
+    return Proj(proj)
+
+
 @dataclass(frozen=True)
 class TransverseMercator:
     """Transverse Mercator on the WGS 84 ellipsoid centred at ``(lon0, lat0)`` degrees.
@@ -93,6 +102,17 @@ class TransverseMercator:
         lon, lat = _transformer(self.proj).transform(
             np.asarray(x, dtype=float), np.asarray(y, dtype=float), direction="INVERSE")
         return np.asarray(lon, dtype=float), np.asarray(lat, dtype=float)
+
+    def convergence(self, lon: Any, lat: Any) -> np.ndarray:
+        """Meridian convergence γ at longitude/latitude (degrees), radians (pyproj).
+
+        True east and north at the point are the frame's x and y axes turned
+        counterclockwise by γ: γ = (λ − λ₀) sin φ to first order, positive east of the
+        central meridian in the northern hemisphere. An east/north vector (e, n) has
+        the frame components (e cos γ − n sin γ, e sin γ + n cos γ).
+        """
+        factors = _proj(self.proj).get_factors(np.asarray(lon, dtype=float), np.asarray(lat, dtype=float))
+        return np.radians(np.asarray(factors.meridian_convergence, dtype=float))
 
     def to_dict(self) -> dict[str, Any]:
         """The projection as recorded in problem files and scenario maps."""

@@ -3,9 +3,10 @@
 :func:`load_region` takes a window ``[lon_min, lat_min, lon_max, lat_max]`` (degrees,
 WGS 84) anywhere on Earth, 1 km to 200 km a side, and gives its
 :class:`RegionWindow` (a transverse Mercator frame centred on the window, pyproj), the
-GSHHG 2.3.6 full-resolution shoreline clipped around it (:class:`Coastline`, lon/lat)
-and the land raster built from it (:class:`~riimpii.models.land.LandMask`), at a
-resolution that keeps the raster within :data:`MEMORY_BUDGET`.
+GSHHG 2.3.6 full-resolution shoreline clipped around it by shapely
+(:func:`clip_polygons`; :class:`Coastline`, lon/lat) and the land raster built from it
+(:class:`~riimpii.models.land.LandMask`), at a resolution that keeps the raster within
+:data:`MEMORY_BUDGET`.
 
 Nothing is fetched at run time. The polygons come from, in this order:
 
@@ -35,7 +36,7 @@ import numpy as np
 
 from riimpii.errors import DataError, ProblemError
 from riimpii.models.coastline import Coastline, MapWindow, read_coastline
-from riimpii.models.projection import TransverseMercator, box_outline, projected_extent
+from riimpii.models.projection import GEO_EXTRA, TransverseMercator, box_outline, projected_extent
 from riimpii.validation import finite_array, positive
 
 REGION_SOURCE = "GSHHG 2.3.6 full resolution"
@@ -292,11 +293,12 @@ def gshhg_rings(box: Box, directory: Path) -> tuple[list[np.ndarray], list[int],
 def clip_ring(ring: np.ndarray, box: Box) -> np.ndarray | None:
     """Sutherland–Hodgman clip of a ring (n, 2) to a lon/lat box; ``None`` when nothing is left.
 
-    Vectorised over the vertices, one pass per side of the box. A concave ring cut into
-    several pieces comes back as one ring joined along the box's edges: the joins have
-    zero width, so every point strictly inside the box is inside the result exactly when
-    it is inside the ring (the even-odd fill of :class:`~riimpii.models.land.LandMask`
-    sees the same land).
+    Vectorised over the vertices, one pass per side of the box; it needs no shapely, so
+    the GeoJSON export of the shipped Whitsunday coast (:mod:`riimpii.export`) runs on
+    the core dependencies. A concave ring cut into several pieces comes back as one ring
+    joined along the box's edges: the joins have zero width, so every point strictly
+    inside the box is inside the result exactly when it is inside the ring (the even-odd
+    fill of :class:`~riimpii.models.land.LandMask` sees the same land).
     """
     points = np.asarray(ring, dtype=float)
     for axis, limit, above in ((0, box[0], True), (0, box[2], False), (1, box[1], True), (1, box[3], False)):
@@ -319,24 +321,65 @@ def clip_ring(ring: np.ndarray, box: Box) -> np.ndarray | None:
     return points if len(points) >= 3 else None
 
 
+def _shapely() -> Any:
+    try:
+        import shapely
+    except ImportError:
+        raise ProblemError("region: clipping the coastline needs shapely; "
+                           f"pip install 'riimpii[{GEO_EXTRA}]'") from None
+    return shapely
+
+
+def clip_polygons(rings: list[np.ndarray], box: Box) -> tuple[list[np.ndarray], np.ndarray, np.ndarray]:
+    """Clip each ring (n, 2, lon/lat), read as a polygon, to ``box`` with shapely.
+
+    Vectorised over the rings (``shapely.clip_by_rect``). Returns the clipped rings
+    (open: the first vertex is not repeated), the index in ``rings`` each comes from,
+    and whether it is an interior ring (a hole) of its clipped polygon. A ring the box
+    cuts into several pieces gives one ring per piece; pieces of no area are dropped.
+    """
+    shapely = _shapely()
+    counts = np.array([len(ring) for ring in rings], dtype=np.int64)
+    usable = np.flatnonzero(counts >= 3)
+    if not len(usable):
+        return [], np.empty(0, dtype=np.int64), np.empty(0, dtype=bool)
+    coords = np.concatenate([np.asarray(rings[i], dtype=float) for i in usable])
+    polygons = shapely.polygons(shapely.linearrings(coords, indices=np.repeat(np.arange(len(usable)),
+                                                                               counts[usable])))
+    parts, owner = shapely.get_parts(shapely.clip_by_rect(polygons, *box), return_index=True)
+    kept = (shapely.get_type_id(parts) == shapely.GeometryType.POLYGON) & (shapely.area(parts) > 0)
+    parts, owner = parts[kept], usable[owner[kept]]
+    n_holes = shapely.get_num_interior_rings(parts)
+    part_of = np.repeat(np.arange(len(parts)), 1 + n_holes)  # each exterior, then its holes
+    first = np.cumsum(1 + n_holes) - (1 + n_holes)
+    is_hole = np.ones(len(part_of), dtype=bool)
+    is_hole[first] = False
+    hole_rank = np.arange(len(part_of)) - first[part_of] - 1
+    boundaries = np.where(is_hole, shapely.get_interior_ring(parts[part_of], hole_rank),
+                          shapely.get_exterior_ring(parts[part_of]))
+    xy, ring_of = shapely.get_coordinates(boundaries, return_index=True)
+    ends = np.cumsum(np.bincount(ring_of, minlength=len(boundaries)))
+    clipped = [piece[:-1] for piece in np.split(xy, ends[:-1])]  # shapely closes its rings
+    return clipped, owner[part_of], is_hole
+
+
 def clip_coastline(rings: list[np.ndarray], levels: list[int], numbers: list[int], box: Box,
                    metadata: dict[str, Any]) -> Coastline:
-    """Clip rings (lon/lat) to ``box`` into a :class:`Coastline` (levels mapped to 1–4)."""
-    kept, kept_levels, kept_numbers = [], [], []
-    for ring, level, number in zip(rings, levels, numbers, strict=True):
-        if level not in _LEVELS:
-            continue
-        clipped = clip_ring(ring, box)
-        if clipped is not None:
-            kept.append(clipped)
-            kept_levels.append(_LEVELS[level])
-            kept_numbers.append(number)
-    vertices = np.concatenate(kept) if kept else np.empty((0, 2))
+    """Clip rings (lon/lat) to ``box`` into a :class:`Coastline` (levels mapped to 1–4).
+
+    Each ring is clipped as its own polygon (:func:`clip_polygons`) and keeps its GSHHG
+    level; the even-odd fill of each level, which makes lakes and islands in lakes, is
+    unchanged by clipping since it commutes with intersecting every ring with the box.
+    """
+    known = [i for i, level in enumerate(levels) if level in _LEVELS]
+    clipped, owner, is_hole = clip_polygons([rings[i] for i in known], box)
+    source = [known[i] for i in owner]
+    vertices = np.concatenate(clipped) if clipped else np.empty((0, 2))
     return Coastline(
         lon=vertices[:, 0], lat=vertices[:, 1],
-        offsets=np.cumsum([0, *map(len, kept)]).astype(np.int64),
-        levels=np.asarray(kept_levels, dtype=np.int8), is_hole=np.zeros(len(kept), dtype=bool),
-        metadata={**metadata, "box": list(box), "ring_source": kept_numbers},
+        offsets=np.cumsum([0, *map(len, clipped)]).astype(np.int64),
+        levels=np.asarray([_LEVELS[levels[i]] for i in source], dtype=np.int8), is_hole=is_hole,
+        metadata={**metadata, "box": list(box), "ring_source": [numbers[i] for i in source]},
     )
 
 

@@ -15,6 +15,11 @@ at load, into a local metric frame:
 The frame is recorded as the problem's ``projection`` (written by ``to_dict`` beside the
 metres, so a file round-trips unchanged), and results of a problem that has one add
 ``waypoints_lonlat`` (route) or ``samples_lonlat`` (trajectory) beside the metres.
+
+When that frame is transverse Mercator (a region's map, or a problem given in lon/lat),
+every ``"grid"`` current in it is given the frame as its ``projection``, in whichever
+``crs`` the file is: a grid in degrees is then resampled in the frame the land and the
+waypoints use (:meth:`riimpii.models.currents.GridCurrent.from_dict`).
 """
 
 from __future__ import annotations
@@ -62,6 +67,8 @@ def localise_trajectory(data: Mapping[str, Any]) -> dict[str, Any]:
         raise ProblemError("projection: differs from the frame of the land's map window "
                            f"{land_frame.to_dict()}")
     if crs != GEOGRAPHIC_CRS:
+        if "current" in values:
+            values["current"] = _frame_grids(values["current"], projection or land_frame, "current")
         return _with_projection(values, projection)
     points = [check_lonlat(values.get(name), name)[:, :2] for name in ("start", "goal")]
     bounds = values.get("bounds")
@@ -86,7 +93,8 @@ def localise_trajectory(data: Mapping[str, Any]) -> dict[str, Any]:
     if bounds is not None:
         values["bounds"] = _metric_box(low, high, projection)
     values["obstacles"] = _obstacles(obstacles, projection)
-    values["current"] = _current(values.get("current"), projection, "current")
+    values["current"] = _frame_grids(_current(values.get("current"), projection, "current"),
+                                     projection, "current")
     return _with_projection(values, projection)
 
 
@@ -108,6 +116,15 @@ def localise_scenario(data: Mapping[str, Any], window: MapWindow) -> tuple[dict[
             ]
         if "forecast" in values:
             values["forecast"] = _current(values["forecast"], projection, "forecast")
+    currents = values.get("currents")
+    if isinstance(currents, list):
+        values["currents"] = [
+            {**entry, "field": _frame_grids(entry.get("field"), window.projection, f"currents[{i}].field")}
+            if isinstance(entry, Mapping) and "field" in entry else entry
+            for i, entry in enumerate(currents)
+        ]
+    if "forecast" in values:
+        values["forecast"] = _frame_grids(values["forecast"], window.projection, "forecast")
     report_lonlat = data.get("report_lonlat", False)
     if not isinstance(report_lonlat, bool):
         raise ProblemError(f"report_lonlat: expected true or false, got {report_lonlat!r:.40}")
@@ -187,5 +204,26 @@ def _current(current: Any, projection: Projection, field: str) -> Any:
         return {**current, "vortices": vortices}
     if kind in ("sum", "schedule") and isinstance(current.get("fields"), list):
         return {**current, "fields": [_current(sub, projection, f"{field}.fields[{i}]")
+                                      for i, sub in enumerate(current["fields"])]}
+    return current
+
+
+def _frame_grids(current: Any, frame: Projection | None, field: str) -> Any:
+    """A current's dict form with each ``"grid"`` entry given the transverse Mercator
+    ``frame`` as its ``projection`` (sums and schedules recursed); other frames change
+    nothing. A grid whose own ``projection`` is another frame is an error."""
+    if not isinstance(current, Mapping) or not isinstance(frame, TransverseMercator):
+        return current
+    kind = current.get("type")
+    if kind == "grid":
+        given = current.get("projection")
+        if given is None:
+            return {**current, "projection": frame.to_dict()}
+        if as_projection(given, f"{field}.projection") != frame:
+            raise ProblemError(f"{field}.projection: differs from the frame of the map and the "
+                               f"waypoints {frame.to_dict()}")
+        return current
+    if kind in ("sum", "schedule") and isinstance(current.get("fields"), list):
+        return {**current, "fields": [_frame_grids(sub, frame, f"{field}.fields[{i}]")
                                       for i, sub in enumerate(current["fields"])]}
     return current

@@ -247,3 +247,53 @@ def test_clip_ring_of_a_concave_ring_keeps_point_in_polygon_inside_the_box():
     np.testing.assert_array_equal(PolygonPath(clipped).contains_points(points),
                                   PolygonPath(u_shape).contains_points(points))
     assert math.isclose(abs(_area(clipped)), 2.0)  # two 1 × 1 prongs above y = 2
+
+
+def test_clip_polygons_cuts_a_concave_ring_into_its_pieces():
+    """The U shape above, by shapely: two 1 × 1 prongs, each its own ring, same inside."""
+    u_shape = np.array([[0, 0], [3, 0], [3, 3], [2, 3], [2, 1], [1, 1], [1, 3], [0, 3]], dtype=float)
+    square = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0]])
+    box = (-1.0, 2.0, 4.0, 4.0)
+    pieces, owner, is_hole = region.clip_polygons([square + np.array([10.0, 0.0]), u_shape], box)
+    assert owner.tolist() == [1, 1] and not is_hole.any()  # the square lies outside the box
+    assert sorted(abs(_area(piece)) for piece in pieces) == pytest.approx([1.0, 1.0])
+    rng = np.random.default_rng(0)
+    points = rng.uniform([box[0], box[1]], [box[2], box[3]], size=(5000, 2))
+    inside = np.zeros(len(points), dtype=bool)
+    for piece in pieces:
+        assert not np.array_equal(piece[0], piece[-1])  # open rings, as the ring files keep them
+        inside ^= PolygonPath(piece).contains_points(points)
+    np.testing.assert_array_equal(inside, PolygonPath(u_shape).contains_points(points))
+    clipped, _, _ = region.clip_polygons([square], (0.5, 0.5, 1.5, 1.5))
+    assert len(clipped) == 1 and math.isclose(abs(_area(clipped[0])), 1.0)
+
+
+def test_clip_coastline_keeps_gshhg_levels_and_sources():
+    """Land, a lake in it, an island in the lake, an ice front (5: land) and an unknown
+    level (dropped), clipped to a box through all of them."""
+    def square(x0, y0, side):
+        return np.array([[x0, y0], [x0 + side, y0], [x0 + side, y0 + side], [x0, y0 + side]])
+
+    rings = [square(0, 0, 10), square(2, 2, 6), square(4, 4, 2), square(20, 0, 5), square(0, 0, 10)]
+    coast = region.clip_coastline(rings, [1, 2, 3, 5, 9], [11, 12, 13, 14, 15], (5.0, -1.0, 30.0, 11.0), {})
+    assert coast.levels.tolist() == [1, 2, 3, 1]
+    assert coast.metadata["ring_source"] == [11, 12, 13, 14]
+    areas = [abs(_area(ring)) for ring in coast.rings_lonlat()]
+    assert areas == pytest.approx([5 * 10, 3 * 6, 1 * 2, 5 * 5])
+
+
+@pytest.mark.skipif(region.gshhg_directory() is None, reason="the coast extra is not installed")
+def test_the_shipped_subsets_are_what_the_extraction_script_writes():
+    import importlib.util
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[2] / "scripts" / "extract_coast.py"
+    spec = importlib.util.spec_from_file_location("extract_coast", script)
+    extract = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(extract)
+    for name in ("iroise", "stockholm"):
+        table = extract.ring_table(extract.SUBSETS[name], region.gshhg_directory())
+        with np.load(Path(extract.ROOT) / "riimpii" / "data" / "coast" / f"{name}.npz") as shipped:
+            assert sorted(shipped.files) == sorted(table)
+            for key, value in table.items():
+                np.testing.assert_array_equal(shipped[key], value, err_msg=f"{name}: {key}")

@@ -110,3 +110,49 @@ def test_a_region_scenario_with_too_fine_a_resolution_names_it():
     data["resolution"] = 7.0
     with pytest.raises(ProblemError, match=r"^land.resolution: 7 m does not divide"):
         MissionScenario.from_dict(data)
+
+
+def _uniform_lonlat_grid(tmp_path, east: float, north: float) -> dict:
+    """A CF file of a uniform current on a 0.05° lon/lat grid around the Iroise window."""
+    from tests.models.test_currents import write_cf
+
+    write_cf(tmp_path / "cf.nc", np.full((1, 1, 21, 33), east), np.full((1, 1, 21, 33), north))
+    return {"type": "grid", "path": "cf.nc", "time_origin": "first"}
+
+
+def test_a_lonlat_grid_in_a_region_problem_is_in_the_regions_frame_closed_form_crossing(tmp_path):
+    """0.25 m/s east, 0.125 m/s north on a lon/lat grid, a trajectory problem on the region's
+    land: the grid takes the region's frame, and a leg north along its central meridian
+    (γ = 0) takes 8 km / (0.125 + sqrt(V² − 0.25²)) (Zermelo, V = 2 m/s)."""
+    pytest.importorskip("h5py")
+    window = RegionWindow(IROISE)
+    data = {"kind": "trajectory", "start": [0.0, -4000.0, 20.0], "goal": [0.0, 4000.0, 20.0],
+            "land": {"type": "region", "lonlat_bounds": list(IROISE)},
+            "current": _uniform_lonlat_grid(tmp_path, 0.25, 0.125)}
+    problem = files.problem_from_dict(data, base_dir=tmp_path)
+    assert problem.current.to_dict()["projection"] == window.projection.to_dict()
+    time = problem.evaluate(problem.straight_control_points())["time"]
+    assert time == pytest.approx(8000.0 / (0.125 + np.sqrt(4.0 - 0.0625)), rel=1e-8)
+
+
+def test_a_region_scenarios_lonlat_grids_take_its_frame_and_a_different_one_is_an_error(tmp_path):
+    """The forecast and every map of a region scenario: at the frame image of a lon/lat the
+    field is the file's (east, north) turned by pyproj's meridian convergence there."""
+    pyproj = pytest.importorskip("pyproj")
+    pytest.importorskip("h5py")
+    window = RegionWindow(IROISE)
+    entry = _uniform_lonlat_grid(tmp_path, 0.3, 0.4)
+    data = generate_mission_scenario(seed=4, n_waypoints=6, n_tasks=2, window=window).to_dict()
+    data = {**data, "forecast": entry,
+            "currents": [{"time": 0.0, "field": {"type": "sum", "fields": [entry]}}]}
+    scenario = MissionScenario.from_dict(data, base_dir=tmp_path)
+    lon, lat = IROISE[2], IROISE[3]  # the north-east corner
+    gamma = np.radians(pyproj.Proj(window.projection.proj).get_factors(lon, lat).meridian_convergence)
+    expected = [0.3 * np.cos(gamma) - 0.4 * np.sin(gamma), 0.3 * np.sin(gamma) + 0.4 * np.cos(gamma)]
+    at = np.column_stack(window.projection.forward([lon], [lat]))
+    for field in (scenario.forecast, scenario.true_current):
+        np.testing.assert_allclose(field.velocity_at(at, 0.0)[0], expected, rtol=0, atol=1e-7)
+    assert scenario.to_dict()["forecast"]["projection"] == window.projection.to_dict()
+    other = {**entry, "projection": TransverseMercator(-4.5, 48.3).to_dict()}
+    with pytest.raises(ProblemError, match=r"^forecast\.projection: differs from the frame of the map"):
+        MissionScenario.from_dict({**data, "forecast": other}, base_dir=tmp_path)
