@@ -33,6 +33,7 @@ from riimpii.io import read_json
 from riimpii.mission.scenario import MAX_WAYPOINTS, TOPOLOGIES, WAYPOINT_DEPTH, depth_range
 from riimpii.problems.trajectory import VIOLATIONS
 from riimpii.registry import get_backend
+from riimpii.result import json_safe
 from riimpii.runstore import (  # noqa: F401  (re-exported: the sweep's store and pool)
     MANIFEST,
     STORE,
@@ -226,8 +227,7 @@ def run_task(task: Mapping[str, Any], spec: Mapping[str, Any],
         settings = _mission_settings(spec, task["tamp"], task["opp"])
         seed = np.random.SeedSequence(task["seed"]["entropy"], spawn_key=tuple(task["seed"]["spawn_key"]))
         report = run_mission(scenario, settings, seed=seed)
-        summary = report.to_dict()
-        row.update({key: summary[key] for key in ROW_FIELDS if key != "legs"})
+        row.update(json_safe({key: getattr(report, key) for key in ROW_FIELDS if key != "legs"}))
         row["legs"] = len(report.legs)
         row.update(_figures(report, scenario))
         if detail is not None:
