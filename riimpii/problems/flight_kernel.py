@@ -76,7 +76,7 @@ from numba.extending import intrinsic
 
 from riimpii import _numba_cache  # noqa: F401  (numba's cache folder: set before any @njit(cache=True))
 from riimpii.errors import ProblemError
-from riimpii.models.bspline import MAX_DEGREE, basis_matrix, leg_spans, spline_degree
+from riimpii.models.bspline import clamped_knots, leg_spans, spline_degree
 from riimpii.models.currents import (
     CurrentField,
     GridTerm,
@@ -132,8 +132,8 @@ _CONTRACT = {"contract"}
 # (min and max depth m, max surge and sway m/s, max yaw rate rad/s), six Eq. 10 weights.
 _START, _SPEED_V, _PASSES, _MIN_DEPTH, _MAX_DEPTH, _MAX_SURGE, _MAX_SWAY, _MAX_YAW, _PENALTY = range(9)
 
-_SCRATCH_ROWS = 21
-(_PX, _PY, _PZ, _LENGTH, _TX, _TY, _TZ, _MX, _MY, _MT, _CU, _CV, _NU, _NV, _CHORD_TIME, _SPEED,
+_SCRATCH_ROWS = 20
+(_PX, _PY, _PZ, _LENGTH, _TX, _TY, _MX, _MY, _MT, _CU, _CV, _NU, _NV, _CHORD_TIME, _SPEED,
  _HX, _HY, _TIMES, _DISTANCE2, _LAND) = range(_SCRATCH_ROWS)
 
 _MAX_CORNER_TANGENT = 1e6
@@ -141,6 +141,9 @@ _MAX_CORNER_TANGENT = 1e6
 
 _LAND_PIECE = 0.25
 """``LandMask.chord_penetration``: chords are read at points at most this many cells apart."""
+
+_NO_CUTOFF = np.full(1, np.inf)
+"""The kernel's ``cutoff`` that checks every path (writable, as a caller's is: one compiled type)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -349,7 +352,7 @@ def fly_samples(world: FlightWorld, samples: np.ndarray, reach: np.ndarray | Non
     corners = np.full((1, n), np.inf) if reach is None else np.require(reach, float, ("C", "W"))
     _fly_batch(np.zeros((0, 0, 3)), np.zeros((0, n)), np.zeros(0, np.int64), np.zeros(1, np.int64),
                np.zeros((1, 4), np.int64), np.array([n]), np.inf, np.ones(0), 0.0, False, True,
-               *world.arrays(), corners, rows, level, samples, times)
+               *world.arrays(), corners, _NO_CUTOFF, rows, level, samples, times)
     return rows, times
 
 
@@ -421,25 +424,31 @@ class SplineLadder:
                      np.full((1, widest), np.inf))  # no corners: +inf reach at every sample
 
     def fly(self, world: FlightWorld, polygons: np.ndarray, keep: bool = False,
+            cutoff: np.ndarray | None = None,
             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Fly the B-splines of control polygons (pop, k, 3), each at its level of the ladder.
 
         Returns the rows (pop, len(OUTPUT_COLUMNS)), each path's level (−1: not flown,
         with a single level whose chords are too long), and with ``keep`` the samples
         (pop, n, 3) and their clock times (pop, n), n the most samples of a level flown,
-        path p's in its first ``counts[level[p]]`` (else both empty).
+        path p's in its first ``counts[level[p]]`` (else both empty). ``cutoff`` (pop,)
+        float, seconds: a path whose travel time exceeds it is left unchecked, its
+        violations NaN and its weighted violation and cost +inf (``None``: every path
+        is checked).
         """
         polygons = np.ascontiguousarray(polygons, dtype=float)
-        rows, level, samples, times = self._fly(world, polygons, keep)
+        cutoff = _NO_CUTOFF if cutoff is None else cutoff
+        rows, level, samples, times = self._fly(world, polygons, keep, cutoff)
         waiting = np.flatnonzero(level < -1)  # −2 − j: needs level j, not loaded yet
         if len(waiting):
             self.load(-2 - level[waiting])
             if keep:  # the samples' width grows: fly all again (a level's first use only)
-                return self._fly(world, polygons, keep)
-            rows[waiting], level[waiting], _, _ = self._fly(world, polygons[waiting], keep)
+                return self._fly(world, polygons, keep, cutoff)
+            part = cutoff if len(cutoff) == 1 else cutoff[waiting]
+            rows[waiting], level[waiting], _, _ = self._fly(world, polygons[waiting], keep, part)
         return rows, level, samples, times
 
-    def _fly(self, world: FlightWorld, polygons: np.ndarray, keep: bool,
+    def _fly(self, world: FlightWorld, polygons: np.ndarray, keep: bool, cutoff: np.ndarray,
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         band, span_first, span_start, table, corners = self.bank
         pop = len(polygons)
@@ -447,7 +456,7 @@ class SplineLadder:
         rows, level = np.empty((pop, len(OUTPUT_COLUMNS))), np.empty(pop, np.int64)
         samples, times = np.empty((pop, kept, 3)), np.empty((pop, kept))
         _fly_batch(polygons, band, span_first, span_start, table, self.counts, self.spacing, self.leg_spans,
-                   self.degree, True, keep, *world.arrays(), corners, rows, level, samples, times)
+                   self.degree, True, keep, *world.arrays(), corners, cutoff, rows, level, samples, times)
         return rows, level, samples, times
 
 
@@ -460,12 +469,56 @@ def _banded_basis(n_points: int, n_samples: int) -> tuple[np.ndarray, np.ndarray
     ``span_first``: the first control point of each run of samples sharing it, and
     ``span_start``: where each run starts (one more entry: n_samples).
     """
-    basis = basis_matrix(n_points, n_samples)
-    width = min(MAX_DEGREE + 1, n_points)
-    first = np.minimum(np.argmax(basis != 0.0, axis=1), n_points - width)
-    band = np.ascontiguousarray(basis[np.arange(n_samples)[:, None], first[:, None] + np.arange(width)].T)
+    degree = spline_degree(n_points)
+    band, first = _basis_band(clamped_knots(n_points, degree), degree, np.linspace(0.0, 1.0, n_samples),
+                              n_points)
     starts = np.flatnonzero(np.diff(first, prepend=-1))
-    return band, first[starts].astype(np.int64), np.append(starts, n_samples).astype(np.int64)
+    return band, first[starts], np.append(starts, n_samples).astype(np.int64)
+
+
+@numba.njit(cache=True)
+def _basis_band(knots, degree, parameters, n_points):
+    """The band (degree + 1, len(parameters)) of ``bspline.basis_matrix`` and each sample's first column.
+
+    A sample's first column is that of its first non-zero basis value, at most
+    n_points − degree − 1; band row i holds its basis value at column first + i. The
+    values come from the recurrence of scipy's ``BSpline.design_matrix`` (de Boor's,
+    in its order of operations, compiled without contraction), so they are the
+    matrix's to the bit, in a fraction of the time scipy takes to build and densify
+    it (a new leg loads some ten levels of up to thousands of samples).
+    """
+    n = len(knots) - degree - 1
+    width = degree + 1
+    band = np.zeros((width, len(parameters)))
+    first = np.empty(len(parameters), dtype=np.int64)
+    h = np.empty(width)
+    hh = np.empty(width)
+    for s in range(len(parameters)):
+        x = parameters[s]
+        ell = degree  # knots[ell] <= x < knots[ell + 1], the last interval for x = knots[n]
+        while ell < n - 1 and knots[ell + 1] <= x:
+            ell += 1
+        h[0] = 1.0
+        for j in range(1, width):
+            hh[:j] = h[:j]
+            h[0] = 0.0
+            for m in range(1, j + 1):
+                xb, xa = knots[ell + m], knots[ell + m - j]
+                if xb == xa:
+                    h[m] = 0.0
+                    continue
+                w = hh[m - 1] / (xb - xa)
+                h[m - 1] += w * (xb - x)
+                h[m] = w * (x - xa)
+        lead = 0  # the row's values sit in columns ell − degree … ell
+        while lead < degree and h[lead] == 0.0:
+            lead += 1
+        column = min(ell - degree + lead, n_points - width)
+        first[s] = column
+        for i in range(width):
+            k = column + i - (ell - degree)
+            band[i, s] = h[k] if 0 <= k <= degree else 0.0
+    return band, first
 
 
 # ------------------------------------------------------------------------ kernels
@@ -477,7 +530,7 @@ def _fly_batch(polygons, band, span_first, span_start, levels, counts, spacing, 
                node_kind, node_first, node_count, node_gate, params,
                gate_schedule, gate_position, gate_parent, schedule_times, schedule_count,
                schedule_linear, grid_shape, grid_axes, grid_steps, grid_values,
-               land_distance, land_frame, land_block_min, obstacles, corners,
+               land_distance, land_frame, land_block_min, obstacles, corners, cutoff,
                rows, level, samples, times):
     """The batch: one path after another, each in one scratch block (samples as rows x, y, z).
 
@@ -490,7 +543,10 @@ def _fly_batch(polygons, band, span_first, span_start, levels, counts, spacing, 
     when it needs level j and j is not loaded (neither is flown). Given samples
     (not ``from_splines``) are read from ``samples`` and flown as they are. ``samples``
     (spline samples) and ``times`` are written when ``keep``; ``corners`` (pop, n) are
-    the polylines' corner reaches, or one row of +inf for every path.
+    the polylines' corner reaches, or one row of +inf for every path. ``cutoff`` (pop,)
+    or one value for every path, seconds: a path whose travel time exceeds its cutoff
+    (so does its Eq. 10 cost, which is at least its time) is not checked: its six
+    violations are NaN, its weighted violation and cost +inf.
     """
     pop = rows.shape[0]
     n_max = samples.shape[1] if not from_splines else 0
@@ -512,15 +568,15 @@ def _fly_batch(polygons, band, span_first, span_start, levels, counts, spacing, 
             for s in range(n):
                 scratch[_PX, s], scratch[_PY, s] = samples[p, s, 0], samples[p, s, 1]
                 scratch[_PZ, s] = samples[p, s, 2]
-        longest, xmin, xmax, ymin, ymax, zmin, zmax = _chords(settings[_SPEED_V], scratch, n)
-        if longest > spacing:
+        if _chord_lengths(settings[_SPEED_V], scratch, n) > spacing:
             j = _refined_level(polygons[p], spans, degree, spacing, counts) if len(counts) > 1 else -1
             if j < 0 or levels[j, 2] == 0:
                 level[p] = -1 if j < 0 else -2 - j
                 continue
             n = counts[j]
             _spline_samples(polygons[p], band, span_first, span_start, levels[j], n, scratch)
-            longest, xmin, xmax, ymin, ymax, zmin, zmax = _chords(settings[_SPEED_V], scratch, n)
+            _chord_lengths(settings[_SPEED_V], scratch, n)
+        xmin, xmax, ymin, ymax, zmin, zmax = _chords(scratch, n)
         level[p] = j
         m = n - 1
         for _ in range(int(settings[_PASSES])):
@@ -538,8 +594,15 @@ def _fly_batch(polygons, band, span_first, span_start, levels, counts, spacing, 
                 for d in range(3):
                     samples[p, :n, d] = scratch[_PX + d, :n]
         out = rows[p]
+        if travel_time > cutoff[p % len(cutoff)]:  # its cost exceeds the cutoff: left unchecked
+            out[:6] = np.nan
+            out[6] = travel_time
+            out[7] = _total(scratch[_LENGTH], m)
+            out[8] = out[9] = math.inf
+            continue
         # max over samples of min_depth − z and z − max_depth: rounding is monotone
         out[0] = max(settings[_MIN_DEPTH] - zmin, zmax - settings[_MAX_DEPTH])
+        _headings(scratch, m)
         _chord_violations(settings, scratch, m, corners[p % len(corners)], out)
         _sample_violations(land_distance, land_frame, land_block_min, obstacles,
                            scratch, n, xmin, xmax, ymin, ymax, out)
@@ -608,31 +671,54 @@ def _spline_samples(polygon, band, span_first, span_start, level, n, scratch):
 
 
 @numba.njit(cache=True, fastmath=_CONTRACT)
-def _chords(speed, scratch, n):
-    """Chord lengths, unit tangents (0 on zero-length chords), headings, midpoints, still-water times.
+def _chord_lengths(speed, scratch, n):
+    """Chord lengths and still-water times of the n samples; returns the longest chord (0: none).
 
-    Returns the longest chord and the samples' bounding box (x, y and depth). A tangent
-    is its chord times one reciprocal of the length, which cannot overflow: the length
-    is the square root of 0 or of at least 2^−1074, so it is 0 or at least 2^−537.
+    All a sampling level's check needs: a path sampled too coarsely is sampled again
+    before :func:`_chords` builds the rest.
     """
     m = n - 1
     px, py, pz = scratch[_PX], scratch[_PY], scratch[_PZ]
-    length_row, tx, ty, tz = scratch[_LENGTH], scratch[_TX], scratch[_TY], scratch[_TZ]
-    hx, hy, mx, my, chord_time = scratch[_HX], scratch[_HY], scratch[_MX], scratch[_MY], scratch[_CHORD_TIME]
+    length_row, chord_time = scratch[_LENGTH], scratch[_CHORD_TIME]
     inverse_speed = 1.0 / speed
     for j in range(m):
         dx, dy, dz = px[j + 1] - px[j], py[j + 1] - py[j], pz[j + 1] - pz[j]
         length = math.sqrt(dx * dx + dy * dy + dz * dz)
         length_row[j] = length
         chord_time[j] = length * inverse_speed
+    return _extremes(length_row, m)[1] if m else 0.0
+
+
+@numba.njit(cache=True, fastmath=_CONTRACT)
+def _chords(scratch, n):
+    """Horizontal parts of the unit tangents (0 on zero-length chords) and midpoints, after
+    :func:`_chord_lengths`.
+
+    Returns the samples' bounding box (x, y and depth). A tangent is its chord times
+    one reciprocal of the length, which cannot overflow: the length is the square root
+    of 0 or of at least 2^−1074, so it is 0 or at least 2^−537.
+    """
+    m = n - 1
+    px, py, pz = scratch[_PX], scratch[_PY], scratch[_PZ]
+    length_row, tx, ty = scratch[_LENGTH], scratch[_TX], scratch[_TY]
+    mx, my = scratch[_MX], scratch[_MY]
     for j in range(m):
         inverse = 1.0 / length_row[j] if length_row[j] > 0.0 else 0.0
         tx[j] = (px[j + 1] - px[j]) * inverse
         ty[j] = (py[j + 1] - py[j]) * inverse
-        tz[j] = (pz[j + 1] - pz[j]) * inverse
     for j in range(m):
         mx[j] = 0.5 * (px[j + 1] + px[j])
         my[j] = 0.5 * (py[j + 1] + py[j])
+    (xmin, xmax), (ymin, ymax), (zmin, zmax) = _extremes(px, n), _extremes(py, n), _extremes(pz, n)
+    return xmin, xmax, ymin, ymax, zmin, zmax
+
+
+@numba.njit(cache=True, fastmath=_CONTRACT)
+def _headings(scratch, m):
+    """Unit horizontal heading (cos ψ, sin ψ) of each chord from its tangent (Eq. 9), the
+    previous chord's where it has no horizontal extent (:func:`_fill_headings`); only the
+    limit checks read them."""
+    tx, ty, hx, hy = scratch[_TX], scratch[_TY], scratch[_HX], scratch[_HY]
     undefined = 0
     for j in range(m):
         horizontal = math.sqrt(tx[j] * tx[j] + ty[j] * ty[j])
@@ -643,9 +729,6 @@ def _chords(speed, scratch, n):
         undefined += 0 if defined else 1
     if undefined:
         _fill_headings(scratch, m)
-    (xmin, xmax), (ymin, ymax), (zmin, zmax) = _extremes(px, n), _extremes(py, n), _extremes(pz, n)
-    longest = _extremes(length_row, m)[1] if m else 0.0
-    return longest, xmin, xmax, ymin, ymax, zmin, zmax
 
 
 @numba.njit(cache=True, fastmath=_CONTRACT)

@@ -335,16 +335,23 @@ class TrajectoryProblem(Problem):
         state = _vehicle_state(samples[None], chords, None if reach is None else reach[None])
         return {name: state[name][0].tolist() for name in STATE}
 
-    def evaluate_batch(self, population: Any) -> BatchEvaluation:
+    def evaluate_batch(self, population: Any, *, cutoff: Any = None) -> BatchEvaluation:
         """Evaluate control points of a population, array (pop, m, 3), in one pass.
 
         Agrees exactly with :meth:`evaluate` of each individual's control points.
+        ``cutoff`` (a number or one per individual, seconds; ``None``: +inf) lets a search
+        skip what it would throw away: an individual whose travel time exceeds its cutoff
+        may be left unchecked, with cost and violation +inf and ``feasible`` False (its
+        Eq. 10 cost exceeds the cutoff too, being at least its time); ``time`` and
+        ``objective`` stay its travel time. Every other individual is evaluated in full.
         """
         points = finite_array(population, "population", error=SolutionError)
         if points.ndim != 3 or points.shape[2] != 3:
             raise SolutionError(f"population: expected shape (pop, m, 3), got {points.shape}")
         self._check_inside(points, "population")
-        result, _ = self._fly_splines(points)
+        if cutoff is not None:
+            cutoff = _cutoff(cutoff, len(points))
+        result, _ = self._fly_splines(points, cutoff=cutoff)
         return BatchEvaluation(result["cost"], result["violation"], result["feasible"],
                                result["time"].copy(), result["time"])
 
@@ -361,6 +368,7 @@ class TrajectoryProblem(Problem):
         return polygons
 
     def _fly_splines(self, interior: np.ndarray, keep_samples: bool = False,
+                     cutoff: np.ndarray | None = None,
                      ) -> tuple[dict[str, np.ndarray], list[np.ndarray] | None]:
         """Fly the B-splines of interior control points (pop, m, 3), sampled as :meth:`_spline_groups` says.
 
@@ -368,7 +376,9 @@ class TrajectoryProblem(Problem):
         ``feasible``, every violation and per-sample ``times`` (the latter, and the
         samples, only with ``keep_samples``: one array per individual). The kernel
         flies a whole batch, whatever level each individual takes, in one call
-        (``flight_kernel.SplineLadder``).
+        (``flight_kernel.SplineLadder``); it leaves unchecked the individuals whose
+        travel time exceeds their ``cutoff`` (pop,), s (:meth:`evaluate_batch`), the
+        numpy reference checks all.
         """
         from riimpii.problems.flight_kernel import OUTPUT_COLUMNS
 
@@ -385,7 +395,8 @@ class TrajectoryProblem(Problem):
                         samples[i], times[i] = shaped[row], flown_times[row]
         else:
             ladder = self._ladder(interior.shape[1])
-            table, level, shaped, flown_times = ladder.fly(world, self._polygons(interior), keep_samples)
+            table, level, shaped, flown_times = ladder.fly(world, self._polygons(interior), keep_samples,
+                                                           cutoff)
             if keep_samples:
                 counts = ladder.counts[level]
                 samples = [shaped[i, :n] for i, n in enumerate(counts)]
@@ -662,6 +673,23 @@ def _point(value: Any, field: str) -> np.ndarray:
         raise ProblemError(f"{field}: expected [x, y, z], got shape {point.shape}")
     point.flags.writeable = False
     return point
+
+
+def _cutoff(value: Any, pop: int) -> np.ndarray:
+    """``evaluate_batch``'s cutoff (a number or one per individual, seconds) as (pop,) float64."""
+    if isinstance(value, np.ndarray) and value.dtype == np.float64 and value.shape == (pop,):
+        if np.isnan(value).any():
+            raise SolutionError("cutoff: must not be NaN")
+        return np.ascontiguousarray(value)  # a search's own array, every generation
+    try:
+        cutoff = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as error:
+        raise SolutionError(f"cutoff: expected seconds, got {type(value).__name__}") from error
+    if cutoff.ndim > 1 or (cutoff.ndim == 1 and len(cutoff) != pop):
+        raise SolutionError(f"cutoff: expected a number or {pop} numbers, got shape {cutoff.shape}")
+    if np.isnan(cutoff).any():
+        raise SolutionError("cutoff: must not be NaN")
+    return np.array(np.broadcast_to(cutoff, (pop,)))
 
 
 def _penalty(value: Mapping[str, float] | None) -> dict[str, float]:

@@ -144,6 +144,14 @@ class DifferentialEvolution(Algorithm):
         trial = np.where(take, mutant, self.population)
         return np.concatenate([trial, mutant]) if self.options.evaluate_mutant else trial
 
+    def cutoffs(self) -> np.ndarray:
+        """A trial (or mutant) costlier than its feasible parent loses to it (Eq. 22).
+
+        The mutants are compared after the trials, with a parent no worse than before.
+        """
+        cutoff = np.where(self.violation == 0.0, self.cost, np.inf)
+        return np.concatenate([cutoff, cutoff]) if self.options.evaluate_mutant else cutoff
+
     def accept(self, candidates: np.ndarray, evaluated: Evaluated) -> None:
         n = len(self.population)
         for part in range(len(candidates) // n):  # the trials, then the mutants (Eq. 22)

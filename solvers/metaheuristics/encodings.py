@@ -512,6 +512,8 @@ class TrajectorySearch:
     """
 
     kind = "trajectory"
+    takes_cutoff = True
+    """:meth:`evaluate` takes a per-candidate cutoff (``engine.run`` passes the algorithm's)."""
 
     def __init__(self, problem: TrajectoryProblem, spread: float, detour_share: float = 0.0,
                  frame: str = "box") -> None:
@@ -544,7 +546,8 @@ class TrajectorySearch:
             return coded
         points = self.base + coded[..., :1] * self.axes[0] + coded[..., 1:2] * self.axes[1]
         points[..., 2] = coded[..., 2]
-        return np.clip(points, self.problem.bounds_low, self.problem.bounds_high)
+        # np.clip's result (the box is ordered, the points finite) without its wrapper's cost
+        return np.minimum(np.maximum(points, self.problem.bounds_low), self.problem.bounds_high)
 
     def encode(self, points: np.ndarray) -> np.ndarray:
         """Coded individuals (pop, dimension) of control points (pop, n_control, 3)."""
@@ -598,8 +601,10 @@ class TrajectorySearch:
         points = np.clip(points, self.problem.bounds_low, self.problem.bounds_high)
         return np.clip(self.encode(points), self.low, self.high)
 
-    def evaluate(self, vectors: np.ndarray) -> Evaluated:
-        batch = self.problem.evaluate_batch(self.decode(vectors))
+    def evaluate(self, vectors: np.ndarray, cutoff: np.ndarray | None = None) -> Evaluated:
+        """Costs and violations; an individual whose travel time exceeds its ``cutoff`` (s)
+        may come back unchecked, cost and violation +inf (``TrajectoryProblem.evaluate_batch``)."""
+        batch = self.problem.evaluate_batch(self.decode(vectors), cutoff=cutoff)
         return Evaluated(batch.cost, batch.violation)
 
     def solution(self, population: np.ndarray, evaluated: Evaluated, index: int) -> dict[str, Any]:

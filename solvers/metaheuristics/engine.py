@@ -126,6 +126,15 @@ class Algorithm(ABC):
     def accept(self, candidates: np.ndarray, evaluated: Evaluated) -> None:
         """Take the proposed candidates back with their evaluation."""
 
+    def cutoffs(self) -> np.ndarray | None:
+        """Per candidate of the last :meth:`propose`, a cost above which :meth:`accept` surely
+        discards it, whatever its violation (+inf: none); ``None`` when the rule has none.
+
+        :func:`run` lets the evaluation skip checking such candidates (they come back with
+        cost and violation +inf), so the result is the same, sooner.
+        """
+        return None
+
     def clip(self, points: np.ndarray) -> np.ndarray:
         """``points`` clipped to the search box (``np.clip``'s result; its wrapper costs more)."""
         return np.minimum(np.maximum(points, self.search.low), self.search.high)
@@ -176,6 +185,22 @@ class _Incumbent:
         return False
 
 
+def skippable(algorithm: Algorithm, search: SearchSpace, incumbent: _Incumbent) -> np.ndarray | None:
+    """Cutoffs (s) above which a candidate need not be checked, or ``None``.
+
+    A candidate is skipped only when the algorithm discards it (:meth:`Algorithm.cutoffs`)
+    and it cannot become the best-so-far either: its cost is above that of the feasible
+    incumbent (none yet: nothing is skipped). Then neither the search nor the returned
+    best changes.
+    """
+    if not getattr(search, "takes_cutoff", False) or incumbent.violation != 0.0:
+        return None
+    cutoff = algorithm.cutoffs()
+    if cutoff is None:
+        return None
+    return np.maximum(cutoff, incumbent.cost)
+
+
 def comparable(evaluated: Evaluated, constraints: str) -> Evaluated:
     """``evaluated`` as the algorithm compares it: under ``"penalty"`` by the cost alone."""
     if constraints == "feasibility":
@@ -217,9 +242,9 @@ def run(search: SearchSpace, algorithm: Algorithm, options: Any, context: SolveC
     if stall_limit is None and polishing:
         stall_limit = ROUTE_STALL_GENERATIONS
 
-    def evaluate(candidates: np.ndarray) -> tuple[Evaluated, int]:
+    def evaluate(candidates: np.ndarray, cutoff: np.ndarray | None = None) -> tuple[Evaluated, int]:
         """The candidates evaluated, and the evaluations spent (the local search's included)."""
-        evaluated = search.evaluate(candidates)
+        evaluated = search.evaluate(candidates) if cutoff is None else search.evaluate(candidates, cutoff)
         spent = len(candidates)
         if polishing and not context.time_up():
             spent += local_search.polish(search, candidates, evaluated, evaluated.best(),
@@ -247,7 +272,7 @@ def run(search: SearchSpace, algorithm: Algorithm, options: Any, context: SolveC
                 stop_reason = "max_evals"
                 break
             candidates = algorithm.propose()
-            evaluated, spent = evaluate(candidates)
+            evaluated, spent = evaluate(candidates, skippable(algorithm, search, incumbent))
             algorithm.accept(candidates, comparable(evaluated, options.constraints))
             stalled = 0 if note(candidates, evaluated, spent, iteration) else stalled + 1
             if bar is not None:

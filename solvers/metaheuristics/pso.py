@@ -59,6 +59,10 @@ class ParticleSwarm(Algorithm):
         self.position = self.clip(self.position + self.velocity)
         return self.position
 
+    def cutoffs(self) -> np.ndarray:
+        """A position costlier than its particle's feasible personal best does not replace it."""
+        return np.where(self.best_violation == 0.0, self.best_cost, np.inf)
+
     def accept(self, candidates: np.ndarray, evaluated: Evaluated) -> None:
         better = no_worse(evaluated.violation, evaluated.cost, self.best_violation, self.best_cost)
         self.best_position[better] = candidates[better]

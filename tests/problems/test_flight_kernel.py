@@ -15,7 +15,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from riimpii import TrajectoryProblem
-from riimpii.errors import PerformanceWarning, ProblemError
+from riimpii.errors import PerformanceWarning, ProblemError, SolutionError
 from riimpii.models.bspline import evaluate_curves
 from riimpii.models.currents import (
     CurrentField,
@@ -497,3 +497,56 @@ def test_a_spline_of_another_control_point_count_is_flown_whole(count):
     assert evaluation["length"] == pytest.approx(distance, rel=1e-9)
     assert evaluation["time"] == pytest.approx(distance / problem.vehicle.speed, rel=1e-9)
     assert evaluation["samples"][-1][:3] == pytest.approx(problem.goal.tolist())
+
+
+@given(st.integers(0, 2**32 - 1), st.sampled_from(CURRENTS))
+def test_a_cutoff_leaves_exactly_the_slower_paths_unchecked(seed, kind):
+    """``evaluate_batch(cutoff=...)``: a path whose travel time exceeds its cutoff comes back
+    with cost and violation +inf and its own travel time; every other is the full evaluation."""
+    problem = random_problem(seed, kind)
+    rng = np.random.default_rng(seed)
+    points = population(problem, rng, size=8)
+    full = problem.evaluate_batch(points)
+    cutoff = full.time * rng.choice([0.5, 1.0, 2.0], size=len(points))  # 1.0: a tie is kept
+    cut = problem.evaluate_batch(points, cutoff=cutoff)
+    slower = full.time > cutoff
+    np.testing.assert_array_equal(cut.time, full.time)
+    np.testing.assert_array_equal(cut.cost[~slower], full.cost[~slower])
+    np.testing.assert_array_equal(cut.violation[~slower], full.violation[~slower])
+    np.testing.assert_array_equal(cut.feasible[~slower], full.feasible[~slower])
+    assert np.all(np.isinf(cut.cost[slower])) and np.all(np.isinf(cut.violation[slower]))
+    assert not cut.feasible[slower].any()
+    assert np.all(full.cost[slower] > cutoff[slower])  # what it skipped was over the cutoff anyway
+    everything = problem.evaluate_batch(points, cutoff=float(full.time.max()))
+    np.testing.assert_array_equal(everything.cost, full.cost)
+
+
+def test_a_cutoff_is_checked():
+    problem = random_problem(1, "still")
+    points = population(problem, np.random.default_rng(1))
+    for bad, message in ((np.ones(3), "cutoff: expected a number or 4 numbers"),
+                         (np.nan, "cutoff: must not be NaN"), ("soon", "cutoff: expected seconds"),
+                         (np.ones((4, 1)), "cutoff: expected a number or 4 numbers")):
+        with pytest.raises(SolutionError, match=message):
+            problem.evaluate_batch(points, cutoff=bad)
+
+
+@pytest.mark.parametrize("n_points", [2, 3, 4, 5, 10, 23])
+def test_compiled_basis_band_is_the_design_matrix_to_the_bit(n_points):
+    """The kernel's bands are cut from ``basis_matrix`` (scipy's design matrix) exactly: each
+    sample's first non-zero column (at most n_points − width) and the width values from it."""
+    from riimpii.models.bspline import basis_matrix
+    from riimpii.problems.flight_kernel import _banded_basis
+
+    width = min(4, n_points)
+    for n_samples in [*range(2, 40), 190, 331, 2345, 9999]:
+        basis = basis_matrix(n_points, n_samples)
+        first = np.minimum(np.argmax(basis != 0.0, axis=1), n_points - width)
+        expected = basis[np.arange(n_samples)[:, None], first[:, None] + np.arange(width)].T
+        band, span_first, span_start = _banded_basis.__wrapped__(n_points, n_samples)
+        np.testing.assert_array_equal(band, expected)
+        assert np.array_equal(np.signbit(band), np.signbit(expected))
+        runs = np.repeat(span_first, np.diff(span_start))
+        np.testing.assert_array_equal(runs, first)
+        assert span_start[0] == 0 and span_start[-1] == n_samples
+        assert np.all(span_first[1:] != span_first[:-1])

@@ -35,6 +35,7 @@ from riimpii.solvers.metaheuristics.pso import ParticleSwarm, PSOOptions
 from riimpii.testing import (
     brute_force_route,
     check_warm_start_is_used,
+    random_trajectory_problems,
     tiny_route_problems,
     tiny_trajectory_problems,
 )
@@ -600,6 +601,41 @@ def test_every_backend_declares_the_same_engine_options():
     for name in ROUTE_BACKENDS:
         fields = set(backends()[name].Options.__dataclass_fields__)
         assert set(EngineOptions.__dataclass_fields__) <= fields
+
+
+# -- cutoffs ---------------------------------------------------------------------------
+
+def _history(result: riimpii.Result) -> list[dict]:
+    return [{key: value for key, value in entry.items() if key != "elapsed"} for entry in result.history]
+
+
+@pytest.mark.parametrize(("backend", "options"), [
+    ("de", {}), ("de", {"constraints": "penalty"}), ("de", {"evaluate_mutant": True}),
+    ("pso", {}), ("pso", {"constraints": "penalty"}),
+])
+def test_skipping_the_candidates_an_algorithm_discards_changes_nothing(backend, options, monkeypatch):
+    """DE and PSO let the evaluation skip checking candidates that lose to their parent or
+    personal best and to the feasible incumbent; the search is the same to the bit, and
+    some candidates were skipped."""
+    skipped = []
+    evaluate_batch = TrajectoryProblem.evaluate_batch
+
+    def counting(self, population, *, cutoff=None):
+        batch = evaluate_batch(self, population, cutoff=cutoff)
+        skipped.append(int(np.isinf(batch.cost).sum()))
+        return batch
+
+    monkeypatch.setattr(TrajectoryProblem, "evaluate_batch", counting)
+    for problem in random_trajectory_problems(3, count=4):
+        runs = []
+        for takes in (True, False):
+            monkeypatch.setattr(TrajectorySearch, "takes_cutoff", takes)
+            runs.append(riimpii.solve(problem, backend, seed=5, population=16, max_iter=25, **options))
+        cut, full = runs
+        assert cut.solution == full.solution
+        assert (cut.n_evals, cut.objective, cut.status) == (full.n_evals, full.objective, full.status)
+        assert _history(cut) == _history(full)
+    assert sum(skipped) > 0
 
 
 # -- bad input -------------------------------------------------------------------------
