@@ -56,6 +56,11 @@ FIGURES = ("fig6_tamp.png", "fig7_paths.png", "fig8_convergence.png", "fig9_stat
 """Every figure the report holds, in ``DIR/figures``."""
 PARTS = ("tamp", "opp", "mission", "sweep")
 """The studies, in the order they run; each one's seeds are spawned under its index."""
+TUNED = "tamp-tuned"
+"""The key prefix (and ``part``) of Fig. 6's runs with the tuned defaults: the same
+instances and seeds as the ``tamp`` runs (spawned under ``tamp``'s index)."""
+TUNED_LABEL = "tuned defaults: "
+"""The prefix of the Fig. 6 table's quantities measured on the tuned-defaults runs."""
 UPDATE_AMPLITUDE = 0.3
 """Largest speed (m/s) of the change the map update adds to the OPP study's current
 (:func:`riimpii.models.generators.perturbed_copy`): the updated map keeps the first
@@ -73,9 +78,13 @@ class ReproduceConfig:
     ``tamp`` and ``opp`` are the algorithms of Fig. 6 and Figs. 7–9; ``mission_tamp`` and
     ``mission_opp`` (default: the same) those paired in Figs. 10–15. ``tamp_options`` and
     ``opp_options`` reach every solve of that kind, over the ``preset``'s
-    (:data:`riimpii.mission.sweep.PRESETS`; ``None``: the tuned defaults). Waypoint
-    counts are a count or a (low, high) range drawn per run. ``opp_update`` is the share
-    of the first path's flight time after which the map update comes.
+    (:data:`riimpii.mission.sweep.PRESETS`; ``None``: the tuned defaults). With
+    ``tuned_tamp`` and a preset, Fig. 6 solves every (run, algorithm) a second time with
+    the tuned defaults (preset ``None``, the same instance and seed), so the report shows
+    both the paper's literal variants and riimpii's defaults; the other studies run the
+    preset only. Waypoint counts are a count or a (low, high) range drawn per run.
+    ``opp_update`` is the share of the first path's flight time after which the map
+    update comes.
     """
 
     seed: int = 0
@@ -96,6 +105,7 @@ class ReproduceConfig:
     mission_waypoints: int | tuple[int, int] = (30, 50)
     mission_tasks: int = 30
     mission_budget: float = MISSION_BUDGET
+    tuned_tamp: bool = True
 
     def __post_init__(self) -> None:
         from riimpii.mission.sweep import _waypoint_count, preset_options
@@ -121,6 +131,8 @@ class ReproduceConfig:
             if integer(getattr(self, name), name, OptionError) < low:
                 raise OptionError(f"{name}: must be >= {low}, got {getattr(self, name)}")
         positive(self.tamp_budget, "tamp_budget", OptionError)
+        if not isinstance(self.tuned_tamp, bool):
+            raise OptionError(f"tuned_tamp: must be true or false, got {self.tuned_tamp!r}")
         if not 0.0 < self.opp_update < 1.0:
             raise OptionError(f"opp_update: must lie strictly between 0 and 1, got {self.opp_update}")
         if self.topology not in TOPOLOGIES:
@@ -129,8 +141,14 @@ class ReproduceConfig:
                                    ("trajectory", self.opp, self.opp_options)):
             for name in names:
                 backend = get_backend(name, kind)
-                resolve_options(backend.Options, {**preset_options(self.preset, name, kind), **given}, name)
+                for preset in (self.preset, None) if kind == "route" and self.tuned else (self.preset,):
+                    resolve_options(backend.Options, {**preset_options(preset, name, kind), **given}, name)
         self.sweep_spec()  # checks the missions' settings before any run
+
+    @property
+    def tuned(self) -> bool:
+        """Whether Fig. 6 also runs the tuned defaults: asked for, and not the preset already."""
+        return self.tuned_tamp and self.preset is not None
 
     @property
     def pairing_tamp(self) -> tuple[str, ...]:
@@ -214,8 +232,8 @@ def reproduce(config: ReproduceConfig, out: str | Path, workers: int = 0,
 
 
 def split_rows(rows: Sequence[Mapping[str, Any]]) -> dict[str, list[dict[str, Any]]]:
-    """The store's rows by study (``tamp``, ``opp``, ``mission``), in a fixed order."""
-    parts: dict[str, list[dict[str, Any]]] = {"tamp": [], "opp": [], "mission": []}
+    """The store's rows by study (``tamp``, ``tamp-tuned``, ``opp``, ``mission``), in a fixed order."""
+    parts: dict[str, list[dict[str, Any]]] = {"tamp": [], TUNED: [], "opp": [], "mission": []}
     for row in sorted(rows, key=operator.itemgetter("key")):
         parts[row["key"].split("/", 1)[0]].append(dict(row))
     return parts
@@ -251,9 +269,10 @@ QUICK = ReproduceConfig(
 
 
 def _tasks(config: ReproduceConfig) -> list[dict[str, Any]]:
+    tamp_parts = ("tamp", TUNED) if config.tuned else ("tamp",)
     tasks: list[dict[str, Any]] = [
-        {"key": f"tamp/run={run:04d}/algo={algo}", "part": "tamp", "run": run, "algo": algo}
-        for run in range(config.tamp_runs) for algo in config.tamp]
+        {"key": f"{part}/run={run:04d}/algo={algo}", "part": part, "run": run, "algo": algo}
+        for run in range(config.tamp_runs) for part in tamp_parts for algo in config.tamp]
     tasks += [{"key": f"opp/algo={algo}", "part": "opp", "algo": algo} for algo in config.opp]
     for task in config.sweep_spec(runs=1, part="mission").tasks():
         tasks.append({**task, "key": f"mission/{task['key']}", "part": "mission"})
@@ -269,8 +288,11 @@ def _run_task(task: Mapping[str, Any], config: ReproduceConfig) -> dict[str, Any
                 "part": "mission"}
     row: dict[str, Any] = {key: task[key] for key in ("key", "part", "algo") if key in task}
     try:
-        row.update(_tamp_run(config, task["run"], task["algo"]) if task["part"] == "tamp"
-                   else _opp_run(config, task["algo"]))
+        if task["part"] == "opp":
+            row.update(_opp_run(config, task["algo"]))
+        else:
+            row.update(_tamp_run(config, task["run"], task["algo"],
+                                 None if task["part"] == TUNED else config.preset))
         row["error"] = None
     except Exception as error:  # stored; the report counts it
         row["error"] = f"{type(error).__name__}: {error}"
@@ -281,10 +303,11 @@ def _error_row(task: Mapping[str, Any], error: str) -> dict[str, Any]:
     return {key: task[key] for key in ("key", "part") if key in task} | {"error": error}
 
 
-def _options(config: ReproduceConfig, backend: str, kind: str) -> dict[str, Any]:
+def _options(config: ReproduceConfig, backend: str, kind: str, preset: str | None = "") -> dict[str, Any]:
+    """``backend``'s options: ``preset``'s (``""``: the configuration's) under the study's own."""
     from riimpii.mission.sweep import preset_options
 
-    return {**preset_options(config.preset, backend, kind),
+    return {**preset_options(config.preset if preset == "" else preset, backend, kind),
             **(config.tamp_options if kind == "route" else config.opp_options)}
 
 
@@ -311,13 +334,15 @@ def tamp_problem(config: ReproduceConfig, run: int) -> Any:
     return problem
 
 
-def _tamp_run(config: ReproduceConfig, run: int, algo: str) -> dict[str, Any]:
+def _tamp_run(config: ReproduceConfig, run: int, algo: str, preset: str | None = "") -> dict[str, Any]:
+    """One Fig. 6 row: ``algo`` on run ``run``'s problem with ``preset``'s options (``""``:
+    the configuration's, ``None``: the tuned defaults), from the same seed either way."""
     from riimpii.api import solve
 
     problem = tamp_problem(config, run)
     k = problem.n_nodes
     result = solve(problem, algo, seed=_seed(config, "tamp", run, 1 + config.tamp.index(algo)),
-                   **_options(config, algo, "route"))
+                   **_options(config, algo, "route", preset))
     evaluation = result.evaluation or {}
     return {
         "run": run, "waypoints": k,
@@ -523,9 +548,33 @@ def _ranked(values: Mapping[str, float], reverse: bool = False) -> list[str]:
     return sorted(values, key=lambda name: values[name], reverse=reverse)
 
 
+def _is_tuned(row: Mapping[str, Any]) -> bool:
+    return str(row.get("key", "")).startswith(f"{TUNED}/")
+
+
 def table_tamp(rows: Sequence[Mapping[str, Any]], config: ReproduceConfig) -> list[dict[str, Any]]:
-    """Fig. 6 and Table 1 (§4.1)."""
-    good = [row for row in _good(rows) if row.get("time") is not None]
+    """Fig. 6 and Table 1 (§4.1): the instances, then every algorithm-dependent quantity
+    of the configuration's preset, then (where stored) the same quantities of the
+    tuned-defaults runs, their names starting with :data:`TUNED_LABEL`."""
+    good = [row for row in _good(rows) if row.get("time") is not None and not _is_tuned(row)]
+    tuned = [row for row in _good(rows) if row.get("time") is not None and _is_tuned(row)]
+    budgets = sorted({r["budget"] for r in good})
+    preset = f"preset {config.preset}" if config.preset else "tuned defaults"
+    entries = [
+        _entry("waypoints per run", "30–50", _span([r.get("waypoints") for r in good]),
+               range_verdict((30, 50), _span([r.get("waypoints") for r in good]))),
+        _entry("time threshold T_τ (s)", "3.42e4", budgets[0] if len(budgets) == 1 else budgets,
+               truth_verdict(budgets == [PAPER_ROUTE_BUDGET] if budgets else None, "the same threshold")),
+    ]
+    entries += [{**e, "variant": preset} for e in _tamp_entries(good, config)]
+    if config.tuned or tuned:
+        entries += [{**e, "quantity": TUNED_LABEL + e["quantity"], "variant": "tuned defaults"}
+                    for e in _tamp_entries(tuned, config)]
+    return entries
+
+
+def _tamp_entries(good: Sequence[Mapping[str, Any]], config: ReproduceConfig) -> list[dict[str, Any]]:
+    """The algorithm-dependent rows of the Fig. 6 table, from one variant's rows."""
     names = config.tamp
     cpu = _by(good, names, _algo, "cpu_time")
     gap = {name: _median([abs(r["time"] - r["budget"]) for r in good if r["algo"] == name]) for name in names}
@@ -537,12 +586,7 @@ def table_tamp(rows: Sequence[Mapping[str, Any]], config: ReproduceConfig) -> li
     over = sum(1 for r in good if r["time"] > r["budget"])
     slowest = max((r["cpu_time"] for r in good), default=None)
     mean_violation = float(np.mean([r["violation"] for r in good])) if good else None
-    budgets = sorted({r["budget"] for r in good})
     return [
-        _entry("waypoints per run", "30–50", _span([r.get("waypoints") for r in good]),
-               range_verdict((30, 50), _span([r.get("waypoints") for r in good]))),
-        _entry("time threshold T_τ (s)", "3.42e4", budgets[0] if len(budgets) == 1 else budgets,
-               truth_verdict(budgets == [PAPER_ROUTE_BUDGET] if budgets else None, "the same threshold")),
         _entry("CPU time, fastest to slowest (median)", "ga, pso, bbo, aco", _ranked(cpu),
                order_verdict(("ga", "pso", "bbo", "aco"), _ranked(cpu)),
                shown=", ".join(f"{n} {cpu[n]:.3g} s" for n in _ranked(cpu))),
@@ -705,21 +749,40 @@ TITLES = {
     "sweep": "Figs. 12–15: the Monte Carlo of missions (§4.3)",
 }
 FIGURES_OF = {"tamp": FIGURES[:1], "opp": FIGURES[1:4], "mission": FIGURES[4:6], "sweep": FIGURES[6:]}
+STORED = {"tamp": ("tamp", TUNED)}
+"""The stored parts a study's table and figure read, where more than its own."""
+
+
+def study_rows(rows: Mapping[str, Sequence[Mapping[str, Any]]], part: str) -> list[dict[str, Any]]:
+    """The rows ``part``'s table and figure read: Fig. 6's include the tuned-defaults runs."""
+    return [dict(r) for name in STORED.get(part, (part,)) for r in rows.get(name, ())]
 
 
 def tables(rows: Mapping[str, Sequence[Mapping[str, Any]]],
            config: ReproduceConfig) -> dict[str, list[dict[str, Any]]]:
     """Per study, the rows of its table: quantity, the paper's value, the measured one
     (computed here from the stored rows), how it is shown, and how the two compare."""
-    return {part: TABLES[part]([dict(r) for r in rows.get(part, ())], config) for part in TABLES}
+    return {part: TABLES[part](study_rows(rows, part), config) for part in TABLES}
 
 
 # -- figures ------------------------------------------------------------------------------
 
 
-def _boxes(ax: Any, groups: Mapping[str, Sequence[float]], label: str) -> None:
+def _boxes(ax: Any, groups: Mapping[str, Sequence[float]], label: str,
+           beside: Mapping[str, Sequence[float]] | None = None, names: Sequence[str] = ()) -> None:
+    """One box per group; with ``beside``, each group's box (left, blue) paired with
+    ``beside``'s box of the same name (right, orange), ``names`` labelling the two."""
     data = [[v for v in values if v is not None] or [np.nan] for values in groups.values()]
-    ax.boxplot(data, tick_labels=list(groups))
+    if beside is None:
+        ax.boxplot(data, tick_labels=list(groups))
+    else:
+        index = np.arange(1, len(groups) + 1)
+        second = [[v for v in beside.get(name, ()) if v is not None] or [np.nan] for name in groups]
+        for values, offset, colour, name in ((data, -0.2, "#9fb8e8", names[0]),
+                                             (second, 0.2, "#f3b27a", names[1])):
+            ax.boxplot(values, positions=index + offset, widths=0.34, patch_artist=True, label=name,
+                       boxprops={"facecolor": colour}, medianprops={"color": "#222"})
+        ax.set_xticks(index, list(groups))
     ax.set_ylabel(label, fontsize=9)
     ax.tick_params(axis="x", rotation=45, labelsize=8)
     ax.grid(alpha=0.3)
@@ -746,13 +809,20 @@ def _empty(text: str) -> Any:
 
 def figure_tamp(rows: Sequence[Mapping[str, Any]], config: ReproduceConfig) -> Any:
     """Fig. 6: per algorithm, box plots over runs of CPU time, route time against T_τ,
-    completed tasks, total weight, route cost (Eq. 7) and violation."""
-    good = _good(rows)
+    completed tasks, total weight, route cost (Eq. 7) and violation; where tuned-defaults
+    runs are stored, each algorithm's preset box (left) beside its tuned box (right)."""
+    good = [r for r in _good(rows) if not _is_tuned(r)]
+    tuned = [r for r in _good(rows) if _is_tuned(r)]
     figure, axes = _figure(6, 3, width=12.0, height=3.6)
     panels = (("cpu_time", "CPU time (s)"), ("time", "route time (s)"), ("tasks", "completed tasks"),
               ("prize", "total weight"), ("cost", "route cost (Eq. 7)"), ("violation", "route violation"))
+    names = (f"preset {config.preset}" if config.preset else "tuned defaults", "tuned defaults")
+
+    def groups(items: Sequence[Mapping[str, Any]], field: str) -> dict[str, list[Any]]:
+        return {name: [r.get(field) for r in items if r["algo"] == name] for name in config.tamp}
+
     for ax, (field, label) in zip(axes, panels, strict=True):
-        _boxes(ax, {name: [r.get(field) for r in good if r["algo"] == name] for name in config.tamp}, label)
+        _boxes(ax, groups(good, field), label, beside=groups(tuned, field) if tuned else None, names=names)
     axes[1].axhline(config.tamp_budget, color="#d22", linestyle="--", linewidth=1.0, label="T_τ")
     axes[1].legend(fontsize=8)
     figure.suptitle(f"TAMP over {len({r['run'] for r in good})} random graphs", fontsize=11)
@@ -937,22 +1007,31 @@ def _blocks(rows: Mapping[str, Sequence[Mapping[str, Any]]], tables_: Mapping[st
             config: ReproduceConfig, wall_time: float, ran: int) -> list[tuple]:
     """The report as blocks (``("h1"|"h2"|"p", text)``, ``("img", path, alt)``,
     ``("table", header, rows)``), rendered to Markdown and to HTML alike."""
-    counts = {part: len(rows.get(part, ())) for part in TABLES}
-    errors = {part: sum(1 for r in rows.get(part, ()) if r.get("error") is not None) for part in TABLES}
+    stored = ("tamp", TUNED, "opp", "mission", "sweep")
+    counts = {part: len(rows.get(part, ())) for part in stored}
+    errors = {part: sum(1 for r in rows.get(part, ()) if r.get("error") is not None) for part in stored}
+    preset = f"the {config.preset} preset" if config.preset else "the tuned defaults"
+    notes = {"tamp": (f"Fig. 6 and its table show {preset} (left boxes; table rows without a prefix)"
+                      + (" beside the tuned defaults, the same instances solved from the same seeds "
+                         f"with no preset (right boxes; table rows starting '{TUNED_LABEL.strip()}')."
+                         if config.tuned or rows.get(TUNED) else "."))}
     blocks: list[tuple] = [
         ("h1", "R^II MP^II, Section 4, reproduced"),
-        ("p", f"Configuration: seed {config.seed}, preset {config.preset or 'none (tuned defaults)'}, "
+        ("p", f"Configuration: seed {config.seed}, preset {config.preset or 'none (tuned defaults)'}"
+              f"{' (Fig. 6 also with the tuned defaults)' if config.tuned else ''}, "
               f"TAMP {', '.join(config.tamp)}, OPP {', '.join(config.opp)}, pairings "
               f"{len(config.pairing_tamp) * len(config.pairing_opp)}, {config.tamp_runs} TAMP runs, "
               f"{config.sweep_runs} missions per pairing; "
               f"options TAMP {dict(config.tamp_options) or 'defaults'}, "
               f"OPP {dict(config.opp_options) or 'defaults'}."),
-        ("p", "Stored rows: " + ", ".join(f"{part} {counts[part]} ({errors[part]} errors)" for part in TABLES)
+        ("p", "Stored rows: " + ", ".join(f"{part} {counts[part]} ({errors[part]} errors)" for part in stored)
          + f". This invocation ran {ran} tasks in {wall_time:.0f} s. Each measured value is computed from "
            "the stored rows; 'differs' says how it stands to the paper's."),
     ]
     for part in TABLES:
         blocks.append(("h2", TITLES[part]))
+        if part in notes:
+            blocks.append(("p", notes[part]))
         for name in FIGURES_OF[part]:
             blocks.append(("img", f"{FIGURE_FOLDER}/{name}", name))
         blocks.append(("table", ("quantity", "paper", "measured", "comparison"),
@@ -1012,7 +1091,7 @@ def write_report(rows: Mapping[str, Sequence[Mapping[str, Any]]], tables_: Mappi
     out = Path(out)
     files = []
     for name, (part, draw) in DRAWERS.items():
-        files.append(save_figure(draw(rows.get(part, ()), config), out / FIGURE_FOLDER / name))
+        files.append(save_figure(draw(study_rows(rows, part), config), out / FIGURE_FOLDER / name))
     blocks = _blocks(rows, tables_, config, wall_time, ran)
     files.append(write_text(out / "report.md", _markdown(blocks)))
     files.append(write_text(out / "report.html", _html(blocks)))

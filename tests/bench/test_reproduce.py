@@ -8,6 +8,7 @@ import shutil
 import statistics
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from riimpii.bench import reproduce as rp
@@ -40,7 +41,7 @@ def folder(tmp_path_factory):
         rp.reproduce(TINY, out, progress=stop_at_three)
     assert len(stored_lines(out / "runs.jsonl")) == 3
     done = rp.reproduce(TINY, out)
-    tasks = len(TINY.tamp) * TINY.tamp_runs + len(TINY.opp) + 2
+    tasks = 2 * len(TINY.tamp) * TINY.tamp_runs + len(TINY.opp) + 2  # Fig. 6: preset and tuned
     assert done.ran == tasks - 3 + 2  # the rest of Figs. 6-11 and the sweep's two missions
     return out, done
 
@@ -148,10 +149,77 @@ def test_a_folder_of_another_configuration_is_refused(folder, capsys):
     ({"tamp_runs": 0}, "tamp_runs"),
     ({"topology": "ring"}, "topology"),
     ({"tamp_options": {"nope": 1}}, "nope"),
+    ({"tuned_tamp": "yes"}, "tuned_tamp"),
 ])
 def test_bad_configurations_name_the_field(changes, field):
     with pytest.raises(OptionError, match=field):
         dataclasses.replace(TINY, **changes)
+
+
+def test_fig6_solves_every_run_and_algorithm_with_the_tuned_defaults_too(folder):
+    """Every (run, algorithm) has a tuned-defaults row on the same instance, and the
+    table's tuned rows are the medians of those stored rows."""
+    out, done = folder
+    rows = stored_lines(out / "runs.jsonl")
+    paper = {r["key"].split("/", 1)[1]: r for r in rows if r["key"].startswith("tamp/")}
+    tuned = {r["key"].split("/", 1)[1]: r for r in rows if r["key"].startswith("tamp-tuned/")}
+    expected = {f"run={run:04d}/algo={algo}" for run in range(TINY.tamp_runs) for algo in TINY.tamp}
+    assert set(paper) == set(tuned) == expected
+    for key, row in tuned.items():
+        assert row["error"] is None and row["part"] == "tamp-tuned"
+        assert [row[f] for f in ("run", "algo", "waypoints", "edges", "budget")] == [
+            paper[key][f] for f in ("run", "algo", "waypoints", "edges", "budget")]
+    assert [r["key"] for r in done.rows["tamp-tuned"]] == sorted(r["key"] for r in rows
+                                                                 if r["key"].startswith("tamp-tuned/"))
+
+    def median_by(field):
+        return {a: statistics.median(r[field] for r in tuned.values() if r["algo"] == a) for a in TINY.tamp}
+
+    prize, cost = median_by("prize"), median_by("cost")
+    weight = entry(done.tables, "tamp", "tuned defaults: total weight")
+    assert weight["variant"] == "tuned defaults"
+    best_first = sorted(prize, key=prize.get, reverse=True)
+    assert weight["shown"] == ", ".join(f"{a} {prize[a]:.4g}" for a in best_first)
+    assert entry(done.tables, "tamp", "tuned defaults: route cost, Eq. 7")["measured"] == [
+        min(cost.values()), max(cost.values())]
+    assert entry(done.tables, "tamp", "total weight")["variant"] == "preset paper"
+    assert "beside the tuned defaults" in (out / "report.md").read_text()
+
+
+def test_the_tuned_tasks_leave_every_other_key_seed_and_the_sweep_unchanged():
+    """The tuned-defaults tasks are added beside the others: the other studies' tasks, the
+    sweep's spec (its folder resumes) and its seed (spawned under the sweep's index 3)
+    are those of a configuration without them."""
+    without = dataclasses.replace(TINY, tuned_tamp=False)
+    tasks = rp._tasks(TINY)
+    assert [t for t in tasks if t["part"] != "tamp-tuned"] == rp._tasks(without)
+    assert len(tasks) - len(rp._tasks(without)) == len(TINY.tamp) * TINY.tamp_runs
+    assert not [t for t in rp._tasks(dataclasses.replace(TINY, preset=None)) if t["part"] == "tamp-tuned"]
+    assert TINY.to_dict()["tuned_tamp"] is True and without.to_dict()["tuned_tamp"] is False
+    for part, runs in (("sweep", None), ("mission", 1)):
+        spec = TINY.sweep_spec(runs=runs, part=part).to_dict()
+        assert spec == without.sweep_spec(runs=runs, part=part).to_dict()
+    spec = TINY.sweep_spec().to_dict()
+    assert spec["seed"] == int(np.random.SeedSequence(TINY.seed, spawn_key=(3,)).generate_state(1)[0])
+    assert spec["preset"] == "paper" and spec["runs"] == TINY.sweep_runs
+    assert "tuned_tamp" not in spec
+
+
+def test_the_tuned_defaults_reach_a_higher_prize_than_the_paper_preset():
+    """On small graphs of the paper's kind (30-34 waypoints, the route reaching T_τ), the
+    tuned defaults (with the memetic local search) reach a median prize at least the paper
+    preset's, and a median Eq. 7 cost at most its, for every algorithm."""
+    config = dataclasses.replace(TINY, tamp_runs=3, tamp_waypoints=(30, 34), tamp_tasks=12,
+                                 tamp_options={"population": 20, "max_iter": 20})
+    rows = [rp._run_task(task, config) for task in rp._tasks(config)
+            if task["part"] in ("tamp", "tamp-tuned")]
+    assert all(r["error"] is None for r in rows)
+    for algo in config.tamp:
+        paper = [r for r in rows if r["part"] == "tamp" and r["algo"] == algo]
+        tuned = [r for r in rows if r["part"] == "tamp-tuned" and r["algo"] == algo]
+        assert len(paper) == len(tuned) == config.tamp_runs
+        assert statistics.median(r["prize"] for r in tuned) >= statistics.median(r["prize"] for r in paper)
+        assert statistics.median(r["cost"] for r in tuned) <= statistics.median(r["cost"] for r in paper)
 
 
 def test_verdicts_say_how_the_numbers_differ():
