@@ -17,7 +17,8 @@ small budget.
 
 Guarantees: the flown route is elementary (TAMP re-plans over the waypoints not yet
 visited). No leg is flown that breaks a limit in the sensed ocean: OPP plans with the
-sway limit tightened by ``MissionSettings.sway_margin``, a plan that breaks a limit
+sway limit tightened by ``MissionSettings.sway_margin`` while the sensed ocean can differ
+from the true one (:meth:`_Mission.sway_margin`), a plan that breaks a limit
 goes down the fallback chain (``FALLBACK_STEPS``), and an edge no plan can fly is
 closed and the mission re-routes without it. A leg is flown only if the fastest known
 way home from its goal (the reserve, every leg of it known to be feasible by a plan
@@ -130,7 +131,12 @@ class MissionSettings:
     time_margin
         Factor on the expected edge times (the fastest water paths of
         :mod:`riimpii.mission.edge_costs` in the sensed current), for what they leave
-        out: obstacles, and the OPP's paths being smooth rather than fastest (≥ 1).
+        out: obstacles, the OPP's paths being smooth rather than fastest, and how a
+        current-map update may change them (≥ 1). It applies while the sensed ocean can
+        differ from the true one (a forecast, or a map update still to come:
+        ``_Mission.ocean_may_change``); after the last update the estimates are the
+        lattice's times, which match OPP's planned legs on the median leg, so a factor
+        would only leave time unused at the end of the mission.
     n_control
         B-spline control points per leg.
     leg_padding
@@ -164,7 +170,10 @@ class MissionSettings:
         leg in, so that a leg planned in the sensed ocean keeps the limit when the true
         current differs a little (a map update during the leg). A leg is flown only if
         it keeps the vehicle's own limits in the sensed ocean; the margin is what OPP and
-        the fallback chain (``FALLBACK_STEPS``) aim for.
+        the fallback chain (``FALLBACK_STEPS``) aim for. It applies while the sensed
+        ocean can differ from the true one (a forecast, or a map update still to come:
+        ``_Mission.sway_margin``); after the last update the sensed map is the truth
+        and legs are planned to the vehicle's own limits.
 
     Notes
     -----
@@ -348,6 +357,8 @@ class _Mission:
         self.sensed_map = sum(1 for t in scenario.update_times if t <= 0.0)
         self.closed: set[tuple[int, int]] = set()  # edges no OPP plan could fly safely
         self.known: dict[tuple[int, int], int] = {}  # planned edge times: edge -> sensed map
+        # the plans that priced edges of a way home: edge -> (sensed map, control points)
+        self.checked: dict[tuple[int, int], tuple[int, np.ndarray]] = {}
         self.late_note = ""  # why the mission could not end on time, once it knows
         self.detected: set[int] = set()  # unknown obstacles the sonar has detected
         self.stop_note = ""  # where and why the vehicle stopped mid-leg, if it did
@@ -361,14 +372,15 @@ class _Mission:
         """Every edge's expected time and water path in the current map sensed now.
 
         The lattice's fastest times (:mod:`riimpii.mission.edge_costs`) times
-        ``time_margin``; ``inf`` where no water path keeps the sway limit or the
-        scenario's graph has no such edge (:meth:`graph` leaves such an edge out of
-        TAMP's graph).
+        ``time_margin`` while the ocean may change (:meth:`ocean_may_change`); ``inf``
+        where no water path keeps the sway limit or the scenario's graph has no such
+        edge (:meth:`graph` leaves such an edge out of TAMP's graph).
         """
         scenario = self.scenario
         self.edge_costs: EdgeCosts = self.lattice.costs(
             scenario.vehicle, scenario.sensed_current(self.clock), self.clock)
-        self.estimates = self.settings.time_margin * self.edge_costs.times
+        factor = self.settings.time_margin if self.ocean_may_change(self.clock) else 1.0
+        self.estimates = factor * self.edge_costs.times
         # an edge not in the scenario's graph (MissionScenario.edges) is infinite both ways
         missing = ~scenario.adjacency
         np.fill_diagonal(missing, False)
@@ -561,11 +573,13 @@ class _Mission:
 
     def warm_start(self, problem: TrajectoryProblem, earlier: PlannedLeg | None,
                    goal: int, reference: np.ndarray | None = None) -> dict[str, Any] | None:
-        """The ``earlier`` plan of this very leg (to ``goal``), else the better in the
+        """The ``earlier`` plan of this very leg (to ``goal``), else the best in the
         sensed ocean of the edge's water path (or ``reference``, (n, 3) from the problem's
-        start to its goal) fitted by a B-spline and the previous leg's control points
-        carried into this leg's frame (§4.2); better: feasible first, then lower cost, with
-        the tightened limits OPP plans with (:meth:`with_margin`)."""
+        start to its goal) fitted by a B-spline, the plan that priced this edge when it was
+        checked as part of a way home in the current map (:meth:`known_reserve_time`; an
+        elitist OPP then flies the leg no slower than the way home was priced) and the
+        previous leg's control points carried into this leg's frame (§4.2); best: feasible
+        first, then lower cost, with the tightened limits OPP plans with (:meth:`with_margin`)."""
         opp = get_backend(self.settings.opp, "trajectory")
         if not opp.capabilities.supports_warm_start:
             return None
@@ -573,6 +587,9 @@ class _Mission:
             return _warm_from(earlier.solution, problem)
         path = self.water_path(goal) if reference is None else reference
         candidates = [fit_interior_points(path, problem.n_control)]
+        checked = self.checked.get((self.node, goal)) if reference is None else None
+        if checked is not None and checked[0] == self.sensed_map and len(checked[1]) == problem.n_control:
+            candidates.append(checked[1])
         if self.previous_leg is not None:
             before, points = self.previous_leg
             candidates.append(_transfer(points, before.start, before.goal, problem.start, problem.goal))
@@ -673,13 +690,28 @@ class _Mission:
                           attempts=(attempt,), note=note)
 
     def with_margin(self, problem: TrajectoryProblem) -> TrajectoryProblem:
-        """``problem`` with the vehicle's sway limit lowered by ``sway_margin`` (to ≥ 0)."""
+        """``problem`` with the vehicle's sway limit lowered by :meth:`sway_margin` (to ≥ 0)."""
         vehicle = problem.vehicle
-        margin = min(self.settings.sway_margin, vehicle.max_sway)
+        margin = min(self.sway_margin(problem.start_time), vehicle.max_sway)
         if margin == 0:
             return problem
         return dataclasses.replace(
             problem, vehicle=dataclasses.replace(vehicle, max_sway=vehicle.max_sway - margin))
+
+    def sway_margin(self, start_time: float) -> float:
+        """The sway margin (m/s) of a leg departing at ``start_time`` (s): the size of the
+        sensing error it may meet, ``MissionSettings.sway_margin`` while the ocean it is
+        flown in may differ from the one it is planned in (the vehicle plans on a
+        forecast, or a current-map update is still to come), else 0: without a forecast
+        the sensed map is the true ocean until the next update, so after the last one a
+        plan's verdict in the sensed ocean is the flight's."""
+        return self.settings.sway_margin if self.ocean_may_change(start_time) else 0.0
+
+    def ocean_may_change(self, at: float) -> bool:
+        """Whether the ocean flown after ``at`` (s) may differ from the one sensed then:
+        the vehicle plans on a forecast, or a current-map update is still to come."""
+        scenario = self.scenario
+        return scenario.forecast is not None or any(t > at for t in scenario.update_times)
 
     def fallbacks(self) -> Iterator[tuple[str, str, dict[str, Any]]]:
         """The steps of ``FALLBACK_STEPS`` that apply to this OPP: (step, backend, options).
@@ -779,7 +811,8 @@ class _Mission:
         ``checking``: a short search first, then the fallback chain up to the first plan
         that keeps the vehicle's own limits). Its time replaces the estimate, or its edge is closed when
         no plan keeps the limits, and the way home is sought again. A leg of the way home
-        that is later flown is planned again in full.
+        that is later flown is planned again in full, warm-started from that plan
+        (:meth:`warm_start`).
         """
         compute = 0.0
         while source != self.scenario.end:
@@ -803,6 +836,9 @@ class _Mission:
             self.known[edge] = self.sensed_map
             if leg.feasible:
                 self.estimates[edge] = leg.time
+                points = leg.solution.get("control_points")
+                if points is not None:
+                    self.checked[edge] = (self.sensed_map, np.asarray(points, dtype=float))
             else:
                 self.closed.add((min(edge), max(edge)))
         return 0.0, compute

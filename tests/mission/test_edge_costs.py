@@ -129,7 +129,9 @@ def test_a_map_update_reprices_every_edge():
     a, b = np.array(OPEN_WATER[0]), np.array(OPEN_WATER[1])
     along = (b - a)[:2] / np.linalg.norm((b - a)[:2])
     update = LinearCurrent(offset=tuple(strong * along))
-    world = scenario_with([a, b, (1000.0, 5000.0, 10.0)], currents=((0.0, StillWater()), (100.0, update)))
+    # a later update keeps the ocean able to change, so the estimates keep time_margin
+    world = scenario_with([a, b, (1000.0, 5000.0, 10.0)],
+                          currents=((0.0, StillWater()), (100.0, update), (5000.0, update)))
     settings = MissionSettings(tamp="greedy", opp="straight").resolved()
     mission = _Mission(world, settings, np.random.SeedSequence(0), None)
     length = float(np.linalg.norm(b - a))

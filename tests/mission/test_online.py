@@ -111,7 +111,9 @@ def test_a_map_update_during_a_leg_triggers_a_replan(world, baseline):
     update = leg.start_time + 0.5 * leg.flown_time
     other = generate_mission_scenario(seed=11, n_waypoints=16, n_tasks=10).currents[0][1]
     scenario = dataclasses.replace(world, currents=(world.currents[0], (update, other)))
-    report = run_mission(scenario, SETTINGS, seed=5)
+    # the baseline's one map is the true ocean, so it plans without margins: so does this
+    # run, whose legs before the update are then the baseline's
+    report = run_mission(scenario, dataclasses.replace(SETTINGS, sway_margin=0.0, time_margin=1.0), seed=5)
     flown = report.legs[1]
     assert (flown.start, flown.goal, flown.start_time) == (leg.start, leg.goal, leg.start_time)
     assert flown.replans

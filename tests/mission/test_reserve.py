@@ -56,7 +56,9 @@ def test_a_checked_leg_stops_at_the_first_plan_in_the_vehicles_limits(world, mon
     limits: a flown leg runs every step of the chain and chooses a plan that keeps the
     vehicle's own limits whenever one it tried does; a checked leg's first search has
     ``CHECK_BUDGET_FACTOR`` of the iterations and its chain stops at the first plan that
-    keeps the vehicle's own limits (the check needs a feasible way and its time)."""
+    keeps the vehicle's own limits (the check needs a feasible way and its time). The
+    vehicle plans on a forecast (its map), so the margin applies to every leg."""
+    world = dataclasses.replace(world, forecast=world.currents[0][1])
     settings = dataclasses.replace(SETTINGS, sway_margin=world.vehicle.max_sway).resolved()
     searches: list[tuple[str, dict]] = []
     real_solve = loop.solve
