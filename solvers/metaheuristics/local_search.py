@@ -13,9 +13,13 @@ from the polished route. The moves (:func:`descend`):
   segment's cheapest gap (a task for another task is one such swap);
 - *2-opt* (reverse a stretch) and *or-opt* (move a stretch of up to three visits
   elsewhere, either way round) on the sequence;
-- *insert and repair*: put an unvisited segment in over the budget, then drop the
-  visits of least prize per second saved until it fits, so a far-away task that no
-  exchange of one or two visits pays for is still reached.
+- *split insert*: an unvisited node beside its task partner on the route and beside a
+  route neighbour of its own, the stretch between the two reversed, so a long task edge
+  whose one end the route already visits is driven once as part of the way instead of
+  there and back from a single gap (:func:`split_insert_delta`);
+- *insert and repair*: put an unvisited segment in over the budget (at its cheapest gap
+  or split insert), then drop the visits of least prize per second saved until it fits,
+  so a far-away task that no exchange of one or two visits pays for is still reached.
 
 Every move is priced in O(1) from the problem's time matrix (prefix sums of the route's
 forward and reversed times, so asymmetric times are exact) and its edge and node
@@ -58,7 +62,7 @@ TIME_TOLERANCE = 1e-9
 """Relative slack below which a cost or time change is rounding, not an improvement."""
 
 
-INSERT, REMOVE, TWO_OPT, OR_OPT, SWAP = 0, 1, 2, 3, 4
+INSERT, REMOVE, TWO_OPT, OR_OPT, SWAP, SPLIT_INSERT = 0, 1, 2, 3, 4, 5
 """Move kinds of :func:`move_delta` and :func:`apply_move`."""
 
 MOVE_BATCH = 32
@@ -193,6 +197,36 @@ def or_opt_delta(r, i, n, g, reverse, forward, backward, times, edge_prize):
     return dt, dw
 
 
+@numba.njit(cache=True, inline="always")
+def split_insert_delta(r, i, j, x, y, before, forward, backward, times, edge_prize, node_prize):
+    """(Δtime, Δprize) of putting segment x … y in while reversing r[i + 1 … j].
+
+    ``before`` true: r[i] → x … y → r[j] → … → r[i + 1] → r[j + 1]; false:
+    r[i] → r[j] → … → r[i + 1] → x … y → r[j + 1]. The two ends of a long task edge
+    then join two parts of the route that lie near them, where a single gap would make
+    the vehicle drive the task edge and come back; so does a node whose task partner is
+    on the route already (r[i] or r[i + 1] the partner, x = y the node).
+    """
+    a, b, c, d = r[i], r[i + 1], r[j], r[j + 1]
+    inner = (backward[j] - backward[i + 1]) - (forward[j] - forward[i + 1])
+    inner_time, inner_prize = _segment(x, y, times, edge_prize, node_prize)
+    dt = inner_time + inner - times[a, b] - times[c, d]
+    dw = inner_prize - edge_prize[a, b] - edge_prize[c, d]
+    if before:
+        dt += times[a, x] + times[y, c] + times[b, d]
+        dw += edge_prize[a, x] + edge_prize[y, c] + edge_prize[b, d]
+    else:
+        dt += times[a, c] + times[b, x] + times[y, d]
+        dw += edge_prize[a, c] + edge_prize[b, x] + edge_prize[y, d]
+    return dt, dw
+
+
+@numba.njit(cache=True)
+def _split_insert(r, length, i, j, x, y, before):
+    r[i + 1:j + 1] = r[i + 1:j + 1][::-1].copy()
+    return _insert(r, length, i if before else j, x, y)
+
+
 @numba.njit(cache=True)
 def _insert(r, length, g, x, y):
     m = 1 if x == y else 2
@@ -215,11 +249,14 @@ def apply_move(r, length, move):
 
     INSERT (g, x, y); REMOVE (i, n); TWO_OPT (i, j); OR_OPT (i, n, g, reverse);
     SWAP (i, n, g, x, y): remove r[i … i + n − 1] and insert x … y in gap g, either in
-    its place (g = i − 1) or in a gap that does not touch the removed stretch.
+    its place (g = i − 1) or in a gap that does not touch the removed stretch;
+    SPLIT_INSERT (i, j, x, y, before): :func:`split_insert_delta`'s move (i + 2 ≤ j).
     """
     kind = move[0]
     if kind == INSERT:
         return _insert(r, length, move[1], move[2], move[3])
+    if kind == SPLIT_INSERT:
+        return _split_insert(r, length, move[1], move[2], move[3], move[4], move[5])
     if kind == REMOVE:
         return _remove(r, length, move[1], move[2])
     if kind == TWO_OPT:
@@ -259,6 +296,9 @@ def move_delta(r, length, move, times, edge_prize, node_prize):
         return two_opt_delta(r, move[1], move[2], forward, backward, times, edge_prize)
     if kind == OR_OPT:
         return or_opt_delta(r, move[1], move[2], move[3], move[4], forward, backward, times, edge_prize)
+    if kind == SPLIT_INSERT:
+        return split_insert_delta(r, move[1], move[2], move[3], move[4], move[5], forward, backward, times,
+                                  edge_prize, node_prize)
     if move[3] == move[1] - 1:
         return swap_in_place_delta(r, move[1], move[2], move[4], move[5], forward, times, edge_prize,
                                    node_prize)
@@ -295,7 +335,8 @@ def descend(route, times, adjacency, edge_prize, node_prize, neighbours, seg_x, 
     Each step takes, in this order, the first kind that improves: the best of the
     rearrangements (2-opt, or-opt of up to ``MAX_OR_OPT`` visits either way round,
     dropping one or two visits), else the insertion of an unvisited node or oriented
-    task x → y of best gain per second added, else the best swap of one or two visits
+    task x → y of best gain per second added (a node also by split insert beside its
+    task partner, :func:`_try_split_inserts`), else the best swap of one or two visits
     for an unvisited segment (in place, or where that segment is cheapest to insert),
     else an insert-and-repair step (:func:`_insert_and_repair`), which reaches a
     far-away task that no exchange of one or two visits pays for.
@@ -317,6 +358,9 @@ def descend(route, times, adjacency, edge_prize, node_prize, neighbours, seg_x, 
     seg_gap = np.full(n_seg, -1, dtype=np.int64)
     seg_dt = np.empty(n_seg)
     seg_dw = np.empty(n_seg)
+    split = np.zeros((n_seg, 3), dtype=np.int64)
+    split_dt = np.full(n_seg, np.inf)
+    split_dw = np.empty(n_seg)
     best_move = np.zeros(6, dtype=np.int64)
     trial = np.empty(k + 3, dtype=np.int64)
     best_trial = np.empty(k + 3, dtype=np.int64)
@@ -414,7 +458,7 @@ def descend(route, times, adjacency, edge_prize, node_prize, neighbours, seg_x, 
         best_rate = 0.0
         for s in range(n_seg):
             x, y = seg_x[s], seg_y[s]
-            seg_gap[s] = -1
+            seg_gap[s], split_dt[s] = -1, np.inf
             if position[x] >= 0 or position[y] >= 0:
                 continue
             tried = 0
@@ -436,6 +480,11 @@ def descend(route, times, adjacency, edge_prize, node_prize, neighbours, seg_x, 
                     best_rate = _try_insert(r, g, s, x, y, time, prize, cost, budget, paper, phi1, phi2,
                                             times, adjacency, edge_prize, node_prize, seg_gap, seg_dt,
                                             seg_dw, best_rate, best_move)
+            if x == y:
+                best_rate = _try_split_inserts(r, length, s, x, position, tour, time, prize, cost, budget,
+                                               paper, phi1, phi2, times, adjacency, edge_prize, node_prize,
+                                               neighbours, by_end_ptr, by_end, seg_y, forward, backward,
+                                               split, split_dt, split_dw, best_rate, best_move)
         if best_rate > 0.0:
             length = apply_move(r, length, best_move)
             continue
@@ -502,8 +551,8 @@ def descend(route, times, adjacency, edge_prize, node_prize, neighbours, seg_x, 
         # saved until it fits (EA4OP's add and drop operators as one move)
         best_length = _insert_and_repair(r, length, time, cost, budget, paper, phi1, phi2, times,
                                          adjacency, edge_prize, node_prize, seg_x, seg_y, seg_gap,
-                                         seg_dt, seg_dw, min_length, trial, best_trial, forward,
-                                         backward)
+                                         seg_dt, seg_dw, split, split_dt, split_dw, min_length, trial,
+                                         best_trial, forward, backward)
         if best_length < 0:
             return r[:length].copy(), True
         length = best_length
@@ -513,17 +562,21 @@ def descend(route, times, adjacency, edge_prize, node_prize, neighbours, seg_x, 
 
 @numba.njit(cache=True)
 def _insert_and_repair(r, length, time, cost, budget, paper, phi1, phi2, times, adjacency, edge_prize,
-                       node_prize, seg_x, seg_y, seg_gap, seg_dt, seg_dw, min_length, trial,
-                       best_trial, forward, backward):
+                       node_prize, seg_x, seg_y, seg_gap, seg_dt, seg_dw, split, split_dt, split_dw,
+                       min_length, trial, best_trial, forward, backward):
     """The best route (into ``best_trial``) of REPAIR_TRIALS tries: insert one of the
-    unvisited segments of best prize per second at its cheapest gap, then drop single
-    visits of least prize lost per second saved until the route is within the budget.
+    unvisited segments of best prize per second at its cheapest place (a gap, or a task
+    split across two gaps by :func:`split_insert_delta`), then drop single visits of least
+    prize lost per second saved until the route is within the budget.
     Returns its length, or −1 when no try beats ``(cost, time)``."""
     n_seg = len(seg_x)
     rate = np.full(n_seg, -np.inf)
+    by_split = np.zeros(n_seg, dtype=np.bool_)
     for s in range(n_seg):
-        if seg_gap[s] >= 0 and seg_dw[s] > 0.0 and time + seg_dt[s] > budget:
-            rate[s] = seg_dw[s] / max(seg_dt[s], TIME_TOLERANCE)
+        by_split[s] = split_dt[s] < np.inf and (seg_gap[s] < 0 or split_dt[s] < seg_dt[s])
+        dt, dw = (split_dt[s], split_dw[s]) if by_split[s] else (seg_dt[s], seg_dw[s])
+        if (seg_gap[s] >= 0 or by_split[s]) and dw > 0.0 and time + dt > budget:
+            rate[s] = dw / max(dt, TIME_TOLERANCE)
     order = np.argsort(-rate)
     best_cost, best_time, best_length = cost, time, -1
     for attempt in range(min(REPAIR_TRIALS, n_seg)):
@@ -532,7 +585,10 @@ def _insert_and_repair(r, length, time, cost, budget, paper, phi1, phi2, times, 
             break
         trial[:length] = r[:length]
         x, y = seg_x[s], seg_y[s]
-        n = _insert(trial, length, seg_gap[s], x, y)
+        if by_split[s]:
+            n = _split_insert(trial, length, split[s, 0], split[s, 1], x, y, split[s, 2])
+        else:
+            n = _insert(trial, length, seg_gap[s], x, y)
         n = _drop_to_budget(trial, n, x, y, budget, min_length, times, adjacency, edge_prize, node_prize,
                             forward, backward)
         t_now, w_now = _time_and_prize(trial, n, times, edge_prize, node_prize)
@@ -627,6 +683,72 @@ def drop_to_budget(route, times, adjacency, edge_prize, node_prize, budget):
     n = _drop_to_budget(trial, len(route), -1, -1, budget, 4 if tour else 2, times, adjacency, edge_prize,
                         node_prize, forward, backward)
     return trial[:n].copy()
+
+
+@numba.njit(cache=True, inline="always")
+def _try_split(r, length, s, x, y, v, w, before, position, tour, time, prize, cost, budget, paper, phi1,
+               phi2, times, adjacency, edge_prize, node_prize, forward, backward, split, split_dt, split_dw,
+               best_rate, best_move):
+    """Price :func:`split_insert_delta`'s move of segment s = x … y with x next to route node
+    v and y next to route node w; keep s's cheapest, return the best rate within the budget."""
+    i = position[v] if before else position[v] - 1
+    j = position[w] if before else position[w] - 1
+    if not before and tour and w == r[0]:
+        j = length - 2
+    if i < 0 or j < i + 2 or j > length - 2:
+        return best_rate
+    if before:
+        ok = adjacency[r[i], x] and adjacency[y, r[j]] and adjacency[r[i + 1], r[j + 1]]
+    else:
+        ok = adjacency[r[i], r[j]] and adjacency[r[i + 1], x] and adjacency[y, r[j + 1]]
+    if not (ok and (x == y or adjacency[x, y])):
+        return best_rate
+    dt, dw = split_insert_delta(r, i, j, x, y, before, forward, backward, times, edge_prize, node_prize)
+    if dt < split_dt[s]:
+        split[s, 0], split[s, 1], split[s, 2] = i, j, before
+        split_dt[s], split_dw[s] = dt, dw
+    t = time + dt
+    if t > budget:
+        return best_rate
+    gain = cost - _cost(t, prize + dw, paper, phi1, phi2, budget)
+    if not gain > COST_TOLERANCE * (1.0 + abs(cost)):
+        return best_rate
+    rate = gain / max(dt, TIME_TOLERANCE * (1.0 + time))
+    if rate > best_rate:
+        best_move[0], best_move[1], best_move[2] = SPLIT_INSERT, i, j
+        best_move[3], best_move[4], best_move[5] = x, y, before
+        return rate
+    return best_rate
+
+
+@numba.njit(cache=True)
+def _try_split_inserts(r, length, s, x, position, tour, time, prize, cost, budget, paper, phi1, phi2,
+                       times, adjacency, edge_prize, node_prize, neighbours, by_end_ptr, by_end, seg_y,
+                       forward, backward, split, split_dt, split_dw, best_rate, best_move):
+    """Price the unvisited node x (segment s) put in next to a task partner v on the route
+    and next to a route neighbour w of x, in either order, with the stretch between them
+    reversed (:func:`split_insert_delta`): the task edge v–x is collected without driving
+    it back. Keeps s's cheapest such move (for the insert-and-repair step) and returns the
+    best rate within the budget."""
+    width = neighbours.shape[1]
+    for before in range(2):
+        for e in range(by_end_ptr[0, x], by_end_ptr[0, x + 1]):
+            v = seg_y[by_end[0, e]]  # x's task partner
+            if v == x or position[v] < 0:
+                continue
+            for c in range(width):
+                w = neighbours[x, c]
+                if w < 0:
+                    break
+                if position[w] < 0 or w == v:
+                    continue
+                for first in range(2):
+                    a, b = (v, w) if first == 0 else (w, v)
+                    best_rate = _try_split(r, length, s, x, x, a, b, before, position, tour, time, prize,
+                                           cost, budget, paper, phi1, phi2, times, adjacency, edge_prize,
+                                           node_prize, forward, backward, split, split_dt, split_dw,
+                                           best_rate, best_move)
+    return best_rate
 
 
 @numba.njit(cache=True, inline="always")

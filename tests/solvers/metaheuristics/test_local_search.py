@@ -225,3 +225,74 @@ def test_add_reorder_drop_keeps_the_route_feasible_and_adds_before_it_drops(seed
     shaken = nb.add_reorder_drop(route if len(route) > 1 else [0, 0], rng.random(count))
     evaluation = problem.evaluate({"route": shaken if not (tour and len(shaken) < 4) else [0]})
     assert evaluation["feasible"]
+
+
+def _split_moves(route: list[int], x: int, y: int):
+    """Every SPLIT_INSERT move of segment x … y on ``route`` (i + 2 ≤ j ≤ len − 2, either side)."""
+    for i in range(len(route) - 3):
+        for j in range(i + 2, len(route) - 1):
+            for before in range(2):
+                yield np.array([ls.SPLIT_INSERT, i, j, x, y, before], dtype=np.int64)
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_split_insertion_deltas_equal_full_re_evaluation(seed):
+    rng = np.random.default_rng(100 + seed)
+    problem = _problem(rng, int(rng.integers(7, 12)), tour=seed % 2 == 0, sparse=False,
+                       asymmetric=seed % 4 < 2)
+    nb = ls.Neighbourhood.of(problem)
+    search = RouteSearch(problem, 1.0)
+    checked = 0
+    for row in search.decode(search.random(rng, 30)):
+        route = route_of(row)
+        outside = np.setdiff1d(np.arange(problem.n_nodes), route)
+        if len(route) < 4 or len(outside) < 2:
+            continue
+        x, y = (int(v) for v in rng.choice(outside, size=2, replace=False))
+        before = problem.evaluate(route)
+        for segment in ((x, x), (x, y)):
+            for move in _split_moves(route, *segment):
+                dt, dw = ls.move_delta(np.array(route), len(route), move, nb.times, nb.edge_prize,
+                                       nb.node_prize)
+                moved = np.empty(problem.n_nodes + 3, dtype=np.int64)
+                moved[:len(route)] = route
+                moved = moved[:ls.apply_move(moved, len(route), move)].tolist()
+                assert sorted(moved[1:-1]) == sorted(route[1:-1] + list(dict.fromkeys(segment)))
+                assert moved[0] == problem.start and moved[-1] == problem.end
+                after = problem.evaluate(moved)
+                assert after["time"] == pytest.approx(before["time"] + dt, abs=1e-9), move
+                assert after["prize"] == pytest.approx(before["prize"] + dw, abs=1e-9), move
+                checked += 1
+    assert checked > 20
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**31), st.integers(6, 9), st.booleans(), st.floats(150.0, 400.0))
+def test_a_local_optimum_admits_no_improving_insertion_next_to_a_task_partner(seed, k, tour, budget):
+    """With k ≤ 9 every node is on every candidate list, so the descent's local optimum must
+    admit no within-budget insertion of a node beside its task partner (a task away from the
+    start and the end) with the stretch to another route node reversed."""
+    rng = np.random.default_rng(seed)
+    problem = _problem(rng, k, tour, sparse=False, asymmetric=False, budget=budget)
+    search = RouteSearch(problem, 1.0)
+    fixed = {problem.start, problem.end}
+    tasks = [(int(u), int(v)) for u, v in np.argwhere(problem.task_matrix) if not {u, v} & fixed]
+    for row in search.decode(search.random(rng, 3)):
+        route = ls.improve(problem, route_of(row))
+        if problem.is_tour and len(route) < 4:
+            continue
+        now = problem.evaluate(route)
+        for x, partner in tasks:
+            if x in route or partner not in route:
+                continue
+            for move in _split_moves(route, x, x):
+                i, j, before = move[1], move[2], move[5]
+                sides = (route[i], route[j]) if before else (route[i + 1], route[j + 1])
+                if partner not in sides:
+                    continue
+                moved = np.empty(k + 3, dtype=np.int64)
+                moved[:len(route)] = route
+                moved = moved[:ls.apply_move(moved, len(route), move)].tolist()
+                after = problem.evaluate(moved)
+                assert not (after["time"] <= problem.budget
+                            and after["prize"] > now["prize"] + 1e-9 * (1 + now["prize"])), (route, moved)
