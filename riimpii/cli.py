@@ -717,8 +717,11 @@ def _dask_executor(address: str | None, workers: int | None):
                 except (ValueError, TypeError) as error:
                     _bad_scheduler_address(address, error)
             else:
-                cluster = stack.enter_context(LocalCluster(n_workers=workers, threads_per_worker=1,
-                                                           processes=True, dashboard_address=None))
+                from riimpii.runstore import THREAD_VARIABLES
+
+                cluster = stack.enter_context(LocalCluster(  # one thread per worker, as in process_pool
+                    n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                    env={name: "1" for name in THREAD_VARIABLES}))
                 client = stack.enter_context(Client(cluster))
             yield client.get_executor()
 

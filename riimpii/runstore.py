@@ -298,7 +298,8 @@ def run_pending(
     return Resumed(rows, ran)
 
 
-THREAD_VARIABLES = ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+THREAD_VARIABLES = ("NUMBA_NUM_THREADS", "RIIMPII_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS",
+                    "MKL_NUM_THREADS")
 """Thread-pool sizes pinned to 1 in each worker: one task per core, no oversubscription."""
 
 

@@ -62,7 +62,10 @@ arrays of ``riimpii.models.currents.KernelTerms``); one without a compiled form
 """
 from __future__ import annotations
 
+import concurrent.futures
 import math
+import os
+import threading
 import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -75,7 +78,7 @@ from numba import types
 from numba.extending import intrinsic
 
 from riimpii import _numba_cache  # noqa: F401  (numba's cache folder: set before any @njit(cache=True))
-from riimpii.errors import ProblemError
+from riimpii.errors import OptionError, ProblemError
 from riimpii.models.bspline import clamped_knots, leg_spans, spline_degree
 from riimpii.models.currents import (
     CurrentField,
@@ -89,7 +92,8 @@ from riimpii.models.land import LandMask
 from riimpii.models.obstacles import ObstacleSet
 from riimpii.models.vehicle import Vehicle
 
-__all__ = ["OUTPUT_COLUMNS", "FlightWorld", "SplineLadder", "flight_world", "fly_samples", "fly_splines"]
+__all__ = ["OUTPUT_COLUMNS", "FlightWorld", "SplineLadder", "flight_world", "fly_samples", "fly_splines",
+           "set_threads", "threads"]
 
 OUTPUT_COLUMNS = ("depth", "surge", "sway", "yaw_rate", "collision", "current",
                   "time", "length", "violation", "cost")
@@ -332,6 +336,91 @@ def _flatten_schedule(term: ScheduleTerm, gate: int, nodes: list, gates: list, s
         _flatten(part, len(gates) - 1, nodes, gates, schedules, linear)
 
 
+THREADS_VARIABLE = "RIIMPII_THREADS"
+"""Environment variable: how many threads fly a batch (a positive integer)."""
+
+PARALLEL_MIN_PATHS = 16
+"""Fewest paths in a run of a batch given to a helper thread: handing over costs tens of
+microseconds, a path about ten."""
+
+_threads: int | None = None  # set_threads' choice; None: from the environment
+_helpers: tuple[int, concurrent.futures.ThreadPoolExecutor] | None = None  # pid, pool
+_helpers_lock = threading.Lock()
+
+
+def threads() -> int:
+    """How many threads fly a batch of paths (one: on the calling thread).
+
+    :func:`set_threads`' count when one was set; else ``RIIMPII_THREADS``; else 1 (on a
+    2-core machine whose other core was busy, two threads made legs 6-9 % slower, so
+    more threads are the user's choice where cores are free); capped by
+    ``NUMBA_NUM_THREADS`` as numba read it at import (process-pool and local Dask sweep
+    workers set both to 1, :func:`riimpii.runstore.one_thread_per_worker`).
+    """
+    count = _threads
+    if count is None:
+        value = os.environ.get(THREADS_VARIABLE, "").strip()
+        count = _thread_count(value, THREADS_VARIABLE) if value else 1
+    return min(count, numba.config.NUMBA_NUM_THREADS)
+
+
+def set_threads(count: int | None) -> None:
+    """Fly batches on ``count`` threads from now on (``None``: back to :func:`threads`' default)."""
+    global _threads
+    _threads = None if count is None else _thread_count(count, "threads")
+
+
+def _thread_count(value: object, name: str) -> int:
+    try:
+        count = int(value)  # type: ignore[call-overload]
+    except (TypeError, ValueError):
+        count = 0
+    if count < 1 or (isinstance(value, float) and value != count):
+        raise OptionError(f"{name}: must be a positive integer, got {value!r}")
+    return count
+
+
+def _helper_pool() -> concurrent.futures.ThreadPoolExecutor:
+    """The process's helper threads, at most ``NUMBA_NUM_THREADS`` − 1, started as first
+    needed (made again after a fork, whose child has none)."""
+    global _helpers
+    with _helpers_lock:
+        if _helpers is None or _helpers[0] != os.getpid():
+            size = max(numba.config.NUMBA_NUM_THREADS - 1, 1)
+            pool = concurrent.futures.ThreadPoolExecutor(size, thread_name_prefix="riimpii-flight")
+            _helpers = (os.getpid(), pool)
+        return _helpers[1]
+
+
+def _fly(*arguments: object) -> None:
+    """Fly a batch: split into :func:`threads` contiguous runs of paths (at least
+    ``PARALLEL_MIN_PATHS`` each), the first flown on the calling thread and the others
+    by helper threads meanwhile, or whole on the calling thread. A run no helper has
+    started when the calling thread is done with its own (helpers busy with other
+    solves' runs) is taken back and flown by the calling thread.
+
+    The compiled kernel releases the GIL, so the runs proceed at once; each has its own
+    scratch and writes only its paths' rows, so the results are the same bits whichever
+    way the batch is split. No numba threading layer is involved: calls from several
+    Python threads at once (``solve_portfolio``'s solves) share the helper threads
+    safely, and a forked child makes its own.
+    """
+    pop = arguments[-4].shape[0]  # rows
+    runs = min(threads(), pop // PARALLEL_MIN_PATHS)
+    if runs <= 1:
+        _fly_batch(0, pop, *arguments)
+        return
+    bounds = [run * pop // runs for run in range(runs + 1)]
+    pool = _helper_pool()
+    helped = [pool.submit(_fly_batch, bounds[run], bounds[run + 1], *arguments) for run in range(1, runs)]
+    _fly_batch(bounds[0], bounds[1], *arguments)
+    for run, future in enumerate(helped, start=1):
+        if future.cancel():  # not started: fly it here rather than wait
+            _fly_batch(bounds[run], bounds[run + 1], *arguments)
+        else:
+            future.result()
+
+
 def fly_samples(world: FlightWorld, samples: np.ndarray, reach: np.ndarray | None = None,
                 ) -> tuple[np.ndarray, np.ndarray]:
     """Fly given sampled paths (pop, n, 3).
@@ -350,9 +439,9 @@ def fly_samples(world: FlightWorld, samples: np.ndarray, reach: np.ndarray | Non
     pop, n = samples.shape[:2]
     rows, level, times = np.empty((pop, len(OUTPUT_COLUMNS))), np.empty(pop, np.int64), np.empty((pop, n))
     corners = np.full((1, n), np.inf) if reach is None else np.require(reach, float, ("C", "W"))
-    _fly_batch(np.zeros((0, 0, 3)), np.zeros((0, n)), np.zeros(0, np.int64), np.zeros(1, np.int64),
-               np.zeros((1, 4), np.int64), np.array([n]), np.inf, np.ones(0), 0.0, False, True,
-               *world.arrays(), corners, _NO_CUTOFF, rows, level, samples, times)
+    _fly(np.zeros((0, 0, 3)), np.zeros((0, n)), np.zeros(0, np.int64), np.zeros(1, np.int64),
+         np.zeros((1, 4), np.int64), np.array([n]), np.inf, np.ones(0), 0.0, False, True,
+         *world.arrays(), corners, _NO_CUTOFF, rows, level, samples, times)
     return rows, times
 
 
@@ -455,8 +544,8 @@ class SplineLadder:
         kept = corners.shape[1] if keep else 0
         rows, level = np.empty((pop, len(OUTPUT_COLUMNS))), np.empty(pop, np.int64)
         samples, times = np.empty((pop, kept, 3)), np.empty((pop, kept))
-        _fly_batch(polygons, band, span_first, span_start, table, self.counts, self.spacing, self.leg_spans,
-                   self.degree, True, keep, *world.arrays(), corners, cutoff, rows, level, samples, times)
+        _fly(polygons, band, span_first, span_start, table, self.counts, self.spacing, self.leg_spans,
+             self.degree, True, keep, *world.arrays(), corners, cutoff, rows, level, samples, times)
         return rows, level, samples, times
 
 
@@ -524,15 +613,17 @@ def _basis_band(knots, degree, parameters, n_points):
 # ------------------------------------------------------------------------ kernels
 
 
-@numba.njit(cache=True, fastmath=_CONTRACT)
-def _fly_batch(polygons, band, span_first, span_start, levels, counts, spacing, spans, degree,
-               from_splines, keep, settings,
+@numba.njit(cache=True, fastmath=_CONTRACT, nogil=True)
+def _fly_batch(first, stop, polygons, band, span_first, span_start, levels, counts, spacing, spans,
+               degree, from_splines, keep, settings,
                node_kind, node_first, node_count, node_gate, params,
                gate_schedule, gate_position, gate_parent, schedule_times, schedule_count,
                schedule_linear, grid_shape, grid_axes, grid_steps, grid_values,
                land_distance, land_frame, land_block_min, obstacles, corners, cutoff,
                rows, level, samples, times):
-    """The batch: one path after another, each in one scratch block (samples as rows x, y, z).
+    """Paths ``first`` to ``stop`` − 1 of the batch, one after another, each in one scratch
+    block (samples as rows x, y, z) of this call's own; without the GIL, so that calls on
+    other runs of the same batch proceed at once on other threads (:func:`_fly`).
 
     Splines (``from_splines``) are sampled at level 0 of a :class:`SplineLadder` (its
     ``bank``: ``band``, ``span_first``, ``span_start``, the per-level table ``levels``;
@@ -548,7 +639,6 @@ def _fly_batch(polygons, band, span_first, span_start, levels, counts, spacing, 
     (so does its Eq. 10 cost, which is at least its time) is not checked: its six
     violations are NaN, its weighted violation and cost +inf.
     """
-    pop = rows.shape[0]
     n_max = samples.shape[1] if not from_splines else 0
     for j in range(len(counts)):
         if from_splines and levels[j, 2] > 0:
@@ -559,7 +649,7 @@ def _fly_batch(polygons, band, span_first, span_start, levels, counts, spacing, 
     timed = len(gate_schedule) > 0  # some weight or grid depends on the midpoints' times
     for g in range(grid_shape.shape[0]):
         timed = timed or grid_shape[g, 0] > 1
-    for p in range(pop):
+    for p in range(first, stop):
         j, n = 0, n_max
         if from_splines:
             n = counts[0]
