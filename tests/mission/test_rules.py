@@ -93,8 +93,15 @@ class EveryArrival:
 def test_a_custom_rule_replans_with_its_reason_in_the_report(scenario):
     report = run_mission(scenario, dataclasses.replace(FAST, replan_rules=(EveryArrival(),)), seed=5)
     arrivals = [leg.goal for leg in report.legs[:-1]]
-    assert [plan.reason for plan in report.plans] == ["start"] + [f"checkpoint at {n}" for n in arrivals]
-    assert [plan.node for plan in report.plans[1:]] == arrivals
+    assert report.plans[0].reason == "start"
+    checkpoints = [plan for plan in report.plans if plan.reason.startswith("checkpoint at ")]
+    assert [plan.reason for plan in checkpoints] == [f"checkpoint at {n}" for n in arrivals]
+    assert [plan.node for plan in checkpoints] == arrivals
+    # any other plan is the loop's own second re-route at the same waypoint and time
+    # (e.g. the checkpoint's route left no way home in time)
+    for before, plan in itertools.pairwise(report.plans[1:]):
+        if not plan.reason.startswith("checkpoint at "):
+            assert (plan.node, plan.time) == (before.node, before.time)
     assert "replan_rules" not in report.to_dict()["settings"]
 
 
