@@ -686,6 +686,20 @@ def drop_to_budget(route, times, adjacency, edge_prize, node_prize, budget):
 
 
 @numba.njit(cache=True, inline="always")
+def _insertion_rate(time, dt, prize, dw, cost, budget, paper, phi1, phi2):
+    """Cost gained per second added by an insertion that adds ``dt`` s and ``dw`` prize to
+    a route of ``time`` s, ``prize`` and ``cost``; -inf when it breaks the budget or gains
+    no more than the tolerance."""
+    t = time + dt
+    if t > budget:
+        return -np.inf
+    gain = cost - _cost(t, prize + dw, paper, phi1, phi2, budget)
+    if not gain > COST_TOLERANCE * (1.0 + abs(cost)):
+        return -np.inf
+    return gain / max(dt, TIME_TOLERANCE * (1.0 + time))
+
+
+@numba.njit(cache=True, inline="always")
 def _try_split(r, length, s, x, y, v, w, before, position, tour, time, prize, cost, budget, paper, phi1,
                phi2, times, adjacency, edge_prize, node_prize, forward, backward, split, split_dt, split_dw,
                best_rate, best_move):
@@ -707,13 +721,7 @@ def _try_split(r, length, s, x, y, v, w, before, position, tour, time, prize, co
     if dt < split_dt[s]:
         split[s, 0], split[s, 1], split[s, 2] = i, j, before
         split_dt[s], split_dw[s] = dt, dw
-    t = time + dt
-    if t > budget:
-        return best_rate
-    gain = cost - _cost(t, prize + dw, paper, phi1, phi2, budget)
-    if not gain > COST_TOLERANCE * (1.0 + abs(cost)):
-        return best_rate
-    rate = gain / max(dt, TIME_TOLERANCE * (1.0 + time))
+    rate = _insertion_rate(time, dt, prize, dw, cost, budget, paper, phi1, phi2)
     if rate > best_rate:
         best_move[0], best_move[1], best_move[2] = SPLIT_INSERT, i, j
         best_move[3], best_move[4], best_move[5] = x, y, before
@@ -760,13 +768,7 @@ def _try_insert(r, g, s, x, y, time, prize, cost, budget, paper, phi1, phi2, tim
     dt, dw = insert_delta(r, g, x, y, times, edge_prize, node_prize)
     if seg_gap[s] < 0 or dt < seg_dt[s]:
         seg_gap[s], seg_dt[s], seg_dw[s] = g, dt, dw
-    t = time + dt
-    if t > budget:
-        return best_rate
-    gain = cost - _cost(t, prize + dw, paper, phi1, phi2, budget)
-    if not gain > COST_TOLERANCE * (1.0 + abs(cost)):
-        return best_rate
-    rate = gain / max(dt, TIME_TOLERANCE * (1.0 + time))
+    rate = _insertion_rate(time, dt, prize, dw, cost, budget, paper, phi1, phi2)
     if rate > best_rate:
         best_move[0], best_move[1], best_move[2], best_move[3] = INSERT, g, x, y
         return rate
