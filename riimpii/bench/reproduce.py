@@ -893,64 +893,67 @@ def figure_state(rows: Sequence[Mapping[str, Any]], config: ReproduceConfig) -> 
                               labels=[row["algo"] for row in good])
 
 
-def figure_timing(rows: Sequence[Mapping[str, Any]], config: ReproduceConfig) -> Any:
-    """Fig. 10: (a) TAMP, OPP and total compute per pairing; (b) the legs' expected and
-    flown times; (c) elapsed and residual time against T_total."""
+def _per_pairing(rows: Sequence[Mapping[str, Any]], height: float,
+                 draw: Callable[[list[Mapping[str, Any]], np.ndarray, Any, Any, Any], None]) -> Any:
+    """Figs. 10–11: three panels stacked, one column per stored mission, ticked with its
+    pairing; ``draw(missions, index, a, b, c)`` fills the panels."""
     good = _good(rows)
     if not good:
         return _empty("no mission without an error is stored")
     names = [_pairing(r) for r in good]
-    figure, (a, b, c) = _figure(3, 1, width=max(9.0, 0.8 * len(names) + 3), height=3.2)
+    figure, axes = _figure(3, 1, width=max(9.0, 0.8 * len(names) + 3), height=height)
     index = np.arange(len(good))
-    for offset, field, label in ((-0.27, "tamp_compute", "TAMP"), (0.0, "opp_compute", "OPP"),
-                                 (0.27, "compute_time", "total")):
-        a.bar(index + offset, [r.get(field) or 0.0 for r in good], width=0.27, label=label)
-    a.set_ylabel("(a) compute (s)", fontsize=9)
-    a.legend(fontsize=8)
-    expected = [[leg["expected"] for leg in r.get("leg_detail", ())] or [np.nan] for r in good]
-    flown = [[leg["flown"] for leg in r.get("leg_detail", ())] or [np.nan] for r in good]
-    b.boxplot(expected, positions=index - 0.18, widths=0.3, patch_artist=True,
-              boxprops={"facecolor": "#9fd89f"}, tick_labels=[""] * len(good))
-    b.boxplot(flown, positions=index + 0.18, widths=0.3, patch_artist=True,
-              boxprops={"facecolor": "#9fb8e8"}, tick_labels=[""] * len(good))
-    b.set_ylabel("(b) leg time (s)\ngreen expected, blue flown", fontsize=9)
-    c.bar(index, [r["elapsed"] for r in good], label="elapsed")
-    c.bar(index, [r["residual"] for r in good], bottom=[r["elapsed"] for r in good], color="#e8c33a",
-          label="residual")
-    c.axhline(config.mission_budget, color="#d22", linewidth=1.0, label="T_total")
-    c.set_ylabel("(c) mission time (s)", fontsize=9)
-    c.legend(fontsize=8)
-    for ax in (a, b, c):
+    draw(good, index, *axes)
+    for ax in axes:
         ax.set_xticks(index, names, rotation=45, fontsize=8)
         ax.grid(alpha=0.3)
     return figure
+
+
+def figure_timing(rows: Sequence[Mapping[str, Any]], config: ReproduceConfig) -> Any:
+    """Fig. 10: (a) TAMP, OPP and total compute per pairing; (b) the legs' expected and
+    flown times; (c) elapsed and residual time against T_total."""
+    def draw(good: list[Mapping[str, Any]], index: np.ndarray, a: Any, b: Any, c: Any) -> None:
+        for offset, field, label in ((-0.27, "tamp_compute", "TAMP"), (0.0, "opp_compute", "OPP"),
+                                     (0.27, "compute_time", "total")):
+            a.bar(index + offset, [r.get(field) or 0.0 for r in good], width=0.27, label=label)
+        a.set_ylabel("(a) compute (s)", fontsize=9)
+        a.legend(fontsize=8)
+        expected = [[leg["expected"] for leg in r.get("leg_detail", ())] or [np.nan] for r in good]
+        flown = [[leg["flown"] for leg in r.get("leg_detail", ())] or [np.nan] for r in good]
+        b.boxplot(expected, positions=index - 0.18, widths=0.3, patch_artist=True,
+                  boxprops={"facecolor": "#9fd89f"}, tick_labels=[""] * len(good))
+        b.boxplot(flown, positions=index + 0.18, widths=0.3, patch_artist=True,
+                  boxprops={"facecolor": "#9fb8e8"}, tick_labels=[""] * len(good))
+        b.set_ylabel("(b) leg time (s)\ngreen expected, blue flown", fontsize=9)
+        c.bar(index, [r["elapsed"] for r in good], label="elapsed")
+        c.bar(index, [r["residual"] for r in good], bottom=[r["elapsed"] for r in good], color="#e8c33a",
+              label="residual")
+        c.axhline(config.mission_budget, color="#d22", linewidth=1.0, label="T_total")
+        c.set_ylabel("(c) mission time (s)", fontsize=9)
+        c.legend(fontsize=8)
+
+    return _per_pairing(rows, 3.2, draw)
 
 
 def figure_costs(rows: Sequence[Mapping[str, Any]], config: ReproduceConfig) -> Any:
     """Fig. 11: per pairing, C_M (Eq. 11), each leg's OPP cost over its flown time (1:
     no violation, Eq. 10), and the violations: the legs' weighted Eq. 10 violation and
     the seconds over T_total (TAMP's)."""
-    good = _good(rows)
-    if not good:
-        return _empty("no mission without an error is stored")
-    names = [_pairing(r) for r in good]
-    figure, (a, b, c) = _figure(3, 1, width=max(9.0, 0.8 * len(names) + 3), height=3.0)
-    index = np.arange(len(good))
-    a.bar(index, [r["cost"] for r in good])
-    a.set_ylabel("C_M, Eq. 11", fontsize=9)
-    b.boxplot([[(leg["flown"] + leg["penalty"]) / leg["flown"] for leg in r.get("leg_detail", ())
-                if leg["flown"] > 0] or [np.nan] for r in good],
-              positions=index, tick_labels=[""] * len(good))
-    b.set_ylabel("OPP cost ÷ flown time", fontsize=9)
-    c.bar(index - 0.2, [sum(leg["penalty"] for leg in r.get("leg_detail", ())) for r in good], width=0.4,
-          label="OPP: weighted Eq. 10 violation")
-    c.bar(index + 0.2, [max(0.0, -r["residual"]) for r in good], width=0.4, label="TAMP: s over T_total")
-    c.set_ylabel("violation", fontsize=9)
-    c.legend(fontsize=8)
-    for ax in (a, b, c):
-        ax.set_xticks(index, names, rotation=45, fontsize=8)
-        ax.grid(alpha=0.3)
-    return figure
+    def draw(good: list[Mapping[str, Any]], index: np.ndarray, a: Any, b: Any, c: Any) -> None:
+        a.bar(index, [r["cost"] for r in good])
+        a.set_ylabel("C_M, Eq. 11", fontsize=9)
+        b.boxplot([[(leg["flown"] + leg["penalty"]) / leg["flown"] for leg in r.get("leg_detail", ())
+                    if leg["flown"] > 0] or [np.nan] for r in good],
+                  positions=index, tick_labels=[""] * len(good))
+        b.set_ylabel("OPP cost ÷ flown time", fontsize=9)
+        c.bar(index - 0.2, [sum(leg["penalty"] for leg in r.get("leg_detail", ())) for r in good], width=0.4,
+              label="OPP: weighted Eq. 10 violation")
+        c.bar(index + 0.2, [max(0.0, -r["residual"]) for r in good], width=0.4, label="TAMP: s over T_total")
+        c.set_ylabel("violation", fontsize=9)
+        c.legend(fontsize=8)
+
+    return _per_pairing(rows, 3.0, draw)
 
 
 def _sweep_figure(rows: Sequence[Mapping[str, Any]], panels: Sequence[tuple[str, str]],
