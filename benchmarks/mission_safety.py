@@ -1,8 +1,9 @@
 """Safety and prize of the closed loop on generated worlds, with an independent check.
 
 Each pairing flies ``--seeds`` worlds of ``riimpii mission --world SEED`` (compute time
-off the clock, so a run is reproducible from its seed) and every flown leg is checked
-twice:
+off the clock, so a run is reproducible from its seed; ``--compute`` puts it on the clock
+as ``riimpii mission`` does, so that legs leave after waiting for the planners) and every
+flown leg is checked twice:
 
 - by the loop's own evaluation (the report's ``planned_feasible``: the plan in the
   sensed ocean, and ``feasible``: the flown path in the true ocean);
@@ -18,7 +19,7 @@ check, in-leg re-plans and their triggers, re-routes, median prize and wall time
 ``--out FILE`` keeps one JSON row per mission.
 
 Run: ``python benchmarks/mission_safety.py [--seeds 1-20] [--pairs ga+de pso+bbo ...]
-[--depth 5-60] [--out rows.json]`` (``--depth 5-60``: the worlds the generator drew
+[--depth 5-60] [--compute] [--out rows.json]`` (``--depth 5-60``: the worlds the generator drew
 before it followed Eq. 4's U(0, 100), for comparisons with runs on those). Needs shapely
 (the ``extract`` extra).
 """
@@ -95,13 +96,14 @@ def obstacle_depth(obstacles: list[dict[str, Any]], samples: Any) -> float:
     return worst
 
 
-def fly(pair: str, seed: int, land: Any, depth: tuple[float, float] | None = None) -> dict[str, Any]:
+def fly(pair: str, seed: int, land: Any, depth: tuple[float, float] | None = None,
+        compute: bool = False) -> dict[str, Any]:
     """One mission of ``pair`` on world ``seed`` (waypoint depths from U(``depth``), default
-    the generator's) and its checks, as a row."""
+    the generator's; ``compute``: compute time on the clock) and its checks, as a row."""
     tamp, opp = pair.split("+")
     world = generate_mission_scenario(seed=seed, **({} if depth is None else {"depth": depth}))
     started = time.perf_counter()
-    report = run_mission(world, MissionSettings(tamp=tamp, opp=opp, count_compute=False), seed=seed)
+    report = run_mission(world, MissionSettings(tamp=tamp, opp=opp, count_compute=compute), seed=seed)
     wall = time.perf_counter() - started
     obstacles = world.obstacles.to_list()
     lands = [land_depth(land, leg.samples) for leg in report.legs]
@@ -158,13 +160,15 @@ def main() -> None:
     parser.add_argument("--pairs", nargs="+", default=list(DEFAULT_PAIRS), help="TAMP+OPP pairings")
     parser.add_argument("--depth", type=depth_range,
                         help="waypoint depths, e.g. 5-60 (default: the generator's)")
+    parser.add_argument("--compute", action="store_true",
+                        help="compute time on the mission clock (riimpii mission's default)")
     parser.add_argument("--out", help="JSON file of one row per mission")
     args = parser.parse_args()
     land = land_geometry(generate_mission_scenario(seed=1).window)
     rows = []
     for pair in args.pairs:
         for seed in args.seeds:
-            rows.append(fly(pair, seed, land, args.depth))
+            rows.append(fly(pair, seed, land, args.depth, args.compute))
             print(json.dumps({k: rows[-1][k] for k in ("pair", "seed", "status", "prize", "legs",
                                                        "sensed_bad", "true_bad", "land_bad",
                                                        "obstacle_bad", "replans", "wall")}), flush=True)

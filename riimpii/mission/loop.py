@@ -99,6 +99,13 @@ SWAY_MARGIN = 0.05
 brings to a leg in flight is rarely more (chosen by measurement on generated worlds)."""
 REPLAN_ITER = 20
 """Default generations of a warm-started re-route (MissionSettings.replan_iter)."""
+DEPARTURE_REPLANS = 2
+"""Plans made again at a waypoint when the vehicle is ready to leave later than its leg
+was planned for and the plan no longer keeps the limits then (:meth:`_Mission.departing`);
+after that many the edge is closed."""
+DEPARTURE_SLACK = 1.5
+"""A leg planned again for departure is planned for ``DEPARTURE_SLACK`` × the last plan's
+compute after the vehicle is ready: the vehicle holds until then if the plan comes sooner."""
 UNREACHABLE_FACTOR = 100.0
 """An edge whose straight line meets a current stronger than the vehicle is estimated
 at this many budgets (finite, so TAMP never picks it while anything else fits)."""
@@ -601,10 +608,11 @@ class _Mission:
     def plan_leg(self, goal: int, earlier: PlannedLeg | None,
                  sensed: CurrentField | None = None, problem: TrajectoryProblem | None = None,
                  reference: np.ndarray | None = None, checking: bool = False) -> PlannedLeg:
-        """OPP's plan of the leg to ``goal``; ``earlier``: a plan of it from here at this
-        time (dropped by a re-route, or made to check a way home); ``sensed``: the current
-        to plan in (default: the map sensed now); ``problem``: the leg's problem, when it
-        is not the one from the current node (:meth:`leg_problem`); ``reference``: the
+        """OPP's plan of the leg to ``goal``; ``earlier``: a plan of it from here (dropped
+        by a re-route, made to check a way home, or made for an earlier departure:
+        :meth:`departing`); ``sensed``: the current to plan in (default: the map sensed
+        now); ``problem``: the leg's problem, when it is not the one from the current
+        node now (:meth:`leg_problem`); ``reference``: the
         path the warm start fits (:meth:`warm_start`); ``checking``: the plan only checks
         a way home (:meth:`known_reserve_time`), so the ``plan`` step runs
         ``CHECK_BUDGET_FACTOR`` of the OPP's iterations and the chain stops at the first
@@ -628,7 +636,7 @@ class _Mission:
         fastest); the leg is flown only if that one keeps the vehicle's own limits.
         """
         opp = get_backend(self.settings.opp, "trajectory")
-        if earlier is not None and not opp.capabilities.is_stochastic:
+        if earlier is not None and problem is None and not opp.capabilities.is_stochastic:
             return earlier._replace(compute=0.0)
         if problem is None:
             try:
@@ -768,7 +776,14 @@ class _Mission:
             if scenario.budget - arrival - reserve < RESERVE_CHECK * reserve:
                 reserve, compute = self.known_reserve_time(goal, arrival)
                 opp_compute += compute
-            overrun = arrival + reserve - scenario.budget
+            leg, compute = self.departing(goal, leg, tamp_compute, opp_compute)
+            opp_compute += compute
+            planned[goal] = leg
+            if not leg.feasible:
+                tamp_compute += self.close_edge(leg)
+                continue
+            self.estimates[self.node, goal] = leg.time
+            overrun = leg.problem.start_time + leg.time + reserve - scenario.budget
             reason = None
             if reroutes_here < MAX_REROUTES_PER_NODE:
                 reason = self.replan_reason(leg.time)
@@ -842,6 +857,55 @@ class _Mission:
             else:
                 self.closed.add((min(edge), max(edge)))
         return 0.0, compute
+
+    def departing(self, goal: int, leg: PlannedLeg, tamp_compute: float, opp_compute: float
+                  ) -> tuple[PlannedLeg, float]:
+        """``leg`` as it is flown from here when the vehicle is ready to leave (after
+        waiting for the planners, :meth:`wait`): (the plan, the further compute, s).
+
+        A leg is planned for departure at the clock when planning starts; with compute
+        time on the clock the vehicle leaves later, when moving obstacles and a map
+        update may have changed what the plan meets. A plan whose start time is not
+        before the vehicle is ready is flown then (the vehicle holds until it);
+        otherwise the same plan is evaluated at the ready time in the map sensed then
+        and flown from that time if it keeps every limit there; if not, the leg is
+        planned again (:meth:`plan_leg`) for departure ``DEPARTURE_SLACK`` × the last
+        plan's compute later, up to ``DEPARTURE_REPLANS`` times, after which the leg is
+        infeasible (its edge is closed) with a note that says why.
+        """
+        compute = 0.0
+        for _ in range(DEPARTURE_REPLANS + 1):
+            ready = self.clock + self.wait(tamp_compute, opp_compute + compute)
+            if ready <= leg.problem.start_time:
+                return leg, compute
+            try:
+                moved = self.leg_at(leg.problem, ready)
+            except ProblemError:
+                moved = None
+            if moved is not None:
+                evaluation = moved.evaluate(leg.solution, state=False)
+                if evaluation["feasible"]:
+                    return leg._replace(problem=moved, time=evaluation["time"],
+                                        violations=dict(evaluation["violations"])), compute
+            later = ready + DEPARTURE_SLACK * leg.compute
+            try:
+                problem = self.leg_at(leg.problem, later)
+            except ProblemError as error:
+                return self.unplannable(goal, error), compute
+            leg = self.plan_leg(goal, leg, problem=problem)
+            compute += leg.compute
+            if not leg.feasible:
+                return leg, compute
+        broken = ", ".join(f"{name} {value:.3g}" for name, value in leg.violations.items() if value)
+        note = (f"no plan of the leg {self.node}-{goal} keeps the limits at the time the vehicle "
+                f"is ready to leave, t = {ready:.0f} s ({broken or 'planned for a later departure'})")
+        return leg._replace(feasible=False, note=note), compute
+
+    def leg_at(self, problem: TrajectoryProblem, start_time: float) -> TrajectoryProblem:
+        """``problem`` departing at ``start_time`` (s) in the map sensed then; raises
+        :class:`~riimpii.errors.ProblemError` when its start is inside an obstacle's disc then."""
+        return dataclasses.replace(problem, start_time=start_time,
+                                   current=self.scenario.sensed_current(start_time))
 
     def seed_plan(self, goal: int, current: CurrentField) -> PlannedLeg | None:
         """The leg to ``goal`` from the current node and clock in ``current``, planned
@@ -925,16 +989,17 @@ class _Mission:
                 f"the {scenario.budget - self.clock:.0f} s left of the budget{closed}")
 
     def fly(self, leg: PlannedLeg, tamp_compute: float, opp_compute: float) -> None:
-        """Wait for the planners (Eq. 11), then fly the leg through the true ocean, with
-        the OPP online inside it (:func:`riimpii.mission.online.fly_leg`).
+        """Wait for the planners (Eq. 11) and for the departure the leg was planned for
+        (:meth:`departing`), then fly the leg through the true ocean, with the OPP online
+        inside it (:func:`riimpii.mission.online.fly_leg`).
 
         A leg the vehicle turned back on ends at its first waypoint: its edge is closed
         and the mission re-routes from there (its TAMP compute charged on the next leg);
         a leg it stopped on ends the mission (``stop_note`` says where and why).
         """
         goal = self.plan[1]
-        wait = self.wait(tamp_compute, opp_compute)
-        depart = self.clock + wait
+        depart = max(self.clock + self.wait(tamp_compute, opp_compute), leg.problem.start_time)
+        wait = depart - self.clock
         flight = fly_leg(self, leg, goal, depart)
         flown = flight.evaluation
         edge = (min(self.node, goal), max(self.node, goal))

@@ -158,3 +158,62 @@ def test_a_world_with_no_way_to_the_end_is_infeasible_before_flying(world, tmp_p
     written = json.loads((out / "report.json").read_text(encoding="utf-8"))
     assert written["status"] == "infeasible" and written["legs"] == []
     assert not (out / "map.png").exists()
+
+
+WAIT = 200.0
+"""s the planners keep the vehicle at its first waypoint in the departure case."""
+
+
+def test_a_leg_is_flown_only_as_checked_for_the_time_the_vehicle_leaves(world):
+    """With compute on the clock the vehicle leaves after waiting for its planners.
+
+    A moving obstacle crosses the first leg's straight path exactly when the vehicle is
+    there if it leaves ``WAIT`` s late, and is far from it when it leaves at once: the
+    plan made at the clock is safe for a departure then and collides at the real one.
+    The leg must be checked, and planned again, for the time the vehicle leaves.
+    """
+    settings = dataclasses.replace(FAST, count_compute=True).resolved()
+    probe = _Mission(world, settings, np.random.SeedSequence(0), None)
+    probe.route("start")
+    leg = probe.plan_leg(probe.plan[1], None)
+    start, goal = world.waypoints[probe.plan[0]], world.waypoints[probe.plan[1]]
+    along = (goal - start)[:2] / np.linalg.norm((goal - start)[:2])
+    across = np.array([-along[1], along[0]])
+    middle = 0.5 * (start + goal)[:2]
+    crossing = WAIT + 0.5 * leg.time
+    mover = Obstacle(center=(*middle, 0.0), radius=40.0, velocity=(*across, 0.0), time=crossing)
+    crossed = dataclasses.replace(world, obstacles=ObstacleSet((mover, *world.obstacles.obstacles)))
+
+    mission = _Mission(crossed, settings, np.random.SeedSequence(0), None)
+    mission.wait = lambda tamp_compute, opp_compute: WAIT
+    mission.route("start")
+    assert mission.plan[:2] == probe.plan[:2]
+    planned = mission.plan_leg(mission.plan[1], None)
+    assert planned.feasible and planned.problem.start_time == 0.0
+    late = dataclasses.replace(planned.problem, start_time=WAIT).evaluate(planned.solution, state=False)
+    assert late["violations"]["collision"] > 0  # the premise: that plan collides if flown late
+
+    leg, compute = mission.departing(mission.plan[1], planned, 0.0, 0.0)
+    assert leg.feasible and leg.problem.start_time >= WAIT and compute > 0
+    mission.fly(leg, 0.0, 0.0)
+    flown = mission.legs[-1]
+    assert flown.feasible and flown.start_time == leg.problem.start_time
+    assert flown.wait == pytest.approx(leg.problem.start_time)
+    samples = np.asarray(flown.samples)
+    assert np.all(crossed.obstacles.clearance(samples[:, :3], samples[:, 3]) >= 0)
+
+
+def test_a_plan_for_a_later_departure_is_flown_then(world):
+    """A leg planned for a time after the vehicle is ready is kept, and flown from then."""
+    settings = dataclasses.replace(FAST, count_compute=True).resolved()
+    mission = _Mission(world, settings, np.random.SeedSequence(0), None)
+    mission.wait = lambda tamp_compute, opp_compute: 10.0
+    mission.route("start")
+    goal = mission.plan[1]
+    later = mission.plan_leg(goal, None, problem=mission.leg_at(mission.leg_problem(
+        goal, world.sensed_current(0.0)), 60.0))
+    kept, compute = mission.departing(goal, later, 0.0, 0.0)
+    assert kept is later and compute == 0.0
+    mission.fly(kept, 0.0, 0.0)
+    assert mission.legs[-1].start_time == 60.0 and mission.legs[-1].wait == 60.0
+    assert mission.clock == pytest.approx(60.0 + mission.legs[-1].flown_time)
