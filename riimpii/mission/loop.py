@@ -78,11 +78,17 @@ another metaheuristic). A leg none of them makes safe is never flown: its edge i
 FALLBACK_BUDGET_FACTOR = 2
 """The ``budget`` fallback's iterations, as a multiple of the OPP's own."""
 CHECK_BUDGET_FACTOR = 0.25
-"""The share of the OPP's iterations with which a leg of the way home is first planned
-when it is only checked (:meth:`_Mission.known_reserve_time`; the fallback chain follows
-as for a flown leg): a short search finds a plan that keeps the limits as often as the
-full one, a few per cent slower (measured on generated worlds), so the way home it
-prices is, if anything, longer."""
+"""The share of the OPP's iterations with which each search of a leg of the way home
+runs when it is only checked (:meth:`_Mission.known_reserve_time`; every step of the
+chain, ``CHECK_SKIPS_REFERENCE`` aside): a short search finds a plan that keeps the
+limits as often as the full one, a few per cent slower (measured on generated worlds),
+so the way home it prices is, if anything, longer."""
+CHECK_SKIPS_REFERENCE = True
+"""A checked leg of an OPP that searches (one with an ``iteration_option``) skips the
+``reference`` step: on generated worlds its own searches (``plan``, ``budget``,
+``encoding``) found every plan in the vehicle's limits that a check found, and the
+refined lattice, about ten full searches' time, found none where they had not; an OPP
+that does not search (``straight``) has the reference as its way around obstacles."""
 FALLBACK_METAHEURISTICS = ("de", "pso")
 """The ``backend`` fallback's metaheuristics, the first registered one that is not the OPP."""
 FALLBACK_REFERENCE_OPTIONS = {"max_nodes": 40_000, "refine_evals": 500}
@@ -614,8 +620,9 @@ class _Mission:
         now); ``problem``: the leg's problem, when it is not the one from the current
         node now (:meth:`leg_problem`); ``reference``: the
         path the warm start fits (:meth:`warm_start`); ``checking``: the plan only checks
-        a way home (:meth:`known_reserve_time`), so the ``plan`` step runs
-        ``CHECK_BUDGET_FACTOR`` of the OPP's iterations and the chain stops at the first
+        a way home (:meth:`known_reserve_time`), so each search of the chain runs
+        ``CHECK_BUDGET_FACTOR`` of its iterations (``CHECK_SKIPS_REFERENCE``: without the
+        lattice reference for an OPP that searches), and the chain stops at the first
         plan that keeps the vehicle's own limits (the check asks whether a feasible way
         exists and how long it takes; a flown leg is planned again in full, tightened
         limits first, before it is flown).
@@ -648,7 +655,9 @@ class _Mission:
         attempts: list[dict[str, Any]] = []
         best: tuple[tuple[bool, float, float, float], Mapping[str, Any], str, dict[str, Any]] | None = None
         for step, name, options in self.fallbacks():
-            if checking and step == "plan":
+            if checking:
+                if step == "reference" and CHECK_SKIPS_REFERENCE and opp.iteration_option is not None:
+                    continue
                 options = self.check_options(name, options)
             if step == "plan":
                 warm = self.warm_start(problem, earlier, goal, reference)
