@@ -334,15 +334,33 @@ def tamp_problem(config: ReproduceConfig, run: int) -> Any:
     return problem
 
 
+_warmed: set[tuple[str, str, str]] = set()
+"""(backend, problem kind, options) whose kernels this process has compiled (:func:`_timed_solve`)."""
+
+
+def _timed_solve(problem: Any, algo: str, options: Mapping[str, Any], **keywords: Any) -> Any:
+    """``solve(problem, algo, **options, **keywords)``, after a one-iteration solve of the
+    same problem the first time this process runs ``algo`` with these options: numba
+    compiles (or loads from its cache) a kernel on its first call in a process, and that
+    is not the algorithm's time (a row's ``cpu_time``)."""
+    from riimpii.api import solve
+    from riimpii.registry import get_backend
+
+    key = (algo, problem.kind, repr(sorted(options.items())))
+    if key not in _warmed:
+        option = get_backend(algo, problem.kind).iteration_option
+        solve(problem, algo, seed=0, **{**options, **({} if option is None else {option: 1})})
+        _warmed.add(key)
+    return solve(problem, algo, **options, **keywords)
+
+
 def _tamp_run(config: ReproduceConfig, run: int, algo: str, preset: str | None = "") -> dict[str, Any]:
     """One Fig. 6 row: ``algo`` on run ``run``'s problem with ``preset``'s options (``""``:
     the configuration's, ``None``: the tuned defaults), from the same seed either way."""
-    from riimpii.api import solve
-
     problem = tamp_problem(config, run)
     k = problem.n_nodes
-    result = solve(problem, algo, seed=_seed(config, "tamp", run, 1 + config.tamp.index(algo)),
-                   **_options(config, algo, "route", preset))
+    result = _timed_solve(problem, algo, _options(config, algo, "route", preset),
+                          seed=_seed(config, "tamp", run, 1 + config.tamp.index(algo)))
     evaluation = result.evaluation or {}
     return {
         "run": run, "waypoints": k,
@@ -403,8 +421,6 @@ violation, and its depth (m) and collision (m) violations."""
 def _opp_phase(problem: Any, algo: str, seed: np.random.SeedSequence, warm: Mapping[str, Any] | None,
                options: Mapping[str, Any]) -> dict[str, Any]:
     """One OPP solve, with the best-so-far's violations split per iteration (Fig. 8)."""
-    from riimpii.api import solve
-
     history: list[list[float]] = []
     seen: dict[str, Any] = {}
 
@@ -419,7 +435,7 @@ def _opp_phase(problem: Any, algo: str, seed: np.random.SeedSequence, warm: Mapp
         else:
             history.append(entry)
 
-    result = solve(problem, algo, seed=seed, warm_start=warm, callback=record, **options)
+    result = _timed_solve(problem, algo, options, seed=seed, warm_start=warm, callback=record)
     evaluation = problem.evaluate(result.solution)
     state = evaluation["state"]
     return {
