@@ -40,7 +40,8 @@ sequence moves, and its mutation as a shake (:meth:`Neighbourhood.add_reorder_dr
 add segments over the budget, shorten the sequence by 2-opt and or-opt, drop until it
 fits); from the ILS of Vansteenwegen et al. (2009) the other shake (remove a run of
 consecutive visits, then re-insert) and swap/replace moves. The descent returns to
-Python every ``MOVE_BATCH`` moves to ask the solve's clock, so ``time_limit`` holds.
+Python every :func:`move_batch` moves (and the shake's reordering every ``MOVE_BATCH``)
+to ask the solve's clock, so ``time_limit`` holds.
 ``local_search=False`` is the paper's plain algorithms.
 """
 
@@ -66,7 +67,25 @@ INSERT, REMOVE, TWO_OPT, OR_OPT, SWAP, SPLIT_INSERT = 0, 1, 2, 3, 4, 5
 """Move kinds of :func:`move_delta` and :func:`apply_move`."""
 
 MOVE_BATCH = 32
-"""Moves one compiled :func:`descend` call applies before it returns to check the clock."""
+"""Moves one compiled :func:`descend` call applies before it returns to check the clock,
+on problems of up to ``BATCH_NODES`` nodes (:func:`move_batch`)."""
+
+BATCH_NODES = 100
+"""Problem size (nodes) above which a descent returns to the clock after fewer moves."""
+
+
+def move_batch(n_nodes: int) -> int:
+    """Moves per compiled :func:`descend` call on a problem of ``n_nodes`` nodes.
+
+    ``MOVE_BATCH`` up to ``BATCH_NODES`` nodes, then ∝ 1/n² (at least 1; 2 at 400 nodes):
+    one move's pass prices every visit against every unvisited segment at its cheapest
+    gap, O(L · segments) ∝ n², so a batch takes about as long at every size and the
+    clock is asked as often (at 400 nodes 32 moves take about 0.09 s of CPU).
+    """
+    if n_nodes <= BATCH_NODES:
+        return MOVE_BATCH
+    return max(1, round(MOVE_BATCH * (BATCH_NODES / n_nodes) ** 2))
+
 
 NEIGHBOURS = 8
 """Candidate-list length: the nearest nodes by travel time kept per node (task partners added)."""
@@ -858,15 +877,24 @@ class Neighbourhood:
                        self.node_prize, self.neighbours, self.seg_x, self.seg_y, self.by_end_ptr,
                        self.by_end, self.budget, self.paper, self.phi1, self.phi2, max_moves, False)
 
-    def add_reorder_drop(self, route: list[int], uniforms: np.ndarray) -> list[int]:
+    def add_reorder_drop(self, route: list[int], uniforms: np.ndarray,
+                         time_up: Callable[[], bool] | None = None) -> list[int]:
         """EA4OP's mutation as one shake: add ``len(uniforms)`` segments over the budget
-        (:func:`overfill`), shorten the sequence by 2-opt and or-opt, drop the visits of
-        least prize per second saved until it fits. Returns a feasible route."""
+        (:func:`overfill`), shorten the sequence by 2-opt and or-opt (at most 4 moves per
+        visit, ``time_up`` asked every ``MOVE_BATCH`` moves: once it answers true the
+        reordering stops there), drop the visits of least prize per second saved until it
+        fits. Returns a feasible route."""
         filled = overfill(np.asarray(route, dtype=np.int64), uniforms, self.times, self.adjacency,
                           self.edge_prize, self.node_prize, self.seg_x, self.seg_y, self.budget)
-        shorter, _ = descend(filled, self.times, self.adjacency, self.edge_prize, self.node_prize,
-                             self.neighbours, self.seg_x, self.seg_y, self.by_end_ptr, self.by_end, np.inf,
-                             False, 0.0, 0.0, 4 * len(filled), True)
+        shorter, left = filled, 4 * len(filled)
+        while left > 0:
+            shorter, converged = descend(shorter, self.times, self.adjacency, self.edge_prize,
+                                         self.node_prize, self.neighbours, self.seg_x, self.seg_y,
+                                         self.by_end_ptr, self.by_end, np.inf, False, 0.0, 0.0,
+                                         min(MOVE_BATCH, left), True)
+            left -= MOVE_BATCH
+            if converged or (time_up is not None and time_up()):
+                break
         return [int(v) for v in drop_to_budget(shorter, self.times, self.adjacency, self.edge_prize,
                                                self.node_prize, self.budget)]
 
@@ -878,15 +906,23 @@ def improve(problem: Any, route: list[int] | np.ndarray,
             time_up: Callable[[], bool] | None = None) -> list[int]:
     """The route after descent, for ``problem`` (a :class:`~riimpii.RouteProblem`).
 
-    ``time_up`` is asked between batches of ``MOVE_BATCH`` moves; when it answers
+    ``time_up`` is asked between batches of :func:`move_batch` moves; when it answers
     true the descent stops there, with the route improved so far.
     """
+    return _descent(problem, route, time_up)[0]
+
+
+def _descent(problem: Any, route: list[int] | np.ndarray,
+             time_up: Callable[[], bool] | None) -> tuple[list[int], bool]:
+    """:func:`improve`'s route, and whether the descent reached its local optimum (false:
+    the clock stopped it)."""
     neighbourhood = Neighbourhood.of(problem)
     current = np.asarray(route, dtype=np.int64)
+    batch = move_batch(len(neighbourhood.times))
     while True:
-        current, converged = neighbourhood.descend(current, MOVE_BATCH)
+        current, converged = neighbourhood.descend(current, batch)
         if converged or (time_up is not None and time_up()):
-            return [int(v) for v in current]
+            return [int(v) for v in current], converged
 
 
 POLISHED_CACHE = 10_000
@@ -894,28 +930,45 @@ POLISHED_CACHE = 10_000
 tens of MB for routes of hundreds of nodes."""
 
 
+def _remembered(problem: Any, route: list[int], cache: dict[tuple[int, ...], tuple[int, ...]] | None,
+                time_up: Callable[[], bool] | None) -> list[int]:
+    """:func:`improve` of ``route``, looked up in ``cache`` (route → its local optimum) first
+    (None: nothing remembered).
+
+    The descent is deterministic, so a remembered optimum is the one it would reach
+    again; a descent the clock cut short is not remembered. The shakes of the iterated
+    local search often give a route seen before (the same stretch dropped, the same
+    segments added), and each such repeat costs a look-up instead of a descent.
+    """
+    if cache is None:
+        return improve(problem, route, time_up)
+    key = tuple(route)
+    known = cache.get(key)
+    if known is not None:
+        return list(known)
+    improved, converged = _descent(problem, route, time_up)
+    if converged:
+        if len(cache) >= POLISHED_CACHE:
+            cache.pop(next(iter(cache)))
+        cache[key] = tuple(improved)
+    return improved
+
+
 def polish(search: RouteSpace, candidates: np.ndarray, evaluated: Evaluated, index: int,
            time_up: Callable[[], bool] | None = None, rng: np.random.Generator | None = None,
            kicks: int = 0) -> int:
     """Improve individual ``index`` in place; returns the evaluations spent (0 or 1).
 
-    The route descends to a local optimum (remembered, so a route descends once); then
-    ``kicks`` iterated-local-search steps each drop a random stretch of visits from it
-    and descend again, keeping the result when it is better (Vansteenwegen et al.'s ILS
-    for the orienteering problem shakes a route the same way).
+    The route descends to a local optimum (remembered in ``search.polished``, so a route
+    descends once); then ``kicks`` iterated-local-search steps each shake it and descend
+    again, keeping the result when it is better (Vansteenwegen et al.'s ILS for the
+    orienteering problem shakes a route the same way; :func:`_kicked`). The shaken
+    routes' descents are remembered in the same table.
     """
     route = route_of(evaluated.routes[index])
-    key = tuple(route)
-    cache = search.polished
-    if key in cache:
-        improved = list(cache[key])
-    else:
-        improved = improve(search.problem, route, time_up)
-        if len(cache) >= POLISHED_CACHE:
-            cache.pop(next(iter(cache)))
-        cache[key] = tuple(improved)
+    improved = _remembered(search.problem, route, search.polished, time_up)
     if kicks and rng is not None:
-        improved = _kicked(search.problem, improved, rng, kicks, time_up)
+        improved = _kicked(search.problem, improved, rng, kicks, time_up, search.polished)
     if improved == route:
         return 0
     search.replace(candidates, evaluated, index, improved)
@@ -923,8 +976,10 @@ def polish(search: RouteSpace, candidates: np.ndarray, evaluated: Evaluated, ind
 
 
 def _kicked(problem: Any, route: list[int], rng: np.random.Generator, kicks: int,
-            time_up: Callable[[], bool] | None) -> list[int]:
+            time_up: Callable[[], bool] | None,
+            cache: dict[tuple[int, ...], tuple[int, ...]] | None = None) -> list[int]:
     """``route`` after ``kicks`` shake-and-descend steps, each kept only when it is better.
+    ``cache``: descents remembered across calls (:func:`_remembered`; None: none).
 
     A shake is, with probability ``ADD_SHAKE_SHARE``, EA4OP's add–reorder–drop of 1 to
     ``ADD_SHAKE_SEGMENTS`` segments (:meth:`Neighbourhood.add_reorder_drop`), else the
@@ -937,8 +992,9 @@ def _kicked(problem: Any, route: list[int], rng: np.random.Generator, kicks: int
         if time_up is not None and time_up():
             break
         if rng.random() < ADD_SHAKE_SHARE:
-            shaken = nb.add_reorder_drop(best, rng.random(int(rng.integers(1, ADD_SHAKE_SEGMENTS + 1))))
-            candidate = improve(problem, shaken, time_up)
+            shaken = nb.add_reorder_drop(best, rng.random(int(rng.integers(1, ADD_SHAKE_SEGMENTS + 1))),
+                                         time_up)
+            candidate = _remembered(problem, shaken, cache, time_up)
             score = nb.score(candidate)
             if _better(score[0], score[1], best_score[0], best_score[1]):
                 best, best_score = candidate, score
@@ -954,7 +1010,7 @@ def _kicked(problem: Any, route: list[int], rng: np.random.Generator, kicks: int
             continue
         if problem.is_tour and len(shaken) < 4:
             continue
-        candidate = improve(problem, shaken, time_up)
+        candidate = _remembered(problem, shaken, cache, time_up)
         score = nb.score(candidate)
         if _better(score[0], score[1], best_score[0], best_score[1]):
             best, best_score = candidate, score

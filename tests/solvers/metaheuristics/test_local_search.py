@@ -296,3 +296,108 @@ def test_a_local_optimum_admits_no_improving_insertion_next_to_a_task_partner(se
                 after = problem.evaluate(moved)
                 assert not (after["time"] <= problem.budget
                             and after["prize"] > now["prize"] + 1e-9 * (1 + now["prize"])), (route, moved)
+
+
+def _counting_descents(monkeypatch) -> list[int]:
+    """Count the compiled descent's batches (every call of ``Neighbourhood.descend``)."""
+    calls: list[int] = []
+    real_descend = ls.Neighbourhood.descend
+
+    def counting_descend(self, route, max_moves):
+        calls.append(1)
+        return real_descend(self, route, max_moves)
+
+    monkeypatch.setattr(ls.Neighbourhood, "descend", counting_descend)
+    return calls
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_remembered_descents_shake_to_the_same_route_with_fewer_descents(seed, monkeypatch):
+    """The iterated local search with its descents remembered returns exactly the route it
+    returns without (the descent is deterministic, so a remembered optimum is the one it
+    would reach again), from the same random draws; 40 shakes of a 30-node route repeat
+    some routes, and each repeat is a look-up, not a descent."""
+    rng = np.random.default_rng(seed)
+    problem = _problem(rng, 30, tour=bool(seed % 2), sparse=False, asymmetric=False, budget=300.0)
+    search = RouteSearch(problem, 1.0)
+    start = ls.improve(problem, route_of(search.decode(search.random(rng, 1))[0]))
+    assert len(start) >= 4
+    calls = _counting_descents(monkeypatch)
+    plain = ls._kicked(problem, start, np.random.default_rng(seed), 40, None)
+    plain_calls = len(calls)
+    calls.clear()
+    memory: dict = {}
+    remembered = ls._kicked(problem, start, np.random.default_rng(seed), 40, None, memory)
+    assert remembered == plain
+    assert len(calls) < plain_calls
+    assert memory and all(tuple(ls.improve(problem, list(key))) == value for key, value in memory.items())
+
+
+def test_a_descent_the_clock_cut_short_is_not_remembered(monkeypatch):
+    """A remembered route is a local optimum: the descent stopped by the clock leaves no
+    entry, the one run to its end does, and asking again then descends no more."""
+    rng = np.random.default_rng(5)
+    problem = _problem(rng, 60, tour=False, sparse=False, asymmetric=False, budget=2000.0)
+    route = [problem.start, problem.end]
+    memory: dict = {}
+    cut = ls._remembered(problem, route, memory, lambda: True)
+    assert memory == {}
+    full = ls._remembered(problem, route, memory, None)
+    assert len(full) > len(cut) and memory == {tuple(route): tuple(full)}
+    calls = _counting_descents(monkeypatch)
+    assert ls._remembered(problem, route, memory, lambda: True) == full
+    assert calls == []
+
+
+def test_the_move_batch_shrinks_with_the_square_of_the_size_above_batch_nodes():
+    assert [ls.move_batch(n) for n in (10, 60, ls.BATCH_NODES)] == [ls.MOVE_BATCH] * 3
+    assert ls.move_batch(2 * ls.BATCH_NODES) == ls.MOVE_BATCH // 4
+    assert ls.move_batch(4 * ls.BATCH_NODES) == ls.MOVE_BATCH // 16
+    assert ls.move_batch(10_000) == 1
+
+
+def test_a_large_descent_asks_the_clock_after_its_smaller_batch():
+    rng = np.random.default_rng(9)
+    nodes = rng.uniform(0, 10_000, size=(400, 2))
+    problem = RouteProblem(nodes=nodes, start=0, end=1, budget=40_000.0,
+                           node_prize=rng.uniform(1, 10, size=400))
+    nb = ls.Neighbourhood.of(problem)
+    route = [problem.start, problem.end]
+    calls = []
+
+    def time_up():
+        calls.append(1)
+        return True
+
+    stopped = ls.improve(problem, route, time_up)
+    assert len(calls) == 1 and len(stopped) == len(route) + ls.move_batch(400)  # one insertion per move
+    assert stopped == nb.descend(np.array(route), ls.move_batch(400))[0].tolist()
+
+
+def test_the_shakes_reordering_asks_the_clock_and_the_route_stays_feasible():
+    """A scrambled 100-visit route needs more than MOVE_BATCH reordering moves: with the clock
+    up the shake stops reordering after one batch (asked once) and still returns a route
+    within the budget; with the clock never up it returns what it returns without one."""
+    rng = np.random.default_rng(3)
+    k = 120
+    nodes = rng.uniform(0, 1000, size=(k, 2))
+    problem = RouteProblem(nodes=nodes, start=0, end=1, budget=200_000.0,
+                           node_prize=rng.uniform(1, 10, size=k))
+    nb = ls.Neighbourhood.of(problem)
+    route = [0, *(int(v) for v in rng.permutation(np.arange(2, k))[:100]), 1]
+    assert problem.evaluate(route)["feasible"]
+    uniforms = np.array([0.3, 0.7])
+    calls = []
+
+    def clock(answer):
+        def time_up():
+            calls.append(1)
+            return answer
+        return time_up
+
+    cut = nb.add_reorder_drop(route, uniforms, clock(True))
+    assert len(calls) == 1 and problem.evaluate(cut)["feasible"]
+    calls.clear()
+    assert nb.add_reorder_drop(route, uniforms, clock(False)) == nb.add_reorder_drop(route, uniforms)
+    assert len(calls) >= 2
+    assert nb.score(cut)[1] > nb.score(nb.add_reorder_drop(route, uniforms))[1]  # stopped sooner, longer
