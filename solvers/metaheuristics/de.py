@@ -52,6 +52,12 @@ ROUTE_CROSSOVER_RATE, PATH_CROSSOVER_RATE = 0.9, 0.5
 """r_C when left at None: on routes, and on paths (any other search), chosen by measurement
 per encoding (docs/backends/metaheuristics.md)."""
 
+PATH_FINAL_POPULATION = 20
+"""``final_population`` on paths when left at None: the population shrinks from its 50 to
+20 over the generations, so a solve spends about 35 individuals per generation, the late
+ones refining around the best (docs/backends/metaheuristics.md, *Stopping on
+convergence and a shrinking population*)."""
+
 
 def distinct_triplets(rng: np.random.Generator, n: int) -> np.ndarray:
     """(n, 3) indices r1, r2, r3, distinct from each other and from the row index (n ≥ 4).
@@ -116,8 +122,30 @@ def mutants(population: np.ndarray, triplets: np.ndarray, weights: np.ndarray, s
     return out
 
 
+@numba.njit(cache=True)
+def crossover(population: np.ndarray, mutant: np.ndarray, low: np.ndarray, high: np.ndarray,
+              draws: np.ndarray, rate: float, always: int) -> np.ndarray:
+    """The trials of Eq. 21; ``mutant`` is clipped to the box [``low``, ``high``] in place.
+
+    Coordinate k of row i comes from the clipped mutant where ``draws[i, k]`` ≤ ``rate``
+    and in column ``always``, else from the parent: numpy's ``np.where(draws <= rate,
+    clip(mutant), population)`` with that column set, in one compiled pass.
+    """
+    n, d = population.shape
+    trial = np.empty((n, d))
+    for i in range(n):
+        for k in range(d):
+            value = min(max(mutant[i, k], low[k]), high[k])
+            mutant[i, k] = value
+            trial[i, k] = value if draws[i, k] <= rate or k == always else population[i, k]
+    return trial
+
+
 class DifferentialEvolution(Algorithm):
     """Eq. 19–22 over a box."""
+
+    path_final_population = PATH_FINAL_POPULATION
+    shrinks = True
 
     def __init__(self, options, search, rng) -> None:
         super().__init__(options, search, rng)
@@ -138,11 +166,20 @@ class DifferentialEvolution(Algorithm):
         if self.options.base == "best":  # χ_best + F (χ_r1 − χ_r2): weights (0, 0, 1) on r1, r2, best
             triplets[:, 2] = best_index(self.violation, self.cost)
             weights[:] = (0.0, 0.0, 1.0)
-        mutant = self.clip(mutants(self.population, triplets, weights, self.options.scale))  # Eq. 19–20
-        take = self.rng.random((n, d)) <= self.crossover_rate
-        take[:, self.rng.integers(d)] = True  # Eq. 21
-        trial = np.where(take, mutant, self.population)
+        draws = self.rng.random((n, d))
+        always = self.rng.integers(d)
+        mutant = mutants(self.population, triplets, weights, self.options.scale)  # Eq. 19–20
+        trial = crossover(self.population, mutant, self.search.low, self.search.high, draws,
+                          self.crossover_rate, always)  # Eq. 21
         return np.concatenate([trial, mutant]) if self.options.evaluate_mutant else trial
+
+    def shrink(self, size: int) -> None:
+        """Keep the best ``size`` individuals; the next generations propose as many trials."""
+        if size < len(self.cost):
+            order = Evaluated(self.cost, self.violation).order()[:size]
+            self.population, self.cost, self.violation = (self.population[order], self.cost[order],
+                                                          self.violation[order])
+            self.batch_size = size * (2 if self.options.evaluate_mutant else 1)
 
     def cutoffs(self) -> np.ndarray:
         """A trial (or mutant) costlier than its feasible parent loses to it (Eq. 22).

@@ -494,6 +494,27 @@ def end_taper(n_control: int) -> np.ndarray:
     return np.minimum(spans[:-1], spans[1:]) / spans.max()
 
 
+@numba.njit(cache=True)
+def _corridor_points(coded: np.ndarray, base: np.ndarray, axes: np.ndarray, low: np.ndarray,
+                     high: np.ndarray) -> np.ndarray:
+    """Control points (pop, k, 3) of corridor-coded ones (along, across, depth), clipped to the box.
+
+    Point = base + along · axes[0] + across · axes[1], depth as coded; numpy's
+    ``base + c[..., :1] * axes[0] + c[..., 1:2] * axes[1]`` and ``np.clip`` in one compiled
+    pass, with the same operations in the same order (no contraction), so the same bits.
+    """
+    pop, k = coded.shape[0], coded.shape[1]
+    out = np.empty((pop, k, 3))
+    for i in range(pop):
+        for j in range(k):
+            along, across = coded[i, j, 0], coded[i, j, 1]
+            for d in range(2):
+                value = (base[j, d] + along * axes[0, d]) + across * axes[1, d]
+                out[i, j, d] = min(max(value, low[d]), high[d])
+            out[i, j, 2] = min(max(coded[i, j, 2], low[2]), high[2])
+    return out
+
+
 class TrajectorySearch:
     """Interior control points (n_control, 3), flattened, in one of two frames.
 
@@ -544,10 +565,8 @@ class TrajectorySearch:
         coded = vectors.reshape(len(vectors), *self.shape)
         if self.frame == "box":
             return coded
-        points = self.base + coded[..., :1] * self.axes[0] + coded[..., 1:2] * self.axes[1]
-        points[..., 2] = coded[..., 2]
-        # np.clip's result (the box is ordered, the points finite) without its wrapper's cost
-        return np.minimum(np.maximum(points, self.problem.bounds_low), self.problem.bounds_high)
+        return _corridor_points(np.ascontiguousarray(coded, dtype=float), self.base, self.axes,
+                                self.problem.bounds_low, self.problem.bounds_high)
 
     def encode(self, points: np.ndarray) -> np.ndarray:
         """Coded individuals (pop, dimension) of control points (pop, n_control, 3)."""

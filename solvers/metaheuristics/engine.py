@@ -5,7 +5,8 @@ population (:meth:`Algorithm.start`), proposes the next candidates
 (:meth:`Algorithm.propose`) and takes them back evaluated (:meth:`Algorithm.accept`).
 :func:`run` does everything else once, for all of them: the initial population (with
 part of it seeded from ``warm_start``), termination (``max_iter``, ``max_evals``,
-``time_limit``, ``stall_generations``), evaluation of a whole population in one
+``time_limit``, ``stall_generations``, on paths ``tolerance``), on paths the shrinking
+population of ``final_population``, evaluation of a whole population in one
 vectorised call, the optional memetic ``local_search`` on routes, what the
 algorithm compares (``constraints``: feasibility first, or the Eq. 10 penalised cost
 alone), best-so-far tracking (always feasibility first, then cost), ``history`` and the callback through
@@ -63,6 +64,14 @@ class EngineOptions:
     stall_generations: int | None = option(
         None, "stop after this many generations without a better best (None: never, except routes "
         "with local_search: ROUTE_STALL_GENERATIONS)", low=1)
+    tolerance: float = option(
+        0.0, "trajectories: stop when the individuals the rule keeps are all feasible and the "
+        "standard deviation of their costs is at most this times their mean, both as the rule "
+        "compares them (scipy's differential_evolution tol; 0: never)", low=0.0)
+    final_population: int | None = option(
+        None, "trajectories: the population shrinks linearly to this many individuals, its best, "
+        "over max_iter generations (L-SHADE's linear population size reduction; 0: constant; "
+        "None: the algorithm's path_final_population, de 20, the others 0)", low=0, high=MAX_POPULATION)
     constraints: Literal["feasibility", "penalty"] = option(
         "feasibility", "how the algorithm compares individuals: feasibility first (Deb's rules) "
         "or by the penalised cost of Eq. 10 alone (the paper); the returned best is always "
@@ -73,7 +82,7 @@ class EngineOptions:
         None, "routes: polish each generation's best by task-aware insert / drop / swap / 2-opt / "
         "or-opt moves within the budget (memetic variant); None: on for routes (measured better "
         "on both task layouts and on node prizes), False: the paper's plain algorithm")
-    kicks: int = option(10, "routes, with local_search: shake-and-descend steps per generation on "
+    kicks: int = option(5, "routes, with local_search: shake-and-descend steps per generation on "
                         "the polished best (iterated local search; 0: descent only)", low=0)
     heuristic: float = option(1.0, "routes: exponent h of the decoding bias priority · η^h by the "
                               "prize per second of a move (0: the paper's pure priority decoding)",
@@ -93,10 +102,11 @@ class EngineOptions:
 
 
 PAPER = {"frame": "box", "init_spread": 0.5, "detour_share": 0.0, "constraints": "penalty",
-         "local_search": False}
+         "local_search": False, "tolerance": 0.0, "final_population": 0}
 """Options of the paper's literal variant: control points as x, y, z in the problem's box,
 the initial population uniform around start and goal, individuals compared by the Eq. 10
-cost, routes without the memetic local search; ``riimpii.solve(problem, "de", **PAPER)``.
+cost, routes without the memetic local search, every generation run with the whole population;
+``riimpii.solve(problem, "de", **PAPER)``.
 (Routes: add ``heuristic=0`` for the paper's pure priority decoding.)"""
 
 
@@ -107,6 +117,11 @@ class Algorithm(ABC):
     ``high``, ``dimension``, the decoder). ``batch_size`` is how many candidates one
     :meth:`propose` returns.
     """
+
+    path_final_population: ClassVar[int] = 0
+    """``final_population`` on paths when the option is None (0: a constant population)."""
+    shrinks: ClassVar[bool] = False
+    """Whether the rule can drop its worst individuals (:meth:`shrink`)."""
 
     def __init__(self, options: Any, search: SearchSpace, rng: np.random.Generator) -> None:
         self.options = options
@@ -125,6 +140,19 @@ class Algorithm(ABC):
     @abstractmethod
     def accept(self, candidates: np.ndarray, evaluated: Evaluated) -> None:
         """Take the proposed candidates back with their evaluation."""
+
+    def shrink(self, size: int) -> None:
+        """Keep only the best ``size`` individuals (feasibility first, then cost)."""
+        raise NotImplementedError(f"{type(self).__name__} keeps no population it can shrink")
+
+    def kept(self) -> Evaluated | None:
+        """The evaluation of the individuals the rule keeps between generations (``None``: none).
+
+        The population ``self.cost`` and ``self.violation`` where the rule holds one (DE,
+        BBO, FA, GA); a rule that keeps something else (PSO: personal bests) says so.
+        """
+        cost, violation = getattr(self, "cost", None), getattr(self, "violation", None)
+        return None if cost is None or violation is None else Evaluated(cost, violation)
 
     def cutoffs(self) -> np.ndarray | None:
         """Per candidate of the last :meth:`propose`, a cost above which :meth:`accept` surely
@@ -201,6 +229,28 @@ def skippable(algorithm: Algorithm, search: SearchSpace, incumbent: _Incumbent) 
     return np.maximum(cutoff, incumbent.cost)
 
 
+def converged(kept: Evaluated | None, tolerance: float) -> bool:
+    """Whether a population has converged: all feasible, std(cost) ≤ ``tolerance`` · mean(cost).
+
+    Relative to the mean, so that the test reads the same on a 1 km leg and a 20 km one
+    (costs are travel times, s). Once the kept individuals agree this closely, their
+    differences, from which DE's mutants and the other rules' moves are made, are as
+    small: further generations refine the best by less than about that fraction.
+    """
+    if tolerance <= 0.0 or kept is None or not len(kept.cost) or kept.violation.any():
+        return False  # (NaN counts as a violation)
+    mean = kept.cost.mean()
+    spread = kept.cost - mean
+    return bool(spread @ spread <= len(spread) * (tolerance * mean) ** 2)  # n·var ≤ n·(tol · mean)²
+
+
+def shrunk_size(population: int, final: int, iteration: int, max_iter: int) -> int:
+    """The population after generation ``iteration`` of ``max_iter`` under linear reduction
+    from ``population`` to ``final`` individuals (Tanabe & Fukunaga 2014, L-SHADE):
+    round(N₀ + (N_final − N₀) · g / G), never below ``final``."""
+    return max(final, round(population + (final - population) * iteration / max_iter))
+
+
 def comparable(evaluated: Evaluated, constraints: str) -> Evaluated:
     """``evaluated`` as the algorithm compares it: under ``"penalty"`` by the cost alone."""
     if constraints == "feasibility":
@@ -241,6 +291,9 @@ def run(search: SearchSpace, algorithm: Algorithm, options: Any, context: SolveC
     stall_limit = options.stall_generations
     if stall_limit is None and polishing:
         stall_limit = ROUTE_STALL_GENERATIONS
+    settles = search.kind == "trajectory" and options.tolerance > 0.0
+    final = algorithm.path_final_population if options.final_population is None else options.final_population
+    shrinking = search.kind == "trajectory" and 0 < final < options.population
 
     def evaluate(candidates: np.ndarray, cutoff: np.ndarray | None = None) -> tuple[Evaluated, int]:
         """The candidates evaluated, and the evaluations spent (the local search's included)."""
@@ -274,11 +327,16 @@ def run(search: SearchSpace, algorithm: Algorithm, options: Any, context: SolveC
             candidates = algorithm.propose()
             evaluated, spent = evaluate(candidates, skippable(algorithm, search, incumbent))
             algorithm.accept(candidates, comparable(evaluated, options.constraints))
+            if shrinking:
+                algorithm.shrink(shrunk_size(options.population, final, iteration, options.max_iter))
             stalled = 0 if note(candidates, evaluated, spent, iteration) else stalled + 1
             if bar is not None:
                 bar.update()
             if stall_limit is not None and stalled >= stall_limit:
                 stop_reason = "stall"
+                break
+            if settles and converged(algorithm.kept(), options.tolerance):
+                stop_reason = "converged"
                 break
     finally:
         if bar is not None:
@@ -309,6 +367,12 @@ class MetaheuristicBackend(Backend):
         )
 
     def solve(self, problem: Problem, options: Any, context: SolveContext) -> Outcome:
+        if options.final_population not in (None, 0):
+            if not self.algorithm.shrinks:
+                raise OptionError(f"final_population: {self.name} keeps no population it can shrink "
+                                  "(0: constant)")
+            if options.final_population < 2:
+                raise OptionError(f"final_population: at least 2 individuals, got {options.final_population}")
         search = make_search(problem, options, self.route_search)
         if problem.kind == "route" and search.graph.proven_infeasible():
             return Outcome(status="infeasible", stop_reason="converged", solution=None,

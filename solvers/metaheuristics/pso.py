@@ -59,6 +59,10 @@ class ParticleSwarm(Algorithm):
         self.position = self.clip(self.position + self.velocity)
         return self.position
 
+    def kept(self) -> Evaluated:
+        """The personal bests: what the swarm keeps between generations."""
+        return Evaluated(self.best_cost, self.best_violation)
+
     def cutoffs(self) -> np.ndarray:
         """A position costlier than its particle's feasible personal best does not replace it."""
         return np.where(self.best_violation == 0.0, self.best_cost, np.inf)

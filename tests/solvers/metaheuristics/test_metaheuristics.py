@@ -16,7 +16,7 @@ from riimpii.errors import BackendError, OptionError, SolutionError
 from riimpii.models.bspline import evaluate_curves
 from riimpii.problems.scenarios import paper_route_problem
 from riimpii.registry import backends
-from riimpii.solvers.metaheuristics import aco, bbo, de, fa, ga, local_search
+from riimpii.solvers.metaheuristics import aco, bbo, de, engine, fa, ga, local_search
 from riimpii.solvers.metaheuristics.encodings import (
     AntRouteSearch,
     Evaluated,
@@ -574,6 +574,81 @@ def test_max_evals_stops_before_the_cap_and_history_has_one_row_per_generation()
 def test_stall_generations_stop_a_converged_search():
     result = riimpii.solve(tiny_route_problems()[0], "ga", seed=0, stall_generations=3)
     assert result.stop_reason == "stall" and result.raw["generations"] < 100
+
+
+def test_converged_needs_a_feasible_population_whose_costs_agree_within_the_tolerance():
+    # costs 100 and 100.02: standard deviation 0.01, mean 100.01, relative 0.99990e-4
+    cost, feasible = np.array([100.0, 100.02]), np.zeros(2)
+    assert engine.converged(Evaluated(cost, feasible), 1e-4)
+    assert not engine.converged(Evaluated(cost, feasible), 0.9999e-4)
+    assert not engine.converged(Evaluated(cost, np.array([0.0, 1e-3])), 1.0)  # one breaks a limit
+    assert not engine.converged(Evaluated(cost, feasible), 0.0)  # 0: never
+    assert not engine.converged(None, 1.0)  # a rule that keeps no population
+
+
+def test_a_converged_path_search_stops_where_the_full_run_had_come():
+    """Stopping on convergence changes nothing before the stop: the history is the
+    full run's first generations, and the result is its best at that generation."""
+    for problem in tiny_trajectory_problems()[:2]:
+        for backend in ("de", "pso"):
+            options = {"seed": 3, "population": 16, "max_iter": 150}
+            stopped = riimpii.solve(problem, backend, tolerance=1e-3, **options)
+            full = riimpii.solve(problem, backend, tolerance=0.0, **options)
+            assert stopped.stop_reason == "converged" and full.stop_reason == "max_iter"
+            generations = stopped.raw["generations"]
+            assert generations < 150
+            assert _history(stopped) == _history(full)[:generations + 1]
+            assert stopped.objective >= full.objective
+
+
+def test_paths_stop_on_convergence_only_when_asked_and_routes_ignore_it():
+    problem = tiny_trajectory_problems()[0]
+    default = riimpii.solve(problem, "de", seed=1, population=16, max_iter=300)
+    assert default.stop_reason == "max_iter" and default.raw["generations"] == 300
+    assert riimpii.solve(problem, "de", seed=1, population=16, max_iter=300,
+                         tolerance=1e-5).stop_reason == "converged"
+    route = riimpii.solve(tiny_route_problems()[0], "de", seed=0, tolerance=1.0, max_iter=20,
+                          local_search=False)
+    assert route.stop_reason == "max_iter"
+
+
+def test_the_shrinking_population_follows_the_linear_schedule():
+    assert [engine.shrunk_size(50, 20, g, 100) for g in (0, 1, 2, 50, 99, 100, 120)] == \
+        [50, 50, 49, 35, 20, 20, 20]  # round(50 − 30 g / 100), never below 20
+    # population 20 → 10 over 10 generations: generation g proposes 20 − (g − 1) trials
+    result = riimpii.solve(tiny_trajectory_problems()[0], "de", seed=0, population=20, max_iter=10,
+                           final_population=10, tolerance=0.0)
+    spent = np.diff([0] + [row["n_evals"] for row in result.history]).tolist()
+    assert spent == [20, 20, 19, 18, 17, 16, 15, 14, 13, 12, 11]
+    costs = [row["best_cost"] for row in result.history]
+    assert costs == sorted(costs, reverse=True)  # dropping the worst never loses the best
+    route = riimpii.solve(tiny_route_problems()[0], "de", seed=0, population=10, max_iter=20,
+                          final_population=4, local_search=False)
+    assert route.n_evals == 10 * 21  # routes keep their population
+
+
+def test_de_shrinks_to_its_best_individuals_feasibility_first():
+    problem = tiny_trajectory_problems()[0]
+    search = TrajectorySearch(problem, 0.75, 0.5, "corridor")
+    options = de.DEOptions(population=6)
+    algorithm = de.DifferentialEvolution(options, search, np.random.default_rng(0))
+    population = np.arange(6.0)[:, None] * np.ones(search.dimension)
+    algorithm.start(population, Evaluated(np.array([5.0, 1.0, 3.0, 2.0, 0.5, 4.0]),
+                                          np.array([0.0, 0.0, 0.0, 0.0, 1.0, 0.0])))
+    algorithm.shrink(3)
+    assert algorithm.population[:, 0].tolist() == [1.0, 3.0, 2.0]  # costs 1, 2, 3; 0.5 breaks a limit
+    assert algorithm.cost.tolist() == [1.0, 2.0, 3.0] and algorithm.batch_size == 3
+    assert len(algorithm.propose()) == 3
+
+
+def test_final_population_needs_a_rule_that_shrinks_and_two_individuals():
+    problem = tiny_trajectory_problems()[0]
+    with pytest.raises(OptionError, match="final_population: pso"):
+        riimpii.solve(problem, "pso", seed=0, final_population=10)
+    with pytest.raises(OptionError, match="final_population: at least 2"):
+        riimpii.solve(problem, "de", seed=0, final_population=1)
+    paper = riimpii.solve(problem, "de", seed=0, population=12, max_iter=20, **PAPER)
+    assert paper.n_evals == 12 * 21  # the paper's constant population
 
 
 def test_the_mutant_competes_at_two_evaluations_per_individual():
