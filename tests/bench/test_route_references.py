@@ -45,6 +45,14 @@ def test_every_shipped_optimum_is_collected_by_its_route():
     assert instances and all(i.reference.startswith(suites.ROUTE_OPTIMA_FILE) for i in instances)
 
 
+@pytest.mark.parametrize("suite", list(suites.PROVEN_SUITES))
+def test_every_instance_of_a_proven_suite_has_its_proven_optimum(suite):
+    """Each family of a proven suite is measured on all of its seeds, not on the ones a
+    prover happened to close."""
+    names = {instance.name for instance in suites.proven(suite)}
+    assert names == {spec.name for spec in suites.proven_specs(suite)}
+
+
 def test_pyvrp_applies_to_node_prizes_only_and_the_plan_says_what_it_skips():
     assert pyvrp_reference.applies(tiny_route()) is None
     tasks_problem = paper_route_problem(1, n_nodes=8, n_tasks=3)
