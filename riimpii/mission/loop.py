@@ -80,15 +80,14 @@ FALLBACK_BUDGET_FACTOR = 2
 CHECK_BUDGET_FACTOR = 0.25
 """The share of the OPP's iterations with which each search of a leg of the way home
 runs when it is only checked (:meth:`_Mission.known_reserve_time`; every step of the
-chain, ``CHECK_SKIPS_REFERENCE`` aside): a short search finds a plan that keeps the
+chain but those of ``CHECK_SKIPPED_STEPS``): a short search finds a plan that keeps the
 limits as often as the full one, a few per cent slower (measured on generated worlds),
 so the way home it prices is, if anything, longer."""
-CHECK_SKIPS_REFERENCE = True
-"""A checked leg of an OPP that searches (one with an ``iteration_option``) skips the
-``reference`` step: on generated worlds its own searches (``plan``, ``budget``,
-``encoding``) found every plan in the vehicle's limits that a check found, and the
-refined lattice, about ten full searches' time, found none where they had not; an OPP
-that does not search (``straight``) has the reference as its way around obstacles."""
+CHECK_SKIPPED_STEPS = ("reference",)
+"""The steps a checked leg of an OPP that searches (one with an ``iteration_option``)
+skips: on generated worlds the refined lattice, about ten full searches' time, never
+found a plan in the vehicle's limits where the other steps had not; an OPP that does
+not search (``straight``) has the reference as its way around obstacles, so keeps it."""
 FALLBACK_METAHEURISTICS = ("de", "pso")
 """The ``backend`` fallback's metaheuristics, the first registered one that is not the OPP."""
 FALLBACK_REFERENCE_OPTIONS = {"max_nodes": 40_000, "refine_evals": 500}
@@ -621,8 +620,8 @@ class _Mission:
         node now (:meth:`leg_problem`); ``reference``: the
         path the warm start fits (:meth:`warm_start`); ``checking``: the plan only checks
         a way home (:meth:`known_reserve_time`), so each search of the chain runs
-        ``CHECK_BUDGET_FACTOR`` of its iterations (``CHECK_SKIPS_REFERENCE``: without the
-        lattice reference for an OPP that searches), and the chain stops at the first
+        ``CHECK_BUDGET_FACTOR`` of its iterations (an OPP that searches skips
+        ``CHECK_SKIPPED_STEPS``, the lattice reference), and the chain stops at the first
         plan that keeps the vehicle's own limits (the check asks whether a feasible way
         exists and how long it takes; a flown leg is planned again in full, tightened
         limits first, before it is flown).
@@ -656,7 +655,7 @@ class _Mission:
         best: tuple[tuple[bool, float, float, float], Mapping[str, Any], str, dict[str, Any]] | None = None
         for step, name, options in self.fallbacks():
             if checking:
-                if step == "reference" and CHECK_SKIPS_REFERENCE and opp.iteration_option is not None:
+                if step in CHECK_SKIPPED_STEPS and opp.iteration_option is not None:
                     continue
                 options = self.check_options(name, options)
             if step == "plan":

@@ -18,6 +18,7 @@ import pytest
 from riimpii.mission import loop
 from riimpii.mission.loop import (
     CHECK_BUDGET_FACTOR,
+    CHECK_SKIPPED_STEPS,
     FALLBACK_BUDGET_FACTOR,
     MissionSettings,
     _Mission,
@@ -87,7 +88,7 @@ def test_a_checked_leg_stops_at_the_first_plan_in_the_vehicles_limits(world, mon
         assert any(a["planned_feasible"] for a in leg.attempts)
         if checking:
             first = next(i for i, a in enumerate(leg.attempts) if a["planned_feasible"])
-            assert tried == [step for step in steps if step != "reference"][:first + 1]
+            assert tried == [step for step in steps if step not in CHECK_SKIPPED_STEPS][:first + 1]
             assert all(options.get("max_iter", 1) <= math.ceil(CHECK_BUDGET_FACTOR * FALLBACK_BUDGET_FACTOR
                                                               * ITERATIONS) for _, options in searches)
         else:

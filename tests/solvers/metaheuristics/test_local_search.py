@@ -161,10 +161,9 @@ def test_the_memetic_search_finds_the_far_away_task(name):
     assert result.objective >= 100.0
 
 
-def test_the_descent_asks_the_clock_between_move_batches():
-    rng = np.random.default_rng(5)
-    problem = _problem(rng, 60, tour=False, sparse=False, asymmetric=False, budget=2000.0)
-    nb = ls.Neighbourhood.of(problem)
+def _stopped_by_the_clock(problem):
+    """The start–end route of ``problem`` improved under a clock that is up at once:
+    (the route, the improved route, how often the clock was asked)."""
     route = [problem.start, problem.end]
     calls = []
 
@@ -172,8 +171,15 @@ def test_the_descent_asks_the_clock_between_move_batches():
         calls.append(1)
         return True
 
-    stopped = ls.improve(problem, route, time_up)
-    assert len(calls) == 1
+    return route, ls.improve(problem, route, time_up), len(calls)
+
+
+def test_the_descent_asks_the_clock_between_move_batches():
+    rng = np.random.default_rng(5)
+    problem = _problem(rng, 60, tour=False, sparse=False, asymmetric=False, budget=2000.0)
+    nb = ls.Neighbourhood.of(problem)
+    route, stopped, asked = _stopped_by_the_clock(problem)
+    assert asked == 1
     assert stopped == nb.descend(np.array(route), ls.MOVE_BATCH)[0].tolist()
     assert len(ls.improve(problem, route)) > len(stopped)  # unstopped, it goes on
 
@@ -362,15 +368,8 @@ def test_a_large_descent_asks_the_clock_after_its_smaller_batch():
     problem = RouteProblem(nodes=nodes, start=0, end=1, budget=40_000.0,
                            node_prize=rng.uniform(1, 10, size=400))
     nb = ls.Neighbourhood.of(problem)
-    route = [problem.start, problem.end]
-    calls = []
-
-    def time_up():
-        calls.append(1)
-        return True
-
-    stopped = ls.improve(problem, route, time_up)
-    assert len(calls) == 1 and len(stopped) == len(route) + ls.move_batch(400)  # one insertion per move
+    route, stopped, asked = _stopped_by_the_clock(problem)
+    assert asked == 1 and len(stopped) == len(route) + ls.move_batch(400)  # one insertion per move
     assert stopped == nb.descend(np.array(route), ls.move_batch(400))[0].tolist()
 
 
