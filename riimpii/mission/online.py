@@ -3,11 +3,13 @@
 While the vehicle flies a leg, every ``SensingModel.interval`` seconds it reads its
 sensors (:mod:`riimpii.mission.sensing`) at the sample of its path it has reached and
 asks whether the ocean along the rest of the leg is still the one the leg was planned
-in. Three changes trigger a re-plan, checked in this order: a current-map update took
-effect since the plan was made; the sonar detected an obstacle whose predicted disc
-meets the rest of the path (chord by chord at the times the vehicle expects to be
-there, ``ObstacleSet.chord_clearance``); the ADCP reads a current that differs from the
-planned one by more than ``current_threshold`` at a point of the rest within its range.
+in; a current-map update is received when it is issued, so the vehicle also asks at the
+first sample of its path in the new map. Three changes trigger a re-plan, checked in
+this order: a current-map update took effect since the plan was made; the sonar
+detected an obstacle whose predicted disc meets the rest of the path (chord by chord at
+the times the vehicle expects to be there, ``ObstacleSet.chord_clearance``); the ADCP
+reads a current that differs from the planned one by more than ``current_threshold`` at
+a point of the rest within its range.
 
 The remainder is planned from the vehicle's position and time to the leg's goal by the
 mission's own leg planner (``_Mission.plan_leg``, the fallback chain included) in the
@@ -20,10 +22,12 @@ along the vehicle's heading (its spline then leaves the join tangent to the flow
 is tried. With no safe remainder the vehicle keeps its plan if the rest of it is still
 safe. When the ocean changed under the vehicle so that the chord it just flew already
 breaks a limit (a map update leaves it near broadside to a current faster than its
-sway limit), every way on starts by breaking it: a remainder that breaks no limit more
-than that chord or the rest of the plan does is flown (never one that collides), else
-the rest of the plan if it collides with nothing; the leg then reports the violation
-in the true ocean with ``planned_feasible`` true, and the re-plan's reason says so.
+sway limit), every way on starts by breaking it: a remainder that keeps every limit
+once the vehicle has turned away is flown (its join may break none more than that
+chord does or the turn across the current must), else one that breaks no limit more
+than that chord or the rest of the plan does (never one that collides), else the rest
+of the plan if it collides with nothing; the leg then reports the violation in the
+true ocean with ``planned_feasible`` true, and the re-plan's reason says so.
 Otherwise the vehicle turns back to the leg's first waypoint (the loop then closes the
 edge and re-routes), else it stops where it is and the mission ends ``infeasible``.
 
@@ -42,6 +46,7 @@ import numpy as np
 
 from riimpii.errors import ProblemError
 from riimpii.mission.sensing import sensed_current
+from riimpii.models.currents import ScheduledCurrent
 from riimpii.models.obstacles import ObstacleSet
 from riimpii.problems.trajectory import VIOLATION_TOLERANCE, VIOLATIONS, TrajectoryProblem
 
@@ -118,9 +123,13 @@ def fly_leg(mission: _Mission, leg: PlannedLeg, goal: int, depart: float) -> Leg
     replans: list[dict[str, Any]] = []
     reached, note = goal, ""
     tick = depart + interval
-    while tick < segment.true_times[-1]:
-        k = int(np.searchsorted(segment.true_times, tick, side="right")) - 1
-        tick += interval
+    updates = [t for t in scenario.update_times if t > depart]
+    while min([tick, *updates[:1]]) < segment.true_times[-1]:
+        if updates and updates[0] <= tick:  # the new map is received when it is issued
+            k = int(np.searchsorted(segment.true_times, updates.pop(0), side="left"))
+        else:
+            k = int(np.searchsorted(segment.true_times, tick, side="right")) - 1
+            tick += interval
         if k < 1:
             continue
         position, now = segment.points[k], float(segment.true_times[k])
@@ -186,37 +195,62 @@ def _next_segment(mission: _Mission, segment: Segment, k: int, goal: int, start:
     ``None`` when the vehicle stops.
 
     In order: a remainder to ``goal`` that keeps every limit with its join; the rest of
-    the plan, if it does. When the chord just flown already breaks a limit in the ocean
-    sensed now (the ocean changed under the vehicle, so every way on starts by breaking
-    it): a remainder that breaks no limit more than that chord or the rest of the plan
-    does (the turn away may sweep the sway up to ‖c‖, :func:`_allowance`; never a
-    collision), else the rest of the plan if it collides with nothing. Then a way back
-    to ``start`` that keeps every limit; else the vehicle stops.
+    the plan, if it does; a way back to ``start`` that keeps every limit, unless the
+    chord just flown already breaks one in the ocean sensed now (then every way on or
+    back starts by breaking it). When none of these exists the ocean changed under the
+    vehicle so that no way keeps every limit: a remainder that keeps every limit itself
+    and whose join breaks none more than that chord does or the turn away must (the
+    turn may sweep the sway up to ‖c‖ − the limit, :func:`_turn_allowance`). When the
+    chord breaks a limit, then: a remainder that breaks no limit more than that chord or
+    the rest of the plan does (never one that collides); else the rest of the plan if it
+    collides with nothing. Else the vehicle stops.
     """
     now = float(segment.true_times[k])
     current = current_at(mission, segment.points[k], now)
+    join = _since_last_sample(mission, segment, k, current)
     strict = dict.fromkeys(VIOLATIONS, 0.0)
-    ahead = _remainder(mission, segment, k, goal, current, segment.points[k:], strict, strict)
-    if ahead is not None:
-        return goal, ahead, ""
-    rest = _joined(mission, segment, k, segment.points[k:], current)
+    ahead = _candidates(mission, segment, k, goal, current, segment.points[k:])
+    chosen = _pick(mission, segment, k, join, ahead, strict, strict)
+    if chosen is not None:
+        return goal, chosen, ""
+    rest = _joined(mission, segment, k, segment.points[k:], join)
     if rest is not None and _within(rest, strict):
         return goal, segment, "; no remainder kept the limits, the rest of the plan still does"
-    allowed = _allowance(mission, segment, k, current)
-    if rest is not None and allowed is not None and any(allowed.values()):
+    allowed = _allowance(mission, segment, k, current)  # the heading flown now, in the ocean now
+    breaking = allowed is not None and any(allowed.values())
+    if not breaking:  # with a chord that breaks a limit no way back keeps them all either
+        back = np.vstack([*flown_points, segment.points[:k + 1]])[::-1]
+        behind = _pick(mission, segment, k, join, _candidates(mission, segment, k, start, current, back),
+                       strict, strict)
+        if behind is not None:
+            return start, behind, f"; no safe way on: turning back to waypoint {start}"
+    if allowed is not None:
+        changed = ("; the ocean sensed now makes the vehicle break a limit already: " if breaking else
+                   "; no way on or back keeps every limit in the ocean sensed now: ")
+        chosen = _pick(mission, segment, k, join, ahead, strict, allowed, turn=True)
+        if chosen is not None:
+            return goal, chosen, changed + "the remainder flown keeps every limit after its turn away"
+    if breaking and rest is not None:
         bound = {name: 0.0 if name == "collision" else max(allowed[name], rest[name]) for name in VIOLATIONS}
-        ahead = _remainder(mission, segment, k, goal, current, segment.points[k:], bound, bound)
-        if ahead is not None:
-            return goal, ahead, ("; the ocean sensed now makes the vehicle break a limit already: the "
-                                 "remainder flown breaks none more than it does")
+        chosen = _pick(mission, segment, k, join, ahead, bound, bound, turn=True)
+        if chosen is not None:
+            return goal, chosen, changed + "the remainder flown breaks none more than it does"
         if rest["collision"] == 0:
-            return goal, segment, ("; the ocean sensed now makes the vehicle break a limit already and no "
-                                   "remainder breaks less: the rest of the plan is kept")
-    back = np.vstack([*flown_points, segment.points[:k + 1]])[::-1]
-    behind = _remainder(mission, segment, k, start, current, back, strict, strict)
-    if behind is not None:
-        return start, behind, f"; no safe way on: turning back to waypoint {start}"
+            return goal, segment, changed + "no remainder breaks less, the rest of the plan is kept"
     return None, None, "; no safe way on or back: the vehicle stops"
+
+
+def _since_last_sample(mission: _Mission, segment: Segment, k: int, current: Any) -> Any:
+    """The ocean the join at ``segment``'s sample ``k`` is checked in: ``current`` (what
+    the vehicle knows now), with the map that was in effect before a map update that
+    took effect since the sample before (without a forecast both maps are the truth of
+    their times, so the chord flown across the update is checked as it was flown)."""
+    scenario = mission.scenario
+    before, now = float(segment.true_times[k - 1]), float(segment.true_times[k])
+    updates = [t for t in scenario.update_times if before < t <= now]
+    if scenario.forecast is not None or not updates:
+        return current
+    return ScheduledCurrent(fields=(scenario.sensed_current(before), current), times=(before, updates[-1]))
 
 
 def current_at(mission: _Mission, position: np.ndarray, now: float) -> Any:
@@ -227,25 +261,30 @@ def current_at(mission: _Mission, position: np.ndarray, now: float) -> Any:
                           scenario.sensing, scenario.forecast is None)
 
 
-def _remainder(mission: _Mission, segment: Segment, k: int, target: int, current: Any,
-               reference: np.ndarray, own: dict[str, float], joined: dict[str, float]) -> Segment | None:
-    """The OPP's plan from ``segment``'s sample ``k`` to waypoint ``target`` in ``current``
-    and the obstacles known now, warm-started from ``reference`` (n, 3), as a segment;
-    ``None`` unless it breaks no limit more than ``own`` allows (each violation's excess)
-    and, with the chord before it, no more than ``joined`` allows (:func:`_joined`).
+class _Candidate(NamedTuple):
+    """A remainder tried by an in-leg re-plan: its problem, solution and evaluation there."""
 
-    Besides the OPP's own plan, the same control points with one more placed along the
-    flown heading first (``LEAD_TURN_RADII``) are tried, so that the spline leaves the
-    join tangent to the path flown.
+    problem: TrajectoryProblem
+    solution: dict[str, Any]
+    evaluation: dict[str, Any]
+
+
+def _candidates(mission: _Mission, segment: Segment, k: int, target: int, current: Any,
+                reference: np.ndarray) -> list[_Candidate]:
+    """The remainders from ``segment``'s sample ``k`` to waypoint ``target`` in ``current``
+    and the obstacles known now: the OPP's plan warm-started from ``reference`` (n, 3),
+    and the same control points with one more placed along the flown heading first
+    (``LEAD_TURN_RADII``), so that the spline leaves the join tangent to the path flown.
+    None when the problem cannot be posed (the vehicle is inside a known disc).
     """
     now = float(segment.true_times[k])
     position = segment.points[k]
     try:
         problem = mission.leg_problem(target, current, start=position, start_time=now, reference=reference)
-    except ProblemError:  # the vehicle is inside a known disc, or the target is now
-        return None
+    except ProblemError:
+        return []
     planned = mission.plan_leg(target, None, problem=problem, reference=reference)
-    candidates = [dict(planned.solution)]
+    solutions = [dict(planned.solution)]
     points = planned.solution.get("control_points")
     heading = position - segment.points[k - 1]
     if points is not None and np.linalg.norm(heading) > 0:
@@ -256,18 +295,35 @@ def _remainder(mission: _Mission, segment: Segment, k: int, target: int, current
         room = 0.5 * float(np.linalg.norm(problem.goal - position))
         for step in (float(np.linalg.norm(points[0] - position)), *(LEAD_TURN_RADII * radius)):
             lead = np.clip(position + min(step, room) * heading, problem.bounds_low, problem.bounds_high)
-            candidates.append({"control_points": np.vstack([lead, points]).tolist()})
+            solutions.append({"control_points": np.vstack([lead, points]).tolist()})
+    return [_Candidate(problem, solution, problem.evaluate(solution, state=False)) for solution in solutions]
+
+
+def _pick(mission: _Mission, segment: Segment, k: int, join: Any, candidates: list[_Candidate],
+          own: dict[str, float], joined: dict[str, float], turn: bool = False) -> Segment | None:
+    """The first of ``candidates`` that breaks no limit more than ``own`` allows (each
+    violation's excess) and, with the chord before it, no more than ``joined`` allows
+    (:func:`_joined`, in ``join``: the ocean of the last chord flown and on), as a
+    segment; ``turn``: the join's sway may also reach what the turn away from the flown
+    heading sweeps (:func:`_turn_allowance`)."""
+    now = float(segment.true_times[k])
     scenario = mission.scenario
-    for solution in candidates:
-        evaluation = problem.evaluate(solution, state=False)
-        if not _within(evaluation["violations"], own):
+    for candidate in candidates:
+        if not _within(candidate.evaluation["violations"], own):
             continue
-        samples = np.asarray(evaluation["samples"])
-        together = _joined(mission, segment, k, samples[:, :3], current)
-        if together is None or not _within(together, joined):
+        samples = np.asarray(candidate.evaluation["samples"])
+        together = _joined(mission, segment, k, samples[:, :3], join)
+        allowed = joined
+        if turn:
+            sweep = _turn_allowance(mission, np.vstack([segment.points[k - 1:k + 1], samples[1:2, :3]]),
+                                    (float(segment.true_times[k - 1]), now), join)
+            allowed = {**joined, "sway": max(joined["sway"], sweep)}
+        if together is None or not _within(together, allowed):
             continue
-        truth = dataclasses.replace(problem, current=scenario.true_current, obstacles=scenario.obstacles)
-        return _segment(problem, solution, truth.evaluate(solution, state=False), now, evaluation)
+        truth = dataclasses.replace(candidate.problem, current=scenario.true_current,
+                                    obstacles=scenario.obstacles)
+        flown = truth.evaluate(candidate.solution, state=False)
+        return _segment(candidate.problem, candidate.solution, flown, now, candidate.evaluation)
     return None
 
 
@@ -277,25 +333,24 @@ def _within(violations: dict[str, float], allowed: dict[str, float]) -> bool:
 
 def _allowance(mission: _Mission, segment: Segment, k: int, current: Any) -> dict[str, float] | None:
     """What the chord of ``segment`` flown last (to its sample ``k``) breaks in ``current``
-    (each violation's excess; ``None`` when it cannot be posed), collision never allowed.
-
-    When it breaks the sway limit the vehicle is near broadside to a current faster than
-    that limit, and the turn to any remainder on the far side sweeps the headings across
-    the current: ``"sway"`` is then allowed up to ‖c‖ − max_sway there (the chord's own
-    excess).
-    """
+    (each violation's excess; ``None`` when it cannot be posed), collision never allowed."""
     path = segment.points[k - 1:k + 1]
     try:
         flown = _polyline(mission, path, current, mission.known_obstacles(),
                           float(segment.true_times[k - 1])).evaluate({"waypoints": []}, state=False)
     except ProblemError:
         return None
-    allowed = {**flown["violations"], "collision": 0.0}
-    if allowed["sway"] > 0:
-        speed = float(np.linalg.norm(current.velocity_at(path[1:, :2], float(segment.true_times[k]),
-                                                         path[1:, 2])))
-        allowed["sway"] = max(allowed["sway"], speed - mission.scenario.vehicle.max_sway)
-    return allowed
+    return {**flown["violations"], "collision": 0.0}
+
+
+def _turn_allowance(mission: _Mission, points: np.ndarray, times: tuple[float, float], current: Any) -> float:
+    """The sway excess (m/s) a turn through ``points`` (the join's chords) may sweep in
+    ``current`` over ``times`` (s, the last chord flown): ‖c‖ − max_sway at its points, the largest. A vehicle
+    near broadside to a current faster than its sway limit sweeps its heading across the
+    current to reach any remainder on the far side (docs/physics.md)."""
+    speed = max(float(np.linalg.norm(current.velocity_at(points[:, :2], at, points[:, 2]), axis=-1).max())
+                for at in times)
+    return max(speed - mission.scenario.vehicle.max_sway, 0.0)
 
 
 def _joined(mission: _Mission, segment: Segment, k: int, rest: np.ndarray,

@@ -5,16 +5,19 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import types
 
 import numpy as np
 import pytest
 
 from riimpii.errors import ProblemError
 from riimpii.io import dumps
+from riimpii.mission import online
 from riimpii.mission.loop import MissionSettings, run_mission
 from riimpii.mission.report import MISSION_STATUSES, REPLAN_KEYS, MissionReport
 from riimpii.mission.scenario import MissionScenario, generate_mission_scenario
 from riimpii.mission.sensing import SENSING_INTERVAL, SensingModel
+from riimpii.models.currents import LinearCurrent
 from riimpii.models.obstacles import Obstacle, ObstacleSet
 
 from ..cli_helpers import assert_one_line_error
@@ -118,9 +121,13 @@ def test_a_map_update_during_a_leg_triggers_a_replan(world, baseline):
     assert (flown.start, flown.goal, flown.start_time) == (leg.start, leg.goal, leg.start_time)
     assert flown.replans
     assert flown.replans[0]["reason"].startswith(f"current map update at t = {update:.0f} s")
-    # read at the first sensor reading after the update, at the sample the vehicle had reached
-    assert update <= flown.replans[0]["time"] + 1e-9
-    assert flown.replans[0]["time"] < update + scenario.sensing.interval
+    # the new map is received when it is issued: the re-plan starts at the first sample
+    # flown in it, before the next sensor reading
+    replanned = flown.replans[0]["time"]
+    times = np.asarray(flown.samples)[:, 3]
+    assert update <= replanned + 1e-9
+    assert times[times < replanned].max() < update
+    assert replanned < update + 0.5 * scenario.sensing.interval
     assert report.legs[0].replans == ()
     assert report.status == "completed"
     samples = np.asarray(flown.samples)
@@ -206,3 +213,29 @@ def test_a_moving_obstacle_over_a_later_waypoint_closes_the_edge_with_a_reason(w
     for flown in report.legs:
         samples = np.asarray(flown.samples)
         assert flown.violations["collision"] > 0 or chord_clearance(scenario.obstacles, samples) >= 0
+
+
+def test_the_join_across_a_map_update_is_checked_in_the_map_of_each_time(world):
+    """The chord flown across an update is checked as it was flown: the old map before the
+    update, the new one after (without a forecast both are the truth of their times)."""
+    old, new = LinearCurrent((0.3, 0.0)), LinearCurrent((0.0, 0.7))
+    scenario = dataclasses.replace(world, currents=((0.0, old), (1000.0, new)))
+    mission = types.SimpleNamespace(scenario=scenario)
+    points = np.array([[0.0, 0.0, 10.0], [20.0, 0.0, 10.0], [40.0, 0.0, 10.0]])
+    segment = online.Segment(None, {}, points, np.array([990.0, 1005.0, 1015.0]), np.zeros(3), 0.0)
+    join = online._since_last_sample(mission, segment, 1, new)
+    xy, depth = points[:1, :2], points[:1, 2]
+    assert np.allclose(join.velocity_at(xy, 995.0, depth), [[0.3, 0.0]])
+    assert np.allclose(join.velocity_at(xy, 1001.0, depth), [[0.0, 0.7]])
+    assert online._since_last_sample(mission, segment, 2, new) is new  # no update since sample 1
+
+
+def test_a_turn_away_may_sweep_the_sway_up_to_the_cross_current_beyond_the_limit(world):
+    """Turning through broadside in a current of speed ‖c‖ meets a sway of ‖c‖: the
+    allowance is ‖c‖ − max_sway (0.8 − 0.5 m/s here), and nothing below the limit."""
+    mission = types.SimpleNamespace(scenario=world)
+    points = np.array([[0.0, 0.0, 10.0], [20.0, 0.0, 10.0], [30.0, 10.0, 10.0]])
+    assert world.vehicle.max_sway == pytest.approx(0.5)
+    fast = LinearCurrent((0.0, 0.8))
+    assert online._turn_allowance(mission, points, (0.0, 10.0), fast) == pytest.approx(0.3)
+    assert online._turn_allowance(mission, points, (0.0, 10.0), LinearCurrent((0.3, 0.0))) == 0.0
