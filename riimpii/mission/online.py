@@ -130,7 +130,7 @@ def fly_leg(mission: _Mission, leg: PlannedLeg, goal: int, depart: float) -> Leg
         else:
             k = int(np.searchsorted(segment.true_times, tick, side="right")) - 1
             tick += interval
-        if k < 1:
+        if not 0 < k < len(segment.true_times) - 1:  # not yet away from, or already at, its end
             continue
         position, now = segment.points[k], float(segment.true_times[k])
         reason = trigger(mission, segment, k, mission.sense(position, now))

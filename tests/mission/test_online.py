@@ -239,3 +239,18 @@ def test_a_turn_away_may_sweep_the_sway_up_to_the_cross_current_beyond_the_limit
     fast = LinearCurrent((0.0, 0.8))
     assert online._turn_allowance(mission, points, (0.0, 10.0), fast) == pytest.approx(0.3)
     assert online._turn_allowance(mission, points, (0.0, 10.0), LinearCurrent((0.3, 0.0))) == 0.0
+
+
+def test_a_map_update_just_before_the_goal_is_flown_to_the_goal(world, baseline):
+    """An update that takes effect between a leg's last two samples leaves nothing to
+    re-plan: the vehicle is at the goal at the first sample in the new map."""
+    leg = baseline.legs[1]
+    times = np.asarray(leg.samples)[:, 3]
+    update = 0.5 * (times[-2] + times[-1])
+    other = generate_mission_scenario(seed=11, n_waypoints=16, n_tasks=10).currents[0][1]
+    scenario = dataclasses.replace(world, currents=(world.currents[0], (update, other)))
+    report = run_mission(scenario, dataclasses.replace(SETTINGS, sway_margin=0.0, time_margin=1.0), seed=5)
+    flown = report.legs[1]
+    assert (flown.start, flown.goal) == (leg.start, leg.goal)
+    assert flown.replans == ()
+    assert np.allclose(np.asarray(flown.samples)[-1, :3], scenario.waypoints[flown.goal])
