@@ -28,8 +28,10 @@ chord does or the turn across the current must), else one that breaks no limit m
 than that chord or the rest of the plan does (never one that collides), else the rest
 of the plan if it collides with nothing; the leg then reports the violation in the
 true ocean with ``planned_feasible`` true, and the re-plan's reason says so.
-Otherwise the vehicle turns back to the leg's first waypoint (the loop then closes the
-edge and re-routes), else it stops where it is and the mission ends ``infeasible``.
+Otherwise the vehicle turns back to the leg's first waypoint if that keeps every limit
+(the loop then closes the edge and re-routes), else flies a remainder that keeps every
+limit once it has turned away, else it stops where it is and the mission ends
+``infeasible``.
 
 In-leg planning time is recorded on each re-plan (its ``compute``), not in the leg's
 ``opp_compute`` and not on the clock: the vehicle keeps flying while the OPP plans, and
@@ -224,9 +226,9 @@ def _next_segment(mission: _Mission, segment: Segment, k: int, goal: int, start:
                        strict, strict)
         if behind is not None:
             return start, behind, f"; no safe way on: turning back to waypoint {start}"
+    changed = ("; the ocean sensed now makes the vehicle break a limit already: " if breaking else
+               "; no way on or back keeps every limit in the ocean sensed now: ")
     if allowed is not None:
-        changed = ("; the ocean sensed now makes the vehicle break a limit already: " if breaking else
-                   "; no way on or back keeps every limit in the ocean sensed now: ")
         chosen = _pick(mission, segment, k, join, ahead, strict, allowed, turn=True)
         if chosen is not None:
             return goal, chosen, changed + "the remainder flown keeps every limit after its turn away"
@@ -275,7 +277,7 @@ def _candidates(mission: _Mission, segment: Segment, k: int, target: int, curren
     and the obstacles known now: the OPP's plan warm-started from ``reference`` (n, 3),
     and the same control points with one more placed along the flown heading first
     (``LEAD_TURN_RADII``), so that the spline leaves the join tangent to the path flown.
-    None when the problem cannot be posed (the vehicle is inside a known disc).
+    Empty when the problem cannot be posed (the vehicle is inside a known disc).
     """
     now = float(segment.true_times[k])
     position = segment.points[k]
@@ -345,9 +347,10 @@ def _allowance(mission: _Mission, segment: Segment, k: int, current: Any) -> dic
 
 def _turn_allowance(mission: _Mission, points: np.ndarray, times: tuple[float, float], current: Any) -> float:
     """The sway excess (m/s) a turn through ``points`` (the join's chords) may sweep in
-    ``current`` over ``times`` (s, the last chord flown): ‖c‖ − max_sway at its points, the largest. A vehicle
-    near broadside to a current faster than its sway limit sweeps its heading across the
-    current to reach any remainder on the far side (docs/physics.md)."""
+    ``current`` over ``times`` (s, the last chord flown): ‖c‖ − max_sway at its points,
+    the largest. A vehicle near broadside to a current faster than its sway limit sweeps
+    its heading across the current to reach any remainder on the far side
+    (docs/physics.md)."""
     speed = max(float(np.linalg.norm(current.velocity_at(points[:, :2], at, points[:, 2]), axis=-1).max())
                 for at in times)
     return max(speed - mission.scenario.vehicle.max_sway, 0.0)
