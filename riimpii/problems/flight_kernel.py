@@ -44,7 +44,7 @@ end plus half the chord's relative motion), a chord's closed-form closest approa
 on such chords, its land points only where the raster's slope bound cannot show them
 shallower than the deepest penetration so far; a turn's ``atan2`` only where
 ``|cross| / dot`` (an upper bound of the turn angle) could raise the largest yaw-rate
-excess so far, or at a polyline corner.
+excess so far, or at a corner whose arc could.
 
 Samples and per-chord quantities are rows of one scratch block, and each loop writes
 few rows, so that LLVM vectorises it: its runtime checks that rows do not overlap grow
@@ -136,12 +136,15 @@ _CONTRACT = {"contract"}
 # (min and max depth m, max surge and sway m/s, max yaw rate rad/s), six Eq. 10 weights.
 _START, _SPEED_V, _PASSES, _MIN_DEPTH, _MAX_DEPTH, _MAX_SURGE, _MAX_SWAY, _MAX_YAW, _PENALTY = range(9)
 
-_SCRATCH_ROWS = 20
+_SCRATCH_ROWS = 21
 (_PX, _PY, _PZ, _LENGTH, _TX, _TY, _MX, _MY, _MT, _CU, _CV, _NU, _NV, _CHORD_TIME, _SPEED,
- _HX, _HY, _TIMES, _DISTANCE2, _LAND) = range(_SCRATCH_ROWS)
+ _HX, _HY, _TIMES, _DISTANCE2, _LAND, _REACH) = range(_SCRATCH_ROWS)
 
 _MAX_CORNER_TANGENT = 1e6
-"""``trajectory.MAX_CORNER_TANGENT``: cap on tan(θ/2) of a polyline corner."""
+"""``trajectory.MAX_CORNER_TANGENT``: cap on tan(θ/2) of a corner."""
+
+_STRAIGHT_SINE = 1e-9
+"""``trajectory.STRAIGHT_SINE``: a sample whose chords turn by less is no corner."""
 
 _LAND_PIECE = 0.25
 """``LandMask.chord_penetration``: chords are read at points at most this many cells apart."""
@@ -421,12 +424,8 @@ def _fly(*arguments: object) -> None:
             future.result()
 
 
-def fly_samples(world: FlightWorld, samples: np.ndarray, reach: np.ndarray | None = None,
-                ) -> tuple[np.ndarray, np.ndarray]:
-    """Fly given sampled paths (pop, n, 3).
-
-    ``reach`` (pop, n): a polyline's corner reach at each sample, metres (+inf: no
-    corner; ``TrajectoryProblem._polyline_samples``); ``None`` for paths without corners.
+def fly_samples(world: FlightWorld, samples: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Fly given sampled paths (pop, n, 3), each turned at its corners (:func:`_corner_reach`).
 
     Returns
     -------
@@ -438,10 +437,9 @@ def fly_samples(world: FlightWorld, samples: np.ndarray, reach: np.ndarray | Non
     samples = np.require(samples, float, ("C", "W"))  # the kernel's type for them; only read
     pop, n = samples.shape[:2]
     rows, level, times = np.empty((pop, len(OUTPUT_COLUMNS))), np.empty(pop, np.int64), np.empty((pop, n))
-    corners = np.full((1, n), np.inf) if reach is None else np.require(reach, float, ("C", "W"))
     _fly(np.zeros((0, 0, 3)), np.zeros((0, n)), np.zeros(0, np.int64), np.zeros(1, np.int64),
          np.zeros((1, 4), np.int64), np.array([n]), np.inf, np.ones(0), 0.0, False, True,
-         *world.arrays(), corners, _NO_CUTOFF, rows, level, samples, times)
+         *world.arrays(), _NO_CUTOFF, rows, level, samples, times)
     return rows, times
 
 
@@ -486,7 +484,7 @@ class SplineLadder:
         self.degree = float(spline_degree(self.n_points))
         self.leg_spans = np.ascontiguousarray(leg_spans(self.n_points), dtype=float)
         self._loaded: list[int] = []
-        self.bank: tuple[np.ndarray, ...] = ()
+        self.bank: tuple[np.ndarray | int, ...] = ()
         self.load([0])
 
     def load(self, levels: Sequence[int]) -> None:
@@ -494,7 +492,7 @@ class SplineLadder:
 
         ``bank``: the bands side by side (width, Σ n_j), the runs' first control points
         and starts, per level (band column, first run, number of runs (0: not loaded),
-        first run start), and the ``corners`` row of paths without corners.
+        first run start), and the most samples of a loaded level.
         """
         new = sorted(set(int(j) for j in levels) - set(self._loaded))
         if not new:
@@ -506,11 +504,10 @@ class SplineLadder:
         for j, band, span_first, span_start in parts:
             table[j] = (column, first, len(span_first), start)
             column, first, start = column + band.shape[1], first + len(span_first), start + len(span_start)
-        widest = max(band.shape[1] for _, band, _, _ in parts)
         self.bank = (np.ascontiguousarray(np.hstack([band for _, band, _, _ in parts])),
                      np.concatenate([span_first for _, _, span_first, _ in parts]),
                      np.concatenate([span_start for _, _, _, span_start in parts]), table,
-                     np.full((1, widest), np.inf))  # no corners: +inf reach at every sample
+                     max(band.shape[1] for _, band, _, _ in parts))
 
     def fly(self, world: FlightWorld, polygons: np.ndarray, keep: bool = False,
             cutoff: np.ndarray | None = None,
@@ -539,13 +536,13 @@ class SplineLadder:
 
     def _fly(self, world: FlightWorld, polygons: np.ndarray, keep: bool, cutoff: np.ndarray,
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        band, span_first, span_start, table, corners = self.bank
+        band, span_first, span_start, table, widest = self.bank
         pop = len(polygons)
-        kept = corners.shape[1] if keep else 0
+        kept = widest if keep else 0
         rows, level = np.empty((pop, len(OUTPUT_COLUMNS))), np.empty(pop, np.int64)
         samples, times = np.empty((pop, kept, 3)), np.empty((pop, kept))
         _fly(polygons, band, span_first, span_start, table, self.counts, self.spacing, self.leg_spans,
-             self.degree, True, keep, *world.arrays(), corners, cutoff, rows, level, samples, times)
+             self.degree, True, keep, *world.arrays(), cutoff, rows, level, samples, times)
         return rows, level, samples, times
 
 
@@ -619,7 +616,7 @@ def _fly_batch(first, stop, polygons, band, span_first, span_start, levels, coun
                node_kind, node_first, node_count, node_gate, params,
                gate_schedule, gate_position, gate_parent, schedule_times, schedule_count,
                schedule_linear, grid_shape, grid_axes, grid_steps, grid_values,
-               land_distance, land_frame, land_block_min, obstacles, corners, cutoff,
+               land_distance, land_frame, land_block_min, obstacles, cutoff,
                rows, level, samples, times):
     """Paths ``first`` to ``stop`` − 1 of the batch, one after another, each in one scratch
     block (samples as rows x, y, z) of this call's own; without the GIL, so that calls on
@@ -633,8 +630,7 @@ def _fly_batch(first, stop, polygons, band, span_first, span_start, levels, coun
     at, −1 when its chords are too long and the ladder has no refined level, −2 − j
     when it needs level j and j is not loaded (neither is flown). Given samples
     (not ``from_splines``) are read from ``samples`` and flown as they are. ``samples``
-    (spline samples) and ``times`` are written when ``keep``; ``corners`` (pop, n) are
-    the polylines' corner reaches, or one row of +inf for every path. ``cutoff`` (pop,)
+    (spline samples) and ``times`` are written when ``keep``. ``cutoff`` (pop,)
     or one value for every path, seconds: a path whose travel time exceeds its cutoff
     (so does its Eq. 10 cost, which is at least its time) is not checked: its six
     violations are NaN, its weighted violation and cost +inf.
@@ -693,7 +689,8 @@ def _fly_batch(first, stop, polygons, band, span_first, span_start, levels, coun
         # max over samples of min_depth − z and z − max_depth: rounding is monotone
         out[0] = max(settings[_MIN_DEPTH] - zmin, zmax - settings[_MAX_DEPTH])
         _headings(scratch, m)
-        _chord_violations(settings, scratch, m, corners[p % len(corners)], out)
+        _corner_reach(scratch, m)
+        _chord_violations(settings, scratch, m, out)
         _sample_violations(land_distance, land_frame, land_block_min, obstacles,
                            scratch, n, xmin, xmax, ymin, ymax, out)
         out[6] = travel_time
@@ -1128,14 +1125,15 @@ def _sample_times(start_time, scratch, n):
 
 
 @numba.njit(cache=True, fastmath=_CONTRACT)
-def _chord_violations(settings, scratch, m, reach, out):
+def _chord_violations(settings, scratch, m, out):
     """Largest surge, sway, yaw-rate and current excess over the chords and turns (out[1:4], out[5]).
 
     A turn between chords sweeps the headings between theirs in both chords' currents
-    (:func:`_swept_sway`); at a polyline corner (``reach`` finite at its sample) the
-    yaw rate is also that of the tightest arc within the reach
+    (:func:`_swept_sway`); at a corner (its ``_REACH`` finite, :func:`_corner_reach`)
+    the yaw rate is also that of the tightest arc within the reach
     (``trajectory._corner_yaw_rate``).
     """
+    reach = scratch[_REACH]
     speed = settings[_SPEED_V]
     max_surge, max_sway, max_yaw = settings[_MAX_SURGE], settings[_MAX_SWAY], settings[_MAX_YAW]
     surge = sway = yaw = current = 0.0
@@ -1164,10 +1162,14 @@ def _chord_violations(settings, scratch, m, reach, out):
                 sway = max(sway, _swept_sway(scratch[_CU, j + 1], scratch[_CV, j + 1],
                                              hx, hy, hx1, hy1) - max_sway)
             total_time = scratch[_CHORD_TIME, j + 1] + scratch[_CHORD_TIME, j]
-            if reach[j + 1] < math.inf and total_time > 0.0 and not (cross == 0.0 and dot > 0.0):
+            if reach[j + 1] < math.inf and total_time > 0.0:
                 mean_speed = (scratch[_LENGTH, j + 1] + scratch[_LENGTH, j]) / total_time
-                tangent = min(math.tan(0.5 * abs(math.atan2(cross, dot))), _MAX_CORNER_TANGENT)
-                yaw = max(yaw, mean_speed * tangent / reach[j + 1] - max_yaw)
+                # tan(θ/2) = |cross| / (1 + dot) of unit headings: skip the turns under 90°
+                # whose excess surely stays under the largest so far.
+                if not (dot > 0.0 and abs(cross) * mean_speed
+                        < (1.0 - 1e-12) * (max_yaw + yaw) * reach[j + 1] * (1.0 + dot)):
+                    tangent = min(math.tan(0.5 * abs(math.atan2(cross, dot))), _MAX_CORNER_TANGENT)
+                    yaw = max(yaw, mean_speed * tangent / reach[j + 1] - max_yaw)
             # atan2(|cross|, dot) ≤ |cross|/dot for dot > 0: skip the turns whose excess
             # surely stays under the largest so far (which starts at 0).
             if turn_time > 0.0 and not (dot > 0.0 and abs(cross) < (1.0 - 1e-12) * (max_yaw + yaw)
@@ -1177,6 +1179,35 @@ def _chord_violations(settings, scratch, m, reach, out):
     out[2] = sway
     out[3] = yaw
     out[5] = current
+
+
+@numba.njit(cache=True, fastmath=_CONTRACT)
+def _corner_reach(scratch, m):
+    """``trajectory.corner_reach`` of one path's m chords, into its ``_REACH`` row (n = m + 1).
+
+    A corner is an inner sample whose chords' headings (``_HX``, ``_HY``) turn by more
+    than ``_STRAIGHT_SINE``; the chords between two corners are one segment, of which
+    each may use half, and one that ends at the start or the goal is all its corner's.
+    Its reach is the smaller of its two sides; +inf at every sample that is no corner.
+    """
+    length, hx, hy, reach = scratch[_LENGTH], scratch[_HX], scratch[_HY], scratch[_REACH]
+    reach[0] = reach[m] = math.inf
+    side, bounded = 0.0, False  # the segment behind, and whether a corner begins it
+    for j in range(1, m):
+        side += length[j - 1]
+        cross = hx[j - 1] * hy[j] - hy[j - 1] * hx[j]
+        dot = hx[j - 1] * hx[j] + hy[j - 1] * hy[j]
+        if dot > 0.0 and abs(cross) <= _STRAIGHT_SINE:
+            reach[j] = math.inf
+            continue
+        reach[j] = 0.5 * side if bounded else side
+        side, bounded = 0.0, True
+    side, bounded = 0.0, False
+    for j in range(m - 1, 0, -1):
+        side += length[j]
+        if reach[j] < math.inf:
+            reach[j] = min(reach[j], 0.5 * side if bounded else side)
+            side, bounded = 0.0, True
 
 
 @numba.njit(cache=True, fastmath=_CONTRACT, inline="always")

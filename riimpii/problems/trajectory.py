@@ -11,9 +11,10 @@ by chord. On each chord with unit tangent t̂ the ground speed s solves
 ``|s t̂ − c| = V`` with c the current at the chord's midpoint at the time the vehicle is
 there (``riimpii.models.kinematics.ground_speed``). Surge, sway and yaw rate are
 taken in the body frame aligned with the path (Eq. 1), the sway also over the headings
-a turn between chords sweeps, and a polyline's corner must fit the arc its yaw rate
-allows; depth is checked at every sample, land and obstacles along every chord, each
-obstacle at the time the vehicle is there. Each violation is the largest excess over the
+a turn between chords sweeps, and every corner (a polyline's vertex, each inner
+sample of a spline) must fit the arc its yaw rate allows; depth is checked at every
+sample, land and obstacles along every chord, each obstacle at the time the vehicle is
+there. Each violation is the largest excess over the
 path, in its own unit (m, m/s, rad/s); the Eq. 10 cost is
 C = T + Σ ε_k · violation_k with the weights ``penalty``. The surge, sway, yaw rate and
 depth those limits are checked on are returned per sample as the evaluation's
@@ -91,7 +92,10 @@ MAX_SAMPLE_SPACING = 50.0
 (``FORMATS.md``), dense enough to check a path independently and to see a small
 obstacle or island that a sparser sampling would step over."""
 MAX_CORNER_TANGENT = 1e6
-"""Cap on tan(θ/2) of a polyline corner's turn θ: a reversal's arc has radius 0."""
+"""Cap on tan(θ/2) of a corner's turn θ: a reversal's arc has radius 0."""
+STRAIGHT_SINE = 1e-9
+"""|sin θ| of the turn θ < π/2 at a sample below which it is no corner: the rounding of a
+polyline's samples along a segment turns them by ~1e-13 rad, a spline's bend by far more."""
 STALLED_SPEED_FRACTION = 0.05
 """Where the current cannot be beaten, the chord's time is charged at this fraction
 of the vehicle's speed (the path is infeasible anyway; the time stays finite)."""
@@ -307,10 +311,10 @@ class TrajectoryProblem(Problem):
         form, points = self.parse_solution(solution)
         if form == "control_points":
             flight, samples = self._fly_splines(points[None], keep_samples=True)
-            samples, reach = samples[0], None
+            samples = samples[0]
         else:
-            samples, reach = self._polyline_samples(points)
-            flight = self._fly(samples[None], reach[None])
+            samples = self._polyline_samples(points)
+            flight = self._fly(samples[None])
         violations = {name: float(flight[name][0]) for name in VIOLATIONS}
         times = flight["times"][0]
         return {
@@ -322,17 +326,17 @@ class TrajectoryProblem(Problem):
             "violations": violations,
             "violation": float(flight["violation"][0]),
             "samples": np.column_stack([samples, times]).tolist(),
-            **({"state": self._state(samples, reach)} if state else {}),
+            **({"state": self._state(samples)} if state else {}),
         }
 
-    def _state(self, samples: np.ndarray, reach: np.ndarray | None) -> dict[str, list[float]]:
+    def _state(self, samples: np.ndarray) -> dict[str, list[float]]:
         """:func:`_vehicle_state` of one sampled path (n, 3), flown by the numpy reference.
 
         The compiled kernel keeps only each limit's worst excess; the reference's chords
         are the kernel's to rounding (``riimpii.problems.flight_kernel``).
         """
         chords = self._chords_numpy(samples[None])
-        state = _vehicle_state(samples[None], chords, None if reach is None else reach[None])
+        state = _vehicle_state(samples[None], chords)
         return {name: state[name][0].tolist() for name in STATE}
 
     def evaluate_batch(self, population: Any, *, cutoff: Any = None) -> BatchEvaluation:
@@ -472,52 +476,36 @@ class TrajectoryProblem(Problem):
         return np.array([math.ceil(first * 2.0 ** (j / LEVELS_PER_DOUBLING)) + 1
                          for j in range(1, MAX_REFINEMENTS + 1)])
 
-    def _polyline_samples(self, waypoints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Samples (n, 3) of the polyline start, waypoints, goal, and each sample's corner reach.
-
-        Each segment is cut into ⌈length / sample_spacing⌉ equal chords. The reach (n,)
-        is, at a vertex, how far along each of its segments the corner's turn may extend
-        (metres): half of a segment it shares with another corner, all of one that
-        ends at the start or the goal, the smaller of the two sides; +inf at every
-        other sample. Repeated vertices count as one.
-        """
+    def _polyline_samples(self, waypoints: np.ndarray) -> np.ndarray:
+        """Samples (n, 3) of the polyline start, waypoints, goal: each segment cut into
+        ⌈length / sample_spacing⌉ equal chords (its samples turn by nothing, so the
+        polyline's corners are its vertices, :func:`corner_reach`)."""
         vertices = np.vstack([self.start, waypoints, self.goal])
         segment = np.linalg.norm(np.diff(vertices, axis=0), axis=1)
         counts = np.maximum(1, np.ceil(segment / self.sample_spacing)).astype(np.int64)
         pieces = [vertices[:1]]
         for a, b, count in zip(vertices[:-1], vertices[1:], counts, strict=True):
             pieces.append(a + (np.arange(1, count + 1)[:, None] / count) * (b - a))
-        distinct = segment[segment > 0]  # distinct segment g joins distinct vertices g and g + 1
-        share = np.full(len(distinct), 0.5)
-        share[[0, -1] if len(distinct) else []] = 1.0
-        half = share * distinct
-        vertex_reach = np.full(len(distinct) + 1, np.inf)
-        vertex_reach[1:-1] = np.minimum(half[:-1], half[1:])
-        group = np.concatenate([[0], np.cumsum(segment > 0)])  # each vertex's distinct vertex
-        index = np.concatenate([[0], np.cumsum(counts)])  # each vertex's sample
-        reach = np.full(index[-1] + 1, np.inf)
-        reach[index] = vertex_reach[group]
-        return np.vstack(pieces), reach
+        return np.vstack(pieces)
 
     def _currents(self, points: np.ndarray, times: np.ndarray) -> np.ndarray:
         horizontal = self.current.velocity_at(points[..., :2], times, points[..., 2])
         return np.concatenate([horizontal, np.zeros((*horizontal.shape[:-1], 1))], axis=-1)
 
-    def _fly(self, samples: np.ndarray, reach: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    def _fly(self, samples: np.ndarray) -> dict[str, np.ndarray]:
         """Fly sampled paths (pop, n, 3): times, violations and cost per path.
 
-        ``reach`` (pop, n), for polylines, is each sample's corner reach
-        (:meth:`_polyline_samples`). The compiled kernel of
+        The compiled kernel of
         ``riimpii.problems.flight_kernel`` where it covers the current field, else the
         numpy reference :meth:`_fly_numpy`; both follow the rule in this module's
         docstring and agree to rounding.
         """
         world = self._flight_world()
         if world is None:
-            return self._fly_numpy(samples, reach)
+            return self._fly_numpy(samples)
         from riimpii.problems import flight_kernel
 
-        rows, times = flight_kernel.fly_samples(world, samples, reach)
+        rows, times = flight_kernel.fly_samples(world, samples)
         out = dict(zip(flight_kernel.OUTPUT_COLUMNS, rows.T, strict=True))
         out["feasible"] = out["violation"] == 0
         out["times"] = times
@@ -559,7 +547,7 @@ class TrajectoryProblem(Problem):
         elapsed = np.concatenate([np.zeros((len(samples), 1)), np.cumsum(chord_time, axis=1)], axis=1)
         return _Chords(lengths, tangent, current, s, chord_time, elapsed)
 
-    def _fly_numpy(self, samples: np.ndarray, reach: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    def _fly_numpy(self, samples: np.ndarray) -> dict[str, np.ndarray]:
         """The numpy reference of :meth:`_fly`, for every current field.
 
         The surge, sway and yaw-rate excesses are those of :func:`_vehicle_state` (Eq. 10).
@@ -567,7 +555,7 @@ class TrajectoryProblem(Problem):
         vehicle = self.vehicle
         chords = self._chords_numpy(samples)
         times = self.start_time + chords.elapsed
-        state = _vehicle_state(samples, chords, reach)
+        state = _vehicle_state(samples, chords)
 
         current = chords.current
         held = np.isfinite(chords.ground) | (chords.lengths == 0)
@@ -720,8 +708,7 @@ class _Chords(NamedTuple):
     """(pop, n) time since the start at each sample, s."""
 
 
-def _vehicle_state(samples: np.ndarray, chords: _Chords,
-                   reach: np.ndarray | None = None) -> dict[str, np.ndarray]:
+def _vehicle_state(samples: np.ndarray, chords: _Chords) -> dict[str, np.ndarray]:
     """Surge u, sway v (m/s), yaw rate ψ̇ (rad/s) and depth z (m) at each sample (pop, n).  # Eq. 10
 
     The vehicle's axis is on the path (ψ of each chord from its tangent, Eq. 9) and it
@@ -732,9 +719,9 @@ def _vehicle_state(samples: np.ndarray, chords: _Chords,
     inner sample the larger u of the two chords that meet there and the v of largest
     magnitude over the headings its turn sweeps in both chords' currents
     (:func:`_swept_sway`); ψ̇ is the turn between the two chords, signed
-    (anticlockwise positive), over the time between their midpoints, or at a polyline
-    corner (``reach`` (pop, n) finite) the tightest arc's rate if faster
-    (:func:`_corner_yaw_rate`); 0 at the start and the goal. Eq. 10's excesses are
+    (anticlockwise positive), over the time between their midpoints, or at a corner
+    (:func:`corner_reach`) the tightest arc's rate if faster (:func:`_corner_yaw_rate`);
+    0 at the start and the goal. Eq. 10's excesses are
     u − u_max and the magnitudes of v and ψ̇ less their limits, the largest over the
     samples.
     """
@@ -749,12 +736,12 @@ def _vehicle_state(samples: np.ndarray, chords: _Chords,
     before, after = unit[:, :-1], unit[:, 1:]
     swept = [np.where(moving[:, side], _swept_sway(current[:, side], before, after), 0.0)
              for side in (slice(None, -1), slice(1, None))]
-    turn = np.arctan2(_cross(before, after), np.einsum("pnk,pnk->pn", before, after))
+    cross, dot = _cross(before, after), np.einsum("pnk,pnk->pn", before, after)
+    turn = np.arctan2(cross, dot)
     turn_time = 0.5 * (chord_time[:, 1:] + chord_time[:, :-1])
     yaw_rate = np.divide(turn, turn_time, out=np.zeros_like(turn), where=turn_time > 0)
-    if reach is not None:
-        corner = _corner_yaw_rate(np.abs(turn), lengths, chord_time, reach[:, 1:-1])
-        yaw_rate = np.where(corner > np.abs(yaw_rate), np.copysign(corner, turn), yaw_rate)
+    corner = _corner_yaw_rate(np.abs(turn), lengths, chord_time, corner_reach(lengths, cross, dot))
+    yaw_rate = np.where(corner > np.abs(yaw_rate), np.copysign(corner, turn), yaw_rate)
     ends = np.zeros((len(samples), 1))
     return {
         "surge": np.concatenate([surge[:, :1], np.maximum(surge[:, :-1], surge[:, 1:]), surge[:, -1:]],
@@ -793,9 +780,35 @@ def _swept_sway(current: np.ndarray, before: np.ndarray, after: np.ndarray) -> n
     return np.where(along[0] * along[1] <= 0.0, across, _larger(*ends))
 
 
+def corner_reach(lengths: np.ndarray, cross: np.ndarray, dot: np.ndarray) -> np.ndarray:
+    """How far along the path on each side a corner's turn may extend, m (pop, n − 2).
+
+    ``lengths`` (pop, m) are the chords' lengths; ``cross`` and ``dot`` (pop, m − 1) those
+    of the unit headings of the chords that meet at each inner sample. A corner is an
+    inner sample whose chords turn by more than ``STRAIGHT_SINE`` (a polyline's samples
+    along a segment turn by nothing, so its corners are its vertices, repeated ones
+    once; a spline turns at every sample). The chords between two corners form one
+    segment, of which each may use half; one that ends at the start or the goal is all
+    its corner's. The reach is the smaller of the corner's two sides (``docs/physics.md``,
+    Turns); +inf at a sample that is no corner.
+    """
+    pop, m = lengths.shape
+    corner = ~((dot > 0) & (np.abs(cross) <= STRAIGHT_SINE))
+    travelled = np.concatenate([np.zeros((pop, 1)), np.cumsum(lengths, axis=1)], axis=1)  # at samples
+    inner = np.arange(1, m)
+    before = np.maximum.accumulate(np.where(corner, inner, 0), axis=1)  # this corner, or the last one
+    previous = np.concatenate([np.zeros((pop, 1), dtype=int), before[:, :-1]], axis=1)
+    after = np.minimum.accumulate(np.where(corner, inner, m)[:, ::-1], axis=1)[:, ::-1]
+    following = np.concatenate([after[:, 1:], np.full((pop, 1), m)], axis=1)
+    at = travelled[:, 1:-1]
+    left = (at - np.take_along_axis(travelled, previous, axis=1)) * np.where(previous > 0, 0.5, 1.0)
+    right = (np.take_along_axis(travelled, following, axis=1) - at) * np.where(following < m, 0.5, 1.0)
+    return np.where(corner, np.minimum(left, right), np.inf)
+
+
 def _corner_yaw_rate(turn: np.ndarray, lengths: np.ndarray, chord_time: np.ndarray,
                      reach: np.ndarray) -> np.ndarray:
-    """Yaw rate (rad/s) of the tightest circular arc that turns a polyline corner within its reach.
+    """Yaw rate (rad/s) of the tightest circular arc that turns a corner within its reach.
 
     An arc tangent to both segments at distance L (``reach``, m) from the vertex has
     radius L / tan(θ/2) for the turn θ (rad); flown at the mean ground speed of the two

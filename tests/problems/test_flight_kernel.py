@@ -550,3 +550,57 @@ def test_compiled_basis_band_is_the_design_matrix_to_the_bit(n_points):
         np.testing.assert_array_equal(runs, first)
         assert span_start[0] == 0 and span_start[-1] == n_samples
         assert np.all(span_first[1:] != span_first[:-1])
+
+
+@given(st.integers(0, 2**32 - 1), st.sampled_from(("still", "linear", "lamb")))
+def test_a_spline_is_judged_as_the_polyline_through_its_samples(seed, kind):
+    """Every chord of a flown spline is at most ``sample_spacing`` long, so the polyline
+    through its samples is sampled at the same points, and every turn between chords
+    is checked as a polyline corner is: the two evaluations agree, violation by
+    violation, in the kernel and in the numpy reference."""
+    problem = random_problem(seed, kind)
+    for points in population(problem, np.random.default_rng(seed), size=3):
+        for evaluated in (problem, numpy_twin(problem)):
+            spline = evaluated.evaluate({"control_points": points.tolist()}, state=False)
+            samples = np.array(spline["samples"])[:, :3]
+            polyline = evaluated.evaluate({"waypoints": samples[1:-1].tolist()}, state=False)
+            assert len(polyline["samples"]) == len(samples)
+            for name in ("time", "cost"):
+                assert polyline[name] == pytest.approx(spline[name], rel=1e-9)
+            for name in VIOLATIONS:
+                assert polyline["violations"][name] == pytest.approx(spline["violations"][name],
+                                                                     rel=1e-9, abs=1e-12), name
+
+
+@pytest.mark.parametrize("vertices", [
+    [(0, 0), (30, 0), (30, 20), (50, 20), (50, 30)],  # by hand: reaches 20/2, 20/2, 10 (all of the last)
+    [(0, 0), (10, 0), (25, 0), (25, 20), (25, 20), (40, 20), (60, 20), (60, 0)],  # collinear, repeated
+    [(0, 0), (5, 0)], [(0, 0), (0, 0), (0, 0)], [(0, 0), (25, 0), (0, 0)],  # one chord, none, a reversal
+])
+def test_kernel_corner_reach_is_the_reference_rule(vertices):
+    """Corners are the samples where the path turns; the chords between two of them are
+    one segment, half of it each's, and one to the start or the goal all its corner's."""
+    from riimpii.problems import flight_kernel
+    from riimpii.problems.trajectory import _filled_heading, corner_reach
+
+    points = np.array(vertices, dtype=float)
+    samples = np.column_stack([points, np.full(len(points), 20.0)])
+    delta = np.diff(samples, axis=0)
+    lengths = np.linalg.norm(delta, axis=1)
+    tangent = np.divide(delta, lengths[:, None], out=np.zeros_like(delta), where=lengths[:, None] > 0)
+    heading = _filled_heading(tangent[None])[0]
+    unit = np.column_stack([np.cos(heading), np.sin(heading)])
+    cross = unit[:-1, 0] * unit[1:, 1] - unit[:-1, 1] * unit[1:, 0]
+    dot = np.einsum("nk,nk->n", unit[:-1], unit[1:])
+    expected = corner_reach(lengths[None], cross[None], dot[None])[0]
+    m = len(lengths)
+    scratch = np.zeros((flight_kernel._SCRATCH_ROWS, m + 1))
+    scratch[flight_kernel._LENGTH, :m] = lengths
+    scratch[flight_kernel._HX, :m], scratch[flight_kernel._HY, :m] = unit[:, 0], unit[:, 1]
+    flight_kernel._corner_reach(scratch, m)
+    np.testing.assert_allclose(scratch[flight_kernel._REACH, 1:m], expected, rtol=1e-12)
+    assert scratch[flight_kernel._REACH, 0] == scratch[flight_kernel._REACH, m] == np.inf
+    if len(vertices) == 5:
+        np.testing.assert_array_equal(expected, [10.0, 10.0, 10.0])
+    if len(vertices) == 8:  # corners at (25, 0), the second (25, 20) and (60, 20)
+        np.testing.assert_array_equal(expected, [np.inf, 10.0, np.inf, 10.0, np.inf, 17.5])

@@ -105,9 +105,11 @@ def test_yaw_rate_on_a_circular_arc_is_v_over_r(turn):
     assert evaluation["violations"]["yaw_rate"] == 0.0  # 0.002 rad/s, under 0.26
 
 
-def test_yaw_rate_is_zero_on_a_straight_spline_and_the_heading_change_over_time_on_a_bend():
-    """On a bend: the change of the chords' heading (anticlockwise +) over the time between
-    the chords' midpoints, recomputed from the evaluation's samples alone."""
+def test_yaw_rate_is_zero_on_a_straight_spline_and_the_faster_turn_reading_on_a_bend():
+    """On a bend, recomputed from the evaluation's samples alone: the change of the chords'
+    heading (anticlockwise +) over the time between the chords' midpoints, or where
+    faster the rate of the tightest arc within the sample's corner reach (half of each
+    inner chord, all of the first and the last), s̄·tan(θ/2)/L, with the turn's sign."""
     problem = TrajectoryProblem(start=[0, 0, 20], goal=[6000, 0, 20], bounds=BOUNDS, n_control=4,
                                 current=LinearCurrent(offset=(0.2, -0.3)))
     np.testing.assert_allclose(state_of(problem.evaluate(straight(problem)))["yaw_rate"], 0.0, atol=1e-12)
@@ -117,10 +119,20 @@ def test_yaw_rate_is_zero_on_a_straight_spline_and_the_heading_change_over_time_
     samples = np.array(evaluation["samples"])
     heading = np.arctan2(*np.diff(samples[:, 1::-1], axis=0).T)
     midpoints = 0.5 * (samples[1:, 3] + samples[:-1, 3])
-    expected = np.diff(np.unwrap(heading)) / np.diff(midpoints)
+    turn = np.diff(np.unwrap(heading))
+    sampled = turn / np.diff(midpoints)
+    lengths = np.linalg.norm(np.diff(samples[:, :3], axis=0), axis=1)
+    chord_time = np.diff(samples[:, 3])
+    share = np.full(len(lengths), 0.5)
+    share[[0, -1]] = 1.0
+    reach = np.minimum((share * lengths)[:-1], (share * lengths)[1:])
+    speed = (lengths[:-1] + lengths[1:]) / (chord_time[:-1] + chord_time[1:])
+    corner = np.copysign(speed * np.tan(np.abs(turn) / 2) / reach, turn)
+    expected = np.where(np.abs(corner) > np.abs(sampled), corner, sampled)
     yaw = state_of(evaluation)["yaw_rate"]
     np.testing.assert_allclose(yaw[1:-1], expected, rtol=1e-9, atol=1e-12)
     assert yaw.max() > 1e-4 and yaw.min() < -1e-4
+    assert np.any(np.abs(corner) > np.abs(sampled))  # both readings are exercised
 
 
 def test_depth_is_the_samples_depth():
