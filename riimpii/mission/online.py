@@ -50,7 +50,12 @@ from riimpii.errors import ProblemError
 from riimpii.mission.sensing import sensed_current
 from riimpii.models.currents import ScheduledCurrent
 from riimpii.models.obstacles import ObstacleSet
-from riimpii.problems.trajectory import VIOLATION_TOLERANCE, VIOLATIONS, TrajectoryProblem
+from riimpii.problems.trajectory import (
+    STRAIGHT_SINE,
+    VIOLATION_TOLERANCE,
+    VIOLATIONS,
+    TrajectoryProblem,
+)
 
 if TYPE_CHECKING:
     from riimpii.mission.loop import PlannedLeg, _Mission
@@ -122,6 +127,7 @@ def fly_leg(mission: _Mission, leg: PlannedLeg, goal: int, depart: float) -> Leg
     segment = _segment(leg.problem, dict(leg.solution), flown, leg.problem.start_time)
     interval = scenario.sensing.interval
     flown_points: list[np.ndarray] = []  # the points flown before the current segment
+    flown_times: list[np.ndarray] = []  # and their times
     replans: list[dict[str, Any]] = []
     reached, note = goal, ""
     tick = depart + interval
@@ -139,7 +145,8 @@ def fly_leg(mission: _Mission, leg: PlannedLeg, goal: int, depart: float) -> Leg
         if reason is None:
             continue
         started = time.perf_counter()
-        target, remainder, what = _next_segment(mission, segment, k, reached, start, flown_points)
+        target, remainder, what = _next_segment(mission, segment, k, reached, start, flown_points,
+                                                flown_times)
         replans.append({"time": now, "position": position.tolist(), "reason": reason + what,
                         "compute": time.perf_counter() - started})
         if remainder is segment:  # kept: it is the plan in what the vehicle knows now
@@ -147,6 +154,7 @@ def fly_leg(mission: _Mission, leg: PlannedLeg, goal: int, depart: float) -> Leg
                 mission, position, now)), planned_at=now)
             continue
         flown_points.append(segment.points[:k])
+        flown_times.append(segment.true_times[:k])
         if remainder is None:
             reached, note = None, (f"at ({position[0]:.0f}, {position[1]:.0f}) on the leg {start}-{goal} "
                                    f"(t = {now:.0f} s): {reason}{what}")
@@ -191,7 +199,8 @@ def trigger(mission: _Mission, segment: Segment, k: int, detected: list[int]) ->
 
 
 def _next_segment(mission: _Mission, segment: Segment, k: int, goal: int, start: int,
-                  flown_points: list[np.ndarray]) -> tuple[int | None, Segment | None, str]:
+                  flown_points: list[np.ndarray], flown_times: list[np.ndarray],
+                  ) -> tuple[int | None, Segment | None, str]:
     """What the vehicle flies from ``segment``'s sample ``k`` on: (its target waypoint,
     the segment, what the re-plan decided). ``segment`` itself when its rest is kept,
     ``None`` when the vehicle stops.
@@ -210,31 +219,32 @@ def _next_segment(mission: _Mission, segment: Segment, k: int, goal: int, start:
     now = float(segment.true_times[k])
     current = current_at(mission, segment.points[k], now)
     join = _since_last_sample(mission, segment, k, current)
+    flown = np.vstack([*flown_points, segment.points[:k + 1]])
+    lead = _lead_in(flown, np.concatenate([*flown_times, segment.true_times[:k + 1]]))
     strict = dict.fromkeys(VIOLATIONS, 0.0)
     ahead = _candidates(mission, segment, k, goal, current, segment.points[k:])
-    chosen = _pick(mission, segment, k, join, ahead, strict, strict)
+    chosen = _pick(mission, segment, k, lead, join, ahead, strict, strict)
     if chosen is not None:
         return goal, chosen, ""
-    rest = _joined(mission, segment, k, segment.points[k:], join)
+    rest = _joined(mission, lead, segment.points[k:], join)
     if rest is not None and _within(rest, strict):
         return goal, segment, "; no remainder kept the limits, the rest of the plan still does"
     allowed = _allowance(mission, segment, k, current)  # the heading flown now, in the ocean now
     breaking = allowed is not None and any(allowed.values())
     if not breaking:  # with a chord that breaks a limit no way back keeps them all either
-        back = np.vstack([*flown_points, segment.points[:k + 1]])[::-1]
-        behind = _pick(mission, segment, k, join, _candidates(mission, segment, k, start, current, back),
-                       strict, strict)
+        behind = _pick(mission, segment, k, lead, join,
+                       _candidates(mission, segment, k, start, current, flown[::-1]), strict, strict)
         if behind is not None:
             return start, behind, f"; no safe way on: turning back to waypoint {start}"
     changed = ("; the ocean sensed now makes the vehicle break a limit already: " if breaking else
                "; no way on or back keeps every limit in the ocean sensed now: ")
     if allowed is not None:
-        chosen = _pick(mission, segment, k, join, ahead, strict, allowed, turn=True)
+        chosen = _pick(mission, segment, k, lead, join, ahead, strict, allowed, turn=True)
         if chosen is not None:
             return goal, chosen, changed + "the remainder flown keeps every limit after its turn away"
     if breaking and rest is not None:
         bound = {name: 0.0 if name == "collision" else max(allowed[name], rest[name]) for name in VIOLATIONS}
-        chosen = _pick(mission, segment, k, join, ahead, bound, bound, turn=True)
+        chosen = _pick(mission, segment, k, lead, join, ahead, bound, bound, turn=True)
         if chosen is not None:
             return goal, chosen, changed + "the remainder flown breaks none more than it does"
         if rest["collision"] == 0:
@@ -301,7 +311,8 @@ def _candidates(mission: _Mission, segment: Segment, k: int, target: int, curren
     return [_Candidate(problem, solution, problem.evaluate(solution, state=False)) for solution in solutions]
 
 
-def _pick(mission: _Mission, segment: Segment, k: int, join: Any, candidates: list[_Candidate],
+def _pick(mission: _Mission, segment: Segment, k: int, lead: tuple[np.ndarray, float], join: Any,
+          candidates: list[_Candidate],
           own: dict[str, float], joined: dict[str, float], turn: bool = False) -> Segment | None:
     """The first of ``candidates`` that breaks no limit more than ``own`` allows (each
     violation's excess) and, with the chord before it, no more than ``joined`` allows
@@ -314,7 +325,7 @@ def _pick(mission: _Mission, segment: Segment, k: int, join: Any, candidates: li
         if not _within(candidate.evaluation["violations"], own):
             continue
         samples = np.asarray(candidate.evaluation["samples"])
-        together = _joined(mission, segment, k, samples[:, :3], join)
+        together = _joined(mission, lead, samples[:, :3], join)
         allowed = joined
         if turn:
             sweep = _turn_allowance(mission, np.vstack([segment.points[k - 1:k + 1], samples[1:2, :3]]),
@@ -356,16 +367,32 @@ def _turn_allowance(mission: _Mission, points: np.ndarray, times: tuple[float, f
     return max(speed - mission.scenario.vehicle.max_sway, 0.0)
 
 
-def _joined(mission: _Mission, segment: Segment, k: int, rest: np.ndarray,
+def _lead_in(flown: np.ndarray, times: np.ndarray) -> tuple[np.ndarray, float]:
+    """The flown path (n, 3) into the join at its last point, from the point before its
+    last corner (docs/physics.md, Turns), and the time it was there (s): flown with the
+    remainder as one polyline, the join's corner has the reach it has in the leg flown
+    (half of the segment back to that corner; all of it when the leg flew straight).
+    ``times`` (n,) are the flown points' times."""
+    moved = np.flatnonzero(np.concatenate([[True], np.any(np.diff(flown[:, :2], axis=0) != 0, axis=1)]))
+    delta = np.diff(flown[moved, :2], axis=0)  # the chords that move horizontally
+    unit = delta / np.linalg.norm(delta, axis=1)[:, None]
+    cross = unit[:-1, 0] * unit[1:, 1] - unit[:-1, 1] * unit[1:, 0]
+    dot = np.einsum("nk,nk->n", unit[:-1], unit[1:])
+    corners = np.flatnonzero(~((dot > 0) & (np.abs(cross) <= STRAIGHT_SINE))) + 1
+    first = int(moved[corners[-1] - 1]) if len(corners) else 0
+    return flown[first:], float(times[first])
+
+
+def _joined(mission: _Mission, lead: tuple[np.ndarray, float], rest: np.ndarray,
             current: Any) -> dict[str, float] | None:
-    """The violations of the last flown chord of ``segment`` (to its sample ``k``) and
-    then ``rest`` (n, 3, from that sample), flown as one polyline in ``current`` and the
-    obstacles known now (the join's turn is a polyline corner flown at the yaw-rate
-    limit); ``None`` when it cannot be posed."""
-    path = np.vstack([segment.points[k - 1:k], rest])
+    """The violations of the flown path ``lead`` into the join (:func:`_lead_in`) and then
+    ``rest`` (n, 3, from the join), flown as one polyline in ``current`` and the obstacles
+    known now (the join's turn is a corner flown at the yaw-rate limit); ``None`` when it
+    cannot be posed."""
+    points, start_time = lead
+    path = np.vstack([points[:-1], rest])
     try:
-        problem = _polyline(mission, path, current, mission.known_obstacles(),
-                            float(segment.true_times[k - 1]))
+        problem = _polyline(mission, path, current, mission.known_obstacles(), start_time)
     except ProblemError:
         return None
     return problem.evaluate({"waypoints": path[1:-1].tolist()}, state=False)["violations"]

@@ -254,3 +254,30 @@ def test_a_map_update_just_before_the_goal_is_flown_to_the_goal(world, baseline)
     assert (flown.start, flown.goal) == (leg.start, leg.goal)
     assert flown.replans == ()
     assert np.allclose(np.asarray(flown.samples)[-1, :3], scenario.waypoints[flown.goal])
+
+
+def test_the_join_is_checked_with_the_corner_reach_it_has_in_the_leg_flown(world):
+    """A lead of 5 m chords, each turning 1°, joins a remainder of 20 m chords with a 60°
+    turn. In the leg flown the join's corner may use half of the 5 m chord before it (a
+    corner begins that chord too): an arc of radius 2.5 / tan 30°, 0.46 rad/s at 2 m/s,
+    0.20 over the limit. The last chord alone, all its corner's, would lend 5 m and pass
+    (0.23 rad/s)."""
+    mission = types.SimpleNamespace(scenario=world, known_obstacles=lambda: ObstacleSet(()))
+    origin = np.asarray(world.waypoints[0], dtype=float)
+    heading = np.radians(np.arange(6.0))
+    lead = origin + np.column_stack([np.cumsum(5.0 * np.cos(heading)), np.cumsum(5.0 * np.sin(heading)),
+                                     np.zeros(6)])
+    lead = np.vstack([origin, lead])
+    turn = heading[-1] + np.radians(60.0)
+    rest = lead[-1] + np.arange(4)[:, None] * 20.0 * np.array([math.cos(turn), math.sin(turn), 0.0])
+    still = LinearCurrent((0.0, 0.0))
+    times = np.arange(len(lead)) * 2.5
+    chosen = online._lead_in(lead, times)
+    assert len(chosen[0]) == 3 and chosen[1] == times[-3]  # from the point before the last corner
+    joined = online._joined(mission, chosen, rest, still)
+    whole = online._polyline(mission, np.vstack([lead[:-1], rest]), still, ObstacleSet(()), 0.0)
+    flown = whole.evaluate({"waypoints": np.vstack([lead[1:-1], rest[:-1]]).tolist()}, state=False)
+    expected = 2.0 * math.tan(math.radians(30.0)) / 2.5 - world.vehicle.max_yaw_rate
+    assert joined["yaw_rate"] == pytest.approx(expected, rel=1e-6)
+    assert flown["violations"]["yaw_rate"] == pytest.approx(expected, rel=1e-6)
+    assert online._joined(mission, (lead[-2:], times[-2]), rest, still)["yaw_rate"] == 0.0
