@@ -166,7 +166,7 @@ def fly_leg(mission: _Mission, leg: PlannedLeg, goal: int, depart: float) -> Leg
         return LegFlight(flown, replans, reached, segment, note)
     path = np.vstack([*flown_points, segment.points])
     evaluation = _polyline(mission, path, scenario.true_current, scenario.obstacles, depart).evaluate(
-        {"waypoints": path[1:-1].tolist()}, state=False)
+        {"waypoints": path[1:-1]}, state=False)
     return LegFlight(evaluation, replans, reached, segment, note)
 
 
@@ -395,7 +395,7 @@ def _joined(mission: _Mission, lead: tuple[np.ndarray, float], rest: np.ndarray,
         problem = _polyline(mission, path, current, mission.known_obstacles(), start_time)
     except ProblemError:
         return None
-    return problem.evaluate({"waypoints": path[1:-1].tolist()}, state=False)["violations"]
+    return problem.evaluate({"waypoints": path[1:-1]}, state=False)["violations"]
 
 
 def _polyline(mission: _Mission, path: np.ndarray, current: Any, obstacles: ObstacleSet,

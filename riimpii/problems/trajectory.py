@@ -481,12 +481,14 @@ class TrajectoryProblem(Problem):
         ⌈length / sample_spacing⌉ equal chords (its samples turn by nothing, so the
         polyline's corners are its vertices, :func:`corner_reach`)."""
         vertices = np.vstack([self.start, waypoints, self.goal])
-        segment = np.linalg.norm(np.diff(vertices, axis=0), axis=1)
-        counts = np.maximum(1, np.ceil(segment / self.sample_spacing)).astype(np.int64)
-        pieces = [vertices[:1]]
-        for a, b, count in zip(vertices[:-1], vertices[1:], counts, strict=True):
-            pieces.append(a + (np.arange(1, count + 1)[:, None] / count) * (b - a))
-        return np.vstack(pieces)
+        delta = np.diff(vertices, axis=0)
+        counts = np.maximum(1, np.ceil(np.linalg.norm(delta, axis=1) / self.sample_spacing)).astype(np.int64)
+        owner = np.repeat(np.arange(len(counts)), counts)  # the segment of each sample after the start
+        step = np.arange(1, len(owner) + 1) - np.repeat(np.cumsum(counts) - counts, counts)  # 1 … count
+        samples = np.empty((len(owner) + 1, 3))
+        samples[0] = vertices[0]
+        samples[1:] = vertices[owner] + (step / counts[owner])[:, None] * delta[owner]
+        return samples
 
     def _currents(self, points: np.ndarray, times: np.ndarray) -> np.ndarray:
         horizontal = self.current.velocity_at(points[..., :2], times, points[..., 2])

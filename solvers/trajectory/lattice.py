@@ -259,7 +259,8 @@ class RefinedPolyline:
         if _past(self.deadline):
             raise _OutOfTime
         self.evals += 1
-        return self.problem.evaluate(self._solution(vertices), state=False)
+        waypoints = _with_depth(self.problem, vertices)[1:-1]  # an array: no list to check entry by entry
+        return self.problem.evaluate({"waypoints": waypoints}, state=False)
 
     def _offer(self, vertices: np.ndarray) -> dict:
         """Evaluate ``vertices`` and keep them when they are no worse than the incumbent."""
