@@ -689,7 +689,6 @@ def _fly_batch(first, stop, polygons, band, span_first, span_start, levels, coun
         # max over samples of min_depth − z and z − max_depth: rounding is monotone
         out[0] = max(settings[_MIN_DEPTH] - zmin, zmax - settings[_MAX_DEPTH])
         _headings(scratch, m)
-        _corner_reach(scratch, m)
         _chord_violations(settings, scratch, m, out)
         _sample_violations(land_distance, land_frame, land_block_min, obstacles,
                            scratch, n, xmin, xmax, ymin, ymax, out)
@@ -1131,9 +1130,10 @@ def _chord_violations(settings, scratch, m, out):
     A turn between chords sweeps the headings between theirs in both chords' currents
     (:func:`_swept_sway`); at a corner (its ``_REACH`` finite, :func:`_corner_reach`)
     the yaw rate is also that of the tightest arc within the reach
-    (``trajectory._corner_yaw_rate``).
+    (``trajectory._corner_yaw_rate``), the reaches computed when a turn first needs them.
     """
     reach = scratch[_REACH]
+    reached = False
     speed = settings[_SPEED_V]
     max_surge, max_sway, max_yaw = settings[_MAX_SURGE], settings[_MAX_SWAY], settings[_MAX_YAW]
     surge = sway = yaw = current = 0.0
@@ -1162,12 +1162,18 @@ def _chord_violations(settings, scratch, m, out):
                 sway = max(sway, _swept_sway(scratch[_CU, j + 1], scratch[_CV, j + 1],
                                              hx, hy, hx1, hy1) - max_sway)
             total_time = scratch[_CHORD_TIME, j + 1] + scratch[_CHORD_TIME, j]
-            if reach[j + 1] < math.inf and total_time > 0.0:
-                mean_speed = (scratch[_LENGTH, j + 1] + scratch[_LENGTH, j]) / total_time
-                # tan(θ/2) = |cross| / (1 + dot) of unit headings: skip the turns under 90°
-                # whose excess surely stays under the largest so far.
-                if not (dot > 0.0 and abs(cross) * mean_speed
-                        < (1.0 - 1e-12) * (max_yaw + yaw) * reach[j + 1] * (1.0 + dot)):
+            both = scratch[_LENGTH, j + 1] + scratch[_LENGTH, j]
+            # tan(θ/2) = |cross| / (1 + dot) of unit headings, and no corner's reach is
+            # under half its shorter chord: skip the turns under 90° whose arc's excess
+            # surely stays under the largest so far, before any reach is needed.
+            near = 0.5 * min(scratch[_LENGTH, j], scratch[_LENGTH, j + 1])
+            if total_time > 0.0 and not (dot > 0.0 and abs(cross) * both < (1.0 - 1e-12) * (max_yaw + yaw)
+                                         * near * total_time * (1.0 + dot)):
+                if not reached:
+                    _corner_reach(scratch, m)
+                    reached = True
+                if reach[j + 1] < math.inf:
+                    mean_speed = both / total_time
                     tangent = min(math.tan(0.5 * abs(math.atan2(cross, dot))), _MAX_CORNER_TANGENT)
                     yaw = max(yaw, mean_speed * tangent / reach[j + 1] - max_yaw)
             # atan2(|cross|, dot) ≤ |cross|/dot for dot > 0: skip the turns whose excess
