@@ -94,8 +94,9 @@ obstacle or island that a sparser sampling would step over."""
 MAX_CORNER_TANGENT = 1e6
 """Cap on tan(θ/2) of a corner's turn θ: a reversal's arc has radius 0."""
 STRAIGHT_SINE = 1e-9
-"""|sin θ| of the turn θ < π/2 at a sample below which it is no corner: the rounding of a
-polyline's samples along a segment turns them by ~1e-13 rad, a spline's bend by far more."""
+"""The sine of a turn θ < π/2 at a sample (in magnitude) below which the sample is no
+corner: the rounding of a polyline's samples along a segment turns them by ~1e-13 rad,
+a spline's bend by far more."""
 STALLED_SPEED_FRACTION = 0.05
 """Where the current cannot be beaten, the chord's time is charged at this fraction
 of the vehicle's speed (the path is infeasible anyway; the time stays finite)."""
