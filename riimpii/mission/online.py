@@ -14,9 +14,9 @@ a point of the rest within its range.
 The remainder is planned from the vehicle's position and time to the leg's goal by the
 mission's own leg planner (``_Mission.plan_leg``, the fallback chain included) in the
 ocean sensed then, warm-started from the rest of the current plan. It is flown only if
-it keeps every limit in the sensed ocean together with its join: the last flown chord,
-the join and the remainder are evaluated as one polyline, so the turn at the join is
-flown at the yaw-rate limit as a polyline corner is (docs/physics.md). When the OPP's
+it keeps every limit in the sensed ocean together with its join: the path flown since
+its last corner, the join and the remainder are evaluated as one polyline, so the turn
+at the join is a corner with the reach it has in the leg flown (docs/physics.md). When the OPP's
 remainder fails that only at the join, the same remainder with a control point added
 along the vehicle's heading (its spline then leaves the join tangent to the flown path)
 is tried. With no safe remainder the vehicle keeps its plan if the rest of it is still
@@ -315,8 +315,8 @@ def _pick(mission: _Mission, segment: Segment, k: int, lead: tuple[np.ndarray, f
           candidates: list[_Candidate],
           own: dict[str, float], joined: dict[str, float], turn: bool = False) -> Segment | None:
     """The first of ``candidates`` that breaks no limit more than ``own`` allows (each
-    violation's excess) and, with the chord before it, no more than ``joined`` allows
-    (:func:`_joined`, in ``join``: the ocean of the last chord flown and on), as a
+    violation's excess) and, after the path flown into it (``lead``), no more than
+    ``joined`` allows (:func:`_joined`, in ``join``: the ocean of the last chord flown and on), as a
     segment; ``turn``: the join's sway may also reach what the turn away from the flown
     heading sweeps (:func:`_turn_allowance`)."""
     now = float(segment.true_times[k])
