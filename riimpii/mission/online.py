@@ -50,12 +50,7 @@ from riimpii.errors import ProblemError
 from riimpii.mission.sensing import sensed_current
 from riimpii.models.currents import ScheduledCurrent
 from riimpii.models.obstacles import ObstacleSet
-from riimpii.problems.trajectory import (
-    STRAIGHT_SINE,
-    VIOLATION_TOLERANCE,
-    VIOLATIONS,
-    TrajectoryProblem,
-)
+from riimpii.problems.trajectory import VIOLATION_TOLERANCE, VIOLATIONS, TrajectoryProblem, turns
 
 if TYPE_CHECKING:
     from riimpii.mission.loop import PlannedLeg, _Mission
@@ -378,7 +373,7 @@ def _lead_in(flown: np.ndarray, times: np.ndarray) -> tuple[np.ndarray, float]:
     unit = delta / np.linalg.norm(delta, axis=1)[:, None]
     cross = unit[:-1, 0] * unit[1:, 1] - unit[:-1, 1] * unit[1:, 0]
     dot = np.einsum("nk,nk->n", unit[:-1], unit[1:])
-    corners = np.flatnonzero(~((dot > 0) & (np.abs(cross) <= STRAIGHT_SINE))) + 1
+    corners = np.flatnonzero(turns(cross, dot)) + 1
     first = int(moved[corners[-1] - 1]) if len(corners) else 0
     return flown[first:], float(times[first])
 

@@ -484,7 +484,8 @@ class SplineLadder:
         self.degree = float(spline_degree(self.n_points))
         self.leg_spans = np.ascontiguousarray(leg_spans(self.n_points), dtype=float)
         self._loaded: list[int] = []
-        self.bank: tuple[np.ndarray | int, ...] = ()
+        self.bank: tuple[np.ndarray, ...] = ()
+        self.widest = 0
         self.load([0])
 
     def load(self, levels: Sequence[int]) -> None:
@@ -492,7 +493,7 @@ class SplineLadder:
 
         ``bank``: the bands side by side (width, Σ n_j), the runs' first control points
         and starts, per level (band column, first run, number of runs (0: not loaded),
-        first run start), and the most samples of a loaded level.
+        first run start); ``widest``: the most samples of a loaded level.
         """
         new = sorted(set(int(j) for j in levels) - set(self._loaded))
         if not new:
@@ -506,8 +507,8 @@ class SplineLadder:
             column, first, start = column + band.shape[1], first + len(span_first), start + len(span_start)
         self.bank = (np.ascontiguousarray(np.hstack([band for _, band, _, _ in parts])),
                      np.concatenate([span_first for _, _, span_first, _ in parts]),
-                     np.concatenate([span_start for _, _, _, span_start in parts]), table,
-                     max(band.shape[1] for _, band, _, _ in parts))
+                     np.concatenate([span_start for _, _, _, span_start in parts]), table)
+        self.widest = max(band.shape[1] for _, band, _, _ in parts)
 
     def fly(self, world: FlightWorld, polygons: np.ndarray, keep: bool = False,
             cutoff: np.ndarray | None = None,
@@ -536,9 +537,9 @@ class SplineLadder:
 
     def _fly(self, world: FlightWorld, polygons: np.ndarray, keep: bool, cutoff: np.ndarray,
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        band, span_first, span_start, table, widest = self.bank
+        band, span_first, span_start, table = self.bank
         pop = len(polygons)
-        kept = widest if keep else 0
+        kept = self.widest if keep else 0
         rows, level = np.empty((pop, len(OUTPUT_COLUMNS))), np.empty(pop, np.int64)
         samples, times = np.empty((pop, kept, 3)), np.empty((pop, kept))
         _fly(polygons, band, span_first, span_start, table, self.counts, self.spacing, self.leg_spans,

@@ -783,6 +783,12 @@ def _swept_sway(current: np.ndarray, before: np.ndarray, after: np.ndarray) -> n
     return np.where(along[0] * along[1] <= 0.0, across, _larger(*ends))
 
 
+def turns(cross: np.ndarray, dot: np.ndarray) -> np.ndarray:
+    """Whether chords whose unit headings have these ``cross`` and ``dot`` products turn,
+    by more than ``STRAIGHT_SINE``: the samples between them that are corners."""
+    return ~((dot > 0) & (np.abs(cross) <= STRAIGHT_SINE))
+
+
 def corner_reach(lengths: np.ndarray, cross: np.ndarray, dot: np.ndarray) -> np.ndarray:
     """How far along the path on each side a corner's turn may extend, m (pop, n − 2).
 
@@ -796,7 +802,7 @@ def corner_reach(lengths: np.ndarray, cross: np.ndarray, dot: np.ndarray) -> np.
     Turns); +inf at a sample that is no corner.
     """
     pop, m = lengths.shape
-    corner = ~((dot > 0) & (np.abs(cross) <= STRAIGHT_SINE))
+    corner = turns(cross, dot)
     travelled = np.concatenate([np.zeros((pop, 1)), np.cumsum(lengths, axis=1)], axis=1)  # at samples
     inner = np.arange(1, m)
     before = np.maximum.accumulate(np.where(corner, inner, 0), axis=1)  # this corner, or the last one

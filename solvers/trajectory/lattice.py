@@ -253,14 +253,17 @@ class RefinedPolyline:
         return self._solution(self.vertices)
 
     def _solution(self, vertices: np.ndarray) -> dict:
-        return {"waypoints": _with_depth(self.problem, vertices)[1:-1].tolist()}
+        return {"waypoints": self._waypoints(vertices).tolist()}
+
+    def _waypoints(self, vertices: np.ndarray) -> np.ndarray:
+        return _with_depth(self.problem, vertices)[1:-1]
 
     def _evaluate(self, vertices: np.ndarray) -> dict:
         if _past(self.deadline):
             raise _OutOfTime
         self.evals += 1
-        waypoints = _with_depth(self.problem, vertices)[1:-1]  # an array: no list to check entry by entry
-        return self.problem.evaluate({"waypoints": waypoints}, state=False)
+        # an array, not the solution's lists: no nested list to check entry by entry
+        return self.problem.evaluate({"waypoints": self._waypoints(vertices)}, state=False)
 
     def _offer(self, vertices: np.ndarray) -> dict:
         """Evaluate ``vertices`` and keep them when they are no worse than the incumbent."""
