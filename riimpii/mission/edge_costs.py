@@ -12,7 +12,10 @@ window's water instead:
   knight's move away), each waypoint to the grid vertices within
   ``CONNECTION_RADIUS`` spacings of it (the short connections) and, with ``direct``,
   every pair of waypoints by the straight line;
-- an arc over land is left out, and so is an arc on which the sensed cross-current
+- an arc over land is left out, and so is one that meets the disc of a known obstacle
+  as it is at the time the costs are read (a ``"disc"`` obstacle, a vertical cylinder
+  through all depths; a sphere can be passed above or below and is left to the OPP),
+  and one on which the sensed cross-current
   exceeds the vehicle's sway limit (Eq. 10: sway = −c·n̂, the current the vehicle must
   cancel across its heading) or beats the vehicle (no ground speed); the others cost
   length / ground speed (the rule of :func:`riimpii.models.kinematics.ground_speed`)
@@ -22,8 +25,9 @@ window's water instead:
   edge's time and, through the predecessors, its water path.
 
 An edge with no water path, or none that keeps the sway limit, gets an infinite time:
-the mission leaves it out of TAMP's graph. The current is read at one time (the
-start of the plan), as the sensed map is steady until the next update.
+the mission leaves it out of TAMP's graph. The current and the obstacles are read at
+one time (the start of the plan), as the sensed map is steady until the next update;
+the grid's arcs keep ``clearance`` from an obstacle's disc as from land.
 
 Accuracy: on open water with a uniform current the direct arc is the straight line,
 which is then the fastest path, so the time is exact (to rounding). Without the direct
@@ -51,6 +55,7 @@ from scipy.sparse.csgraph import dijkstra
 from riimpii.models.currents import CurrentField
 from riimpii.models.kinematics import ground_speed
 from riimpii.models.land import LandMask
+from riimpii.models.obstacles import ObstacleSet
 from riimpii.models.vehicle import Vehicle
 
 LATTICE_SPACING = 250.0
@@ -140,12 +145,16 @@ class WaterLattice:
         (m,) the two vertex indices of each arc over water (flown both ways).
     chords
         (m,) chords each arc's current is read on (1 but on the direct arcs).
+    margins
+        (m,) the distance each arc keeps from land and from an obstacle's disc, metres:
+        the lattice's ``clearance`` on the grid's arcs, 0 on the others.
     """
 
     vertices: np.ndarray
     tails: np.ndarray
     heads: np.ndarray
     chords: np.ndarray
+    margins: np.ndarray
     n_waypoints: int
 
     @classmethod
@@ -206,19 +215,24 @@ class WaterLattice:
                 tail, head = tail[keep], head[keep]
             length = np.linalg.norm(vertices[head] - vertices[tail], axis=-1)
             chords = np.maximum(1, np.ceil(length / spacing)).astype(int) if long else np.ones(len(tail), int)
-            arcs.append((tail, head, chords))
-        tail, head, chords = (np.concatenate(parts) for parts in zip(*arcs, strict=True))
-        return cls(_frozen(vertices), _frozen(tail), _frozen(head), _frozen(chords), k)
+            arcs.append((tail, head, chords, np.full(len(tail), need)))
+        tail, head, chords, margins = (np.concatenate(parts) for parts in zip(*arcs, strict=True))
+        return cls(_frozen(vertices), _frozen(tail), _frozen(head), _frozen(chords), _frozen(margins), k)
 
-    def costs(self, vehicle: Vehicle, current: CurrentField, at: float) -> EdgeCosts:
-        """Every edge's fastest time and water path in ``current`` read at time ``at`` (s).
+    def costs(self, vehicle: Vehicle, current: CurrentField, at: float,
+              obstacles: ObstacleSet | None = None) -> EdgeCosts:
+        """Every edge's fastest time and water path in ``current`` and among
+        ``obstacles`` (the known ones), both read at time ``at`` (s).
 
-        Arcs whose sensed cross-current exceeds ``vehicle.max_sway`` are left out; one
-        Dijkstra from all waypoints at once prices every edge.
+        Arcs whose sensed cross-current exceeds ``vehicle.max_sway``, and arcs that come
+        nearer than their margin to a disc obstacle's uncertainty boundary at ``at``, are
+        left out; one Dijkstra from all waypoints at once prices every edge.
         """
         n, k = len(self.vertices), self.n_waypoints
-        forward, backward = _arc_times(self.vertices[self.tails], self.vertices[self.heads], current,
-                                       at, vehicle, self.chords)
+        tails, heads = self.vertices[self.tails], self.vertices[self.heads]
+        forward, backward = _arc_times(tails, heads, current, at, vehicle, self.chords)
+        blocked = ~_clear_of(obstacles, tails, heads, at, self.margins)
+        forward[blocked] = backward[blocked] = np.inf
         tail = np.concatenate([self.tails, self.heads])
         head = np.concatenate([self.heads, self.tails])
         weight = np.concatenate([forward, backward])
@@ -242,14 +256,15 @@ def edge_costs(
     spacing: float = LATTICE_SPACING,
     clearance: float = LATTICE_CLEARANCE,
     direct: bool = True,
+    obstacles: ObstacleSet | None = None,
 ) -> EdgeCosts:
     """Every edge's expected time and water path between ``waypoints`` (k, 2 or 3), metres.
 
     :meth:`WaterLattice.build` with these arguments, priced by :meth:`WaterLattice.costs`
-    in ``current`` at time ``at`` (s).
+    in ``current`` and among ``obstacles`` at time ``at`` (s).
     """
     lattice = WaterLattice.build(waypoints, bounds, land, spacing, clearance, direct)
-    return lattice.costs(vehicle, current, at)
+    return lattice.costs(vehicle, current, at, obstacles)
 
 
 def _arc_times(a: np.ndarray, b: np.ndarray, current: CurrentField, at: float, vehicle: Vehicle,
@@ -281,6 +296,19 @@ def _arc_times(a: np.ndarray, b: np.ndarray, current: CurrentField, at: float, v
         step[chord == 0] = 0.0
         times.append(np.add.reduceat(step, first) if len(step) else np.zeros(len(a)))
     return times[0], times[1]
+
+
+def _clear_of(obstacles: ObstacleSet | None, a: np.ndarray, b: np.ndarray, at: float,
+              need: np.ndarray) -> np.ndarray:
+    """Whether each segment a→b (m, 2) keeps ``need`` (m,) metres from the uncertainty
+    boundary of every disc obstacle as it is at time ``at`` (s)."""
+    discs = ObstacleSet(tuple(o for o in (obstacles.obstacles if obstacles else ()) if o.shape == "disc"))
+    if not len(discs):
+        return np.ones(len(a), dtype=bool)
+    flat = np.zeros((len(a), 1))
+    now = np.full(len(a), float(at))
+    gap = discs.chord_clearance(np.hstack([a, flat]), np.hstack([b, flat]), now, now)
+    return gap >= need
 
 
 def _cell_vertices(land: LandMask, centres: np.ndarray, hx: float, hy: float

@@ -359,7 +359,6 @@ class _Mission:
         self.node = scenario.start
         self.visited = [scenario.start]
         self.lattice = WaterLattice.build(scenario.waypoints, scenario.window.bounds, scenario.land)
-        self.estimate_edges()
         self.tasks = {(min(int(i), int(j)), max(int(i), int(j))): float(w) for i, j, w in scenario.tasks}
         self.plan: list[int] = []
         self.plan_arrivals: list[float] = []
@@ -376,6 +375,7 @@ class _Mission:
         self.stop_note = ""  # where and why the vehicle stopped mid-leg, if it did
         self.carried_compute = 0.0  # TAMP compute of a re-route made mid-leg, charged on arrival
         self.sense(scenario.waypoints[scenario.start], 0.0)
+        self.estimate_edges()
 
     def next_seed(self) -> np.random.SeedSequence:
         return self.seeds.spawn(1)[0]
@@ -389,8 +389,9 @@ class _Mission:
         edge (:meth:`graph` leaves such an edge out of TAMP's graph).
         """
         scenario = self.scenario
+        self.estimated_with = set(self.detected)
         self.edge_costs: EdgeCosts = self.lattice.costs(
-            scenario.vehicle, scenario.sensed_current(self.clock), self.clock)
+            scenario.vehicle, scenario.sensed_current(self.clock), self.clock, self.known_obstacles())
         factor = self.settings.time_margin if self.ocean_may_change(self.clock) else 1.0
         self.estimates = factor * self.edge_costs.times
         # an edge not in the scenario's graph (MissionScenario.edges) is infinite both ways
@@ -1046,13 +1047,14 @@ class _Mission:
         self.plan_arrivals = self.plan_arrivals[1:]
 
     def after_leg(self) -> float:
-        """On arrival: re-estimate the edges if the current map changed, and re-route when
-        a rule gives a reason (Eq. 11); returns compute s."""
+        """On arrival: re-estimate the edges if the current map changed or the sonar
+        detected an obstacle since they were estimated, and re-route when a rule gives a
+        reason (Eq. 11); returns compute s."""
         scenario = self.scenario
         sensed = sum(1 for t in scenario.update_times if t <= self.clock)
         changed = sensed != self.sensed_map
-        if changed:
-            self.sensed_map = sensed
+        self.sensed_map = sensed
+        if changed or self.detected != self.estimated_with:
             self.estimate_edges()
         reason = self.replan_reason(map_changed=changed)
         carried, self.carried_compute = self.carried_compute, 0.0

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 
@@ -15,6 +16,7 @@ from riimpii.models.bspline import evaluate_curves, fit_interior_points
 from riimpii.models.coastline import WHITSUNDAY_WINDOW
 from riimpii.models.currents import LinearCurrent, StillWater
 from riimpii.models.land import LandMask
+from riimpii.models.obstacles import Obstacle, ObstacleSet
 from riimpii.models.vehicle import Vehicle
 
 WEST, EAST = (4300.0, 6700.0, 10.0), (5950.0, 6700.0, 10.0)
@@ -185,3 +187,50 @@ def test_a_fitted_spline_reproduces_a_polyline():
     distance = np.minimum(np.abs(curve[:, 1]) + np.maximum(curve[:, 0] - 1000.0, 0.0),
                           np.abs(curve[:, 0] - 1000.0) + np.maximum(-curve[:, 1], 0.0))
     assert distance.max() < 120.0  # the fit follows the corner within a tenth of a side
+
+
+def test_an_edge_goes_around_a_known_disc_as_it_is_when_costed():
+    a, b = OPEN_WATER
+    bounds = (0.0, 4000.0, 4500.0, 8000.0)
+    points = np.array([a, b])
+    vehicle = Vehicle()
+    straight = np.linalg.norm(np.subtract(b, a)[:2]) / vehicle.speed
+    # a moving, growing disc that sits on the straight line at t = 1000 s
+    moving = Obstacle(center=(2250.0, 6000.0 - 1000.0 * 0.5), radius=150.0, velocity=(0.0, 0.5),
+                      growth=0.05, time=0.0)
+    disc_then = 150.0 + 0.05 * 1000.0
+    around = edge_costs(points, vehicle, StillWater(), 1000.0, bounds, obstacles=ObstacleSet((moving,)))
+    path = densify(around.path(0, 1))
+    gap = np.linalg.norm(path - [2250.0, 6000.0], axis=-1).min() - disc_then
+    assert gap >= 0
+    assert around.times[0, 1] > straight
+    # at t = 0 the disc is 500 m south of the line and the direct arc is open
+    before = edge_costs(points, vehicle, StillWater(), 0.0, bounds, obstacles=ObstacleSet((moving,)))
+    assert before.times[0, 1] == pytest.approx(straight)
+    # a sphere can be passed above or below: left to the OPP
+    sphere = dataclasses.replace(moving, shape="sphere")
+    assert edge_costs(points, vehicle, StillWater(), 1000.0, bounds,
+                      obstacles=ObstacleSet((sphere,))).times[0, 1] == pytest.approx(straight)
+
+
+def test_a_disc_across_the_only_channel_leaves_the_edge_out():
+    a, b = OPEN_WATER
+    bounds = (0.0, 5700.0, 4500.0, 6300.0)  # a 600 m wide strip of open water
+    wall = Obstacle(center=(2250.0, 6000.0), radius=400.0)
+    costs = edge_costs(np.array([a, b]), Vehicle(), StillWater(), 0.0, bounds, obstacles=ObstacleSet((wall,)))
+    assert np.isinf(costs.times[0, 1]) and np.isinf(costs.times[1, 0])
+    assert len(costs.path(0, 1)) == 0
+
+
+def test_a_mission_whose_start_is_walled_in_by_a_disc_is_infeasible_before_flying():
+    a, b = OPEN_WATER
+    angles = np.linspace(0, 2 * math.pi, 8, endpoint=False)  # a ring of discs 600 m round the start
+    ring = ObstacleSet(tuple(Obstacle(center=(a[0] + 600.0 * math.cos(angle), a[1] + 600.0 * math.sin(angle)),
+                                      radius=260.0) for angle in angles))
+    world = dataclasses.replace(scenario_with([a, b, (1000.0, 4500.0, 10.0)]), obstacles=ring)
+    mission = _Mission(world, MissionSettings(tamp="greedy", opp="straight").resolved(),
+                       np.random.SeedSequence(0), None)
+    assert not any(0 in edge for edge in _graph_edges(mission))  # nothing leaves the start
+    report = run_mission(world, MissionSettings(tamp="greedy", opp="straight", count_compute=False), seed=0)
+    assert report.status == "infeasible" and report.legs == () and report.elapsed == 0
+    assert report.note.startswith("no way from the start")
