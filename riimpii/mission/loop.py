@@ -22,7 +22,7 @@ from the true one (:meth:`_Mission.sway_margin`), a plan that breaks a limit
 goes down the fallback chain (``FALLBACK_STEPS``), and an edge no plan can fly is
 closed and the mission re-routes without it. A leg is flown only if the fastest known
 way home from its goal (the reserve, every leg of it known to be feasible by a plan
-when its slack is thin, ``RESERVE_CHECK``) still fits the budget after it; otherwise
+made in the current map) still fits the budget after it; otherwise
 the mission re-routes, and once the re-routes at a waypoint are spent
 (``MAX_REROUTES_PER_NODE``) it follows the reserve from there. A mission ends
 ``over_budget`` only when the fastest known way home could not make it, ``infeasible``
@@ -93,12 +93,6 @@ FALLBACK_METAHEURISTICS = ("de", "pso")
 FALLBACK_REFERENCE_OPTIONS = {"max_nodes": 40_000, "refine_evals": 500}
 """The ``reference`` fallback's ``lattice`` options: a coarser grid and a shorter
 refinement than its defaults, as it runs inside the mission's planning time."""
-RESERVE_CHECK = 1.0
-"""A leg is flown only if the fastest known way home from its goal still fits after it;
-when that way home's slack is less than this share of its expected time (an estimate
-that far off would break it), its legs are planned first
-(:meth:`_Mission.known_reserve_time`), so the end game rests on the times of plans known
-to keep the limits, not estimates."""
 SWAY_MARGIN = 0.05
 """Default ``MissionSettings.sway_margin``, m/s: the cross-current change a map update
 brings to a leg in flight is rarely more (chosen by measurement on generated worlds)."""
@@ -781,10 +775,8 @@ class _Mission:
             self.known[self.node, goal] = self.sensed_map
             wait = self.wait(tamp_compute, opp_compute)
             arrival = self.clock + wait + leg.time
-            reserve = self.reserve_time(goal)
-            if scenario.budget - arrival - reserve < RESERVE_CHECK * reserve:
-                reserve, compute = self.known_reserve_time(goal, arrival)
-                opp_compute += compute
+            reserve, compute = self.known_reserve_time(goal, arrival)
+            opp_compute += compute
             leg, compute = self.departing(goal, leg, tamp_compute, opp_compute)
             opp_compute += compute
             planned[goal] = leg

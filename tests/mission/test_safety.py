@@ -120,23 +120,26 @@ def test_an_edge_no_plan_can_fly_is_closed_and_never_planned_or_flown_again(worl
     assert [plan.closed for plan in again.plans] == [plan.closed for plan in report.plans]
 
 
-def test_a_mission_whose_last_leg_would_overrun_ends_on_time(world):
+@pytest.mark.parametrize("optimism", [OPTIMISM, 1e-3])
+def test_a_mission_whose_last_leg_would_overrun_ends_on_time(world, optimism):
     """TAMP's estimates of the edges into the end are far too optimistic.
 
     Every route then looks as if it ends with a short leg home; OPP's plan of that leg
     is twice as long. Flying on while the estimate says there is time would leave the
-    vehicle at its last waypoint with too little time; the reserve (the fastest known
-    way home, its first leg planned when its slack is thin) keeps the mission on time.
+    vehicle at its last waypoint with too little time; the reserve (the fastest way home
+    known to keep the limits, each of its legs planned before the leg to its start is
+    flown) keeps the mission on time. However small the estimates (``optimism``), so
+    that by them every way home has slack to spare.
     """
     tight = dataclasses.replace(world, budget=TIGHT_BUDGET)
     mission = _Mission(tight, FAST.resolved(), np.random.SeedSequence(5), None)
     honest = mission.estimates.copy()
-    mission.estimates[:, world.end] *= OPTIMISM
+    mission.estimates[:, world.end] *= optimism
     report = mission.run()
     assert report.status == "completed" and report.legs[-1].goal == world.end
     assert report.elapsed <= tight.budget
     home = report.legs[-1]
-    assert home.flown_time > 1.5 * OPTIMISM * honest[home.start, world.end]  # the premise holds
+    assert home.flown_time > 1.5 * optimism * honest[home.start, world.end]  # the premise holds
 
 
 def test_a_world_with_no_way_to_the_end_is_infeasible_before_flying(world, tmp_path, capsys):
