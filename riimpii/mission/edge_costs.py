@@ -15,12 +15,12 @@ window's water instead:
 - an arc over land is left out, and so is one that meets the disc of a known obstacle
   as it is at the time the costs are read (a ``"disc"`` obstacle, a vertical cylinder
   through all depths; a sphere can be passed above or below and is left to the OPP),
-  and one on which the sensed cross-current
-  exceeds the vehicle's sway limit (Eq. 10: sway = −c·n̂, the current the vehicle must
-  cancel across its heading) or beats the vehicle (no ground speed); the others cost
-  length / ground speed (the rule of :func:`riimpii.models.kinematics.ground_speed`)
-  with the current at the arc's midpoint (at the middle of each ``spacing``-long chord
-  on a direct arc);
+  and one on which the sensed cross-current exceeds the vehicle's sway limit (Eq. 10:
+  sway = −c·n̂, the current the vehicle must cancel across its heading) or beats the
+  vehicle (no ground speed) at either end or the middle of the arc (of each
+  ``spacing``-long chord on a direct arc); the others cost length / ground speed (the
+  rule of :func:`riimpii.models.kinematics.ground_speed`) with the current at the
+  arc's (chord's) middle;
 - one :func:`scipy.sparse.csgraph.dijkstra` from all waypoints at once gives each
   edge's time and, through the predecessors, its water path.
 
@@ -65,6 +65,9 @@ LATTICE_CLEARANCE = 50.0
 seeded with then leaves room for the B-spline's rounding of its corners."""
 CELL_SAMPLES = 8
 """Candidate positions per cell side for a vertex near the shore (:func:`_cell_vertices`)."""
+CHORD_READINGS = np.array([0.0, 0.5, 1.0])
+"""Where along each chord (fractions of it) the sensed current is read: the sway limit
+and the ground speed must hold at each, the time is the middle's."""
 CONNECTION_RADIUS = 1.5
 """A waypoint connects to the grid vertices within this many spacings of it."""
 LATTICE_OFFSETS = ((1, 0), (0, 1), (1, 1), (1, -1), (2, 1), (1, 2), (2, -1), (1, -2))
@@ -272,27 +275,33 @@ def _arc_times(a: np.ndarray, b: np.ndarray, current: CurrentField, at: float, v
     """Times (s) from ``a`` to ``b`` and back along straight arcs (m, 2), each cut into ``chords``.
 
     Each chord costs its length over the ground speed with the current at its middle;
-    an arc is ``inf`` where a chord's cross-current exceeds ``vehicle.max_sway`` or no
-    ground speed exists.
+    an arc is ``inf`` where a chord's cross-current exceeds ``vehicle.max_sway``, or the
+    current beats the vehicle, at the chord's middle or either end (a knight's-move arc
+    is 2.2 spacings long: a current that varies along it can keep its middle within the
+    limit and break it over hundreds of metres either side).
     """
     chords = np.broadcast_to(np.asarray(chords, dtype=int), (len(a),))
     arc = np.repeat(np.arange(len(a)), chords)
     first = np.concatenate([[0], np.cumsum(chords)[:-1]]).astype(int)
-    fraction = (np.arange(len(arc)) - np.repeat(first, chords) + 0.5) / np.repeat(chords, chords)
+    fraction = ((np.arange(len(arc)) - np.repeat(first, chords))[:, None] + CHORD_READINGS) \
+        / np.repeat(chords, chords)[:, None]
     delta = b - a
     length = np.linalg.norm(delta, axis=-1)
     tangent = np.divide(delta, length[:, None], out=np.zeros_like(delta), where=length[:, None] > 0)
-    middle = a[arc] + fraction[:, None] * delta[arc]
-    flow = current.velocity(middle, at)
-    across = np.abs(flow[:, 0] * tangent[arc, 1] - flow[:, 1] * tangent[arc, 0])
+    points = a[arc, None, :] + fraction[..., None] * delta[arc, None, :]
+    flow = current.velocity(points.reshape(-1, 2), at).reshape(*points.shape)
+    along = tangent[arc, None, :]
+    across = np.abs(flow[..., 0] * along[..., 1] - flow[..., 1] * along[..., 0]).max(axis=1)
     chord = (length / chords)[arc]
-    tangent3 = np.column_stack([tangent[arc], np.zeros(len(arc))])
-    flow3 = np.column_stack([flow, np.zeros(len(arc))])
+    tangent3 = np.concatenate([np.broadcast_to(along, flow.shape), np.zeros((*flow.shape[:2], 1))], axis=-1)
+    flow3 = np.concatenate([flow, np.zeros((*flow.shape[:2], 1))], axis=-1)
+    middle = list(CHORD_READINGS).index(0.5)
     times = []
     for sign in (1.0, -1.0):
         speed = ground_speed(sign * tangent3, flow3, vehicle.speed)
+        flyable = np.isfinite(speed).all(axis=1) & (across <= vehicle.max_sway)
         with np.errstate(divide="ignore", invalid="ignore"):
-            step = np.where(np.isfinite(speed) & (across <= vehicle.max_sway), chord / speed, np.inf)
+            step = np.where(flyable, chord / speed[:, middle], np.inf)
         step[chord == 0] = 0.0
         times.append(np.add.reduceat(step, first) if len(step) else np.zeros(len(a)))
     return times[0], times[1]

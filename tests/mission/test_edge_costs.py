@@ -234,3 +234,22 @@ def test_a_mission_whose_start_is_walled_in_by_a_disc_is_infeasible_before_flyin
     report = run_mission(world, MissionSettings(tamp="greedy", opp="straight", count_compute=False), seed=0)
     assert report.status == "infeasible" and report.legs == () and report.elapsed == 0
     assert report.note.startswith("no way from the start")
+
+
+@pytest.mark.parametrize("strongest", [0.9, 0.45])
+def test_the_sway_limit_holds_at_each_end_of_an_arc_not_only_at_its_middle(strongest):
+    # a shear current north, v = k (x − 100): 0 at the west waypoint, ``strongest`` at
+    # the east one, half of it at the middle (one chord: the 800 m arc is under a spacing)
+    vehicle = Vehicle()
+    k = strongest / 800.0
+    current = LinearCurrent(offset=(0.0, -100.0 * k), gradient=((0.0, 0.0), (k, 0.0)))
+    points = np.array([(100.0, 500.0, 10.0), (900.0, 500.0, 10.0)])
+    costs = edge_costs(points, vehicle, current, 0.0, (0.0, 0.0, 1000.0, 1000.0), spacing=1000.0)
+    assert 0.5 * strongest < vehicle.max_sway  # the middle alone would pass the arc
+    if strongest > vehicle.max_sway:
+        assert np.isinf(costs.times[0, 1]) and np.isinf(costs.times[1, 0])
+    else:
+        middle = 400.0 * k
+        exact = 800.0 / math.sqrt(vehicle.speed**2 - middle**2)
+        assert costs.times[0, 1] == pytest.approx(exact, rel=1e-12)
+        assert costs.times[1, 0] == pytest.approx(exact, rel=1e-12)
