@@ -67,7 +67,8 @@ CELL_SAMPLES = 8
 """Candidate positions per cell side for a vertex near the shore (:func:`_cell_vertices`)."""
 CHORD_READINGS = np.array([0.0, 0.5, 1.0])
 """Where along each chord (fractions of it) the sensed current is read: the sway limit
-and the ground speed must hold at each, the time is the middle's."""
+and the ground speed must hold at each, the time is the middle's (``_MIDDLE``)."""
+_MIDDLE = 1
 CONNECTION_RADIUS = 1.5
 """A waypoint connects to the grid vertices within this many spacings of it."""
 LATTICE_OFFSETS = ((1, 0), (0, 1), (1, 1), (1, -1), (2, 1), (1, 2), (2, -1), (1, -2))
@@ -295,13 +296,12 @@ def _arc_times(a: np.ndarray, b: np.ndarray, current: CurrentField, at: float, v
     chord = (length / chords)[arc]
     tangent3 = np.concatenate([np.broadcast_to(along, flow.shape), np.zeros((*flow.shape[:2], 1))], axis=-1)
     flow3 = np.concatenate([flow, np.zeros((*flow.shape[:2], 1))], axis=-1)
-    middle = list(CHORD_READINGS).index(0.5)
     times = []
     for sign in (1.0, -1.0):
         speed = ground_speed(sign * tangent3, flow3, vehicle.speed)
         flyable = np.isfinite(speed).all(axis=1) & (across <= vehicle.max_sway)
         with np.errstate(divide="ignore", invalid="ignore"):
-            step = np.where(flyable, chord / speed[:, middle], np.inf)
+            step = np.where(flyable, chord / speed[:, _MIDDLE], np.inf)
         step[chord == 0] = 0.0
         times.append(np.add.reduceat(step, first) if len(step) else np.zeros(len(a)))
     return times[0], times[1]

@@ -375,7 +375,8 @@ class _Mission:
         return self.seeds.spawn(1)[0]
 
     def estimate_edges(self) -> None:
-        """Every edge's expected time and water path in the current map sensed now.
+        """Every edge's expected time and water path in the current map sensed now,
+        among the obstacles known now (``estimated_with``: the detected ones it saw).
 
         The lattice's fastest times (:mod:`riimpii.mission.edge_costs`) times
         ``time_margin`` while the ocean may change (:meth:`ocean_may_change`); ``inf``
