@@ -149,6 +149,9 @@ _STRAIGHT_SINE = 1e-9
 _LAND_PIECE = 0.25
 """``LandMask.chord_penetration``: chords are read at points at most this many cells apart."""
 
+_THIN_SINE = 0.052335956242943835
+"""``trajectory.THIN_SINE``: sin 3°, how far a thinned chord's pieces may turn from its first."""
+
 _NO_CUTOFF = np.full(1, np.inf)
 """The kernel's ``cutoff`` that checks every path (writable, as a caller's is: one compiled type)."""
 
@@ -408,7 +411,7 @@ def _fly(*arguments: object) -> None:
     Python threads at once (``solve_portfolio``'s solves) share the helper threads
     safely, and a forked child makes its own.
     """
-    pop = arguments[-4].shape[0]  # rows
+    pop = arguments[-5].shape[0]  # rows
     runs = min(threads(), pop // PARALLEL_MIN_PATHS)
     if runs <= 1:
         _fly_batch(0, pop, *arguments)
@@ -439,14 +442,15 @@ def fly_samples(world: FlightWorld, samples: np.ndarray) -> tuple[np.ndarray, np
     rows, level, times = np.empty((pop, len(OUTPUT_COLUMNS))), np.empty(pop, np.int64), np.empty((pop, n))
     _fly(np.zeros((0, 0, 3)), np.zeros((0, n)), np.zeros(0, np.int64), np.zeros(1, np.int64),
          np.zeros((1, 4), np.int64), np.array([n]), np.inf, np.ones(0), 0.0, False, True,
-         *world.arrays(), _NO_CUTOFF, rows, level, samples, times)
+         *world.arrays(), _NO_CUTOFF, rows, level, np.empty(pop, np.int64), samples, times)
     return rows, times
 
 
 def fly_splines(world: FlightWorld, polygons: np.ndarray, n_samples: int, spacing: float,
                 final: bool, keep: bool = False,
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Sample the clamped B-splines of control polygons (pop, k, 3) at ``n_samples`` points and fly them.
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Sample the clamped B-splines of control polygons (pop, k, 3) at ``n_samples`` points,
+    thin them (:func:`thin_samples`) and fly them.
 
     A path whose longest chord exceeds ``spacing`` (metres) is not flown unless ``final``:
     ``done`` is False for it, and the caller samples it again, finer
@@ -458,12 +462,17 @@ def fly_splines(world: FlightWorld, polygons: np.ndarray, n_samples: int, spacin
         Per flown path, the ``OUTPUT_COLUMNS``.
     done : ndarray (pop,) of bool
         Which paths were flown.
+    counts : ndarray (pop,) of int
+        How many samples each flown path kept.
     samples, times : ndarray (pop, n_samples, 3), (pop, n_samples)
-        The samples and their clock times, when ``keep`` (else empty).
+        The kept samples and their clock times, path p's in its first ``counts[p]``
+        entries, when ``keep`` (else empty).
     """
-    ladder = SplineLadder(np.shape(polygons)[1], [n_samples], math.inf if final else spacing)
-    rows, level, samples, times = ladder.fly(world, polygons, keep)
-    return rows, level >= 0, samples, times
+    # final: a second level of the same count, which a path too coarse for the first always
+    # takes, so that it is flown at n_samples all the same (and thinned within ``spacing``)
+    ladder = SplineLadder(np.shape(polygons)[1], [n_samples] * (2 if final else 1), spacing)
+    rows, level, counts, samples, times = ladder.fly(world, polygons, keep)
+    return rows, level >= 0, counts, samples, times
 
 
 class SplineLadder:
@@ -472,7 +481,7 @@ class SplineLadder:
     Every path is sampled at ``counts[0]`` uniform parameters first; one whose longest
     chord there exceeds ``spacing`` (metres) is sampled at the refined level j ≥ 1 its
     speed bound picks (:func:`_refined_level`, the rule of
-    ``TrajectoryProblem._refined_groups``) and flown there. A level's band
+    ``TrajectoryProblem._refined_groups``), thinned (:func:`thin_samples`) and flown there. A level's band
     (:func:`_banded_basis`) is built the first time a path needs it and kept, so that
     once a problem's usual levels are loaded a whole batch is one compiled call.
     """
@@ -516,35 +525,38 @@ class SplineLadder:
         """Fly the B-splines of control polygons (pop, k, 3), each at its level of the ladder.
 
         Returns the rows (pop, len(OUTPUT_COLUMNS)), each path's level (−1: not flown,
-        with a single level whose chords are too long), and with ``keep`` the samples
-        (pop, n, 3) and their clock times (pop, n), n the most samples of a level flown,
-        path p's in its first ``counts[level[p]]`` (else both empty). ``cutoff`` (pop,)
+        with a single level whose chords are too long), how many samples each kept after
+        :func:`thin_samples`, and with ``keep`` the samples (pop, n, 3) and their clock
+        times (pop, n), n the most samples of a level flown, path p's in its first kept
+        entries (else both empty). ``cutoff`` (pop,)
         float, seconds: a path whose travel time exceeds it is left unchecked, its
         violations NaN and its weighted violation and cost +inf (``None``: every path
         is checked).
         """
         polygons = np.ascontiguousarray(polygons, dtype=float)
         cutoff = _NO_CUTOFF if cutoff is None else cutoff
-        rows, level, samples, times = self._fly(world, polygons, keep, cutoff)
+        rows, level, sampled, samples, times = self._fly(world, polygons, keep, cutoff)
         waiting = np.flatnonzero(level < -1)  # −2 − j: needs level j, not loaded yet
         if len(waiting):
             self.load(-2 - level[waiting])
             if keep:  # the samples' width grows: fly all again (a level's first use only)
                 return self._fly(world, polygons, keep, cutoff)
             part = cutoff if len(cutoff) == 1 else cutoff[waiting]
-            rows[waiting], level[waiting], _, _ = self._fly(world, polygons[waiting], keep, part)
-        return rows, level, samples, times
+            rows[waiting], level[waiting], sampled[waiting], _, _ = self._fly(world, polygons[waiting], keep,
+                                                                              part)
+        return rows, level, sampled, samples, times
 
     def _fly(self, world: FlightWorld, polygons: np.ndarray, keep: bool, cutoff: np.ndarray,
-             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         band, span_first, span_start, table = self.bank
         pop = len(polygons)
         kept = self.widest if keep else 0
-        rows, level = np.empty((pop, len(OUTPUT_COLUMNS))), np.empty(pop, np.int64)
+        rows = np.empty((pop, len(OUTPUT_COLUMNS)))
+        level, sampled = np.empty(pop, np.int64), np.empty(pop, np.int64)
         samples, times = np.empty((pop, kept, 3)), np.empty((pop, kept))
         _fly(polygons, band, span_first, span_start, table, self.counts, self.spacing, self.leg_spans,
-             self.degree, True, keep, *world.arrays(), cutoff, rows, level, samples, times)
-        return rows, level, samples, times
+             self.degree, True, keep, *world.arrays(), cutoff, rows, level, sampled, samples, times)
+        return rows, level, sampled, samples, times
 
 
 @lru_cache(maxsize=64)
@@ -618,7 +630,7 @@ def _fly_batch(first, stop, polygons, band, span_first, span_start, levels, coun
                gate_schedule, gate_position, gate_parent, schedule_times, schedule_count,
                schedule_linear, grid_shape, grid_axes, grid_steps, grid_values,
                land_distance, land_frame, land_block_min, obstacles, cutoff,
-               rows, level, samples, times):
+               rows, level, sampled, samples, times):
     """Paths ``first`` to ``stop`` − 1 of the batch, one after another, each in one scratch
     block (samples as rows x, y, z) of this call's own; without the GIL, so that calls on
     other runs of the same batch proceed at once on other threads (:func:`_fly`).
@@ -630,8 +642,9 @@ def _fly_batch(first, stop, polygons, band, span_first, span_start, levels, coun
     knot spans and the spline's degree). ``level[p]`` gets the level path p was flown
     at, −1 when its chords are too long and the ladder has no refined level, −2 − j
     when it needs level j and j is not loaded (neither is flown). Given samples
-    (not ``from_splines``) are read from ``samples`` and flown as they are. ``samples``
-    (spline samples) and ``times`` are written when ``keep``. ``cutoff`` (pop,)
+    (not ``from_splines``) are read from ``samples`` and flown as they are; a spline's
+    are thinned first (:func:`thin_samples`), and ``sampled[p]`` gets how many path p
+    kept. ``samples`` (spline samples) and ``times`` are written when ``keep``. ``cutoff`` (pop,)
     or one value for every path, seconds: a path whose travel time exceeds its cutoff
     (so does its Eq. 10 cost, which is at least its time) is not checked: its six
     violations are NaN, its weighted violation and cost +inf.
@@ -655,14 +668,20 @@ def _fly_batch(first, stop, polygons, band, span_first, span_start, levels, coun
             for s in range(n):
                 scratch[_PX, s], scratch[_PY, s] = samples[p, s, 0], samples[p, s, 1]
                 scratch[_PZ, s] = samples[p, s, 2]
+        measured = n  # the samples whose chords are measured
         if _chord_lengths(settings[_SPEED_V], scratch, n) > spacing:
             j = _refined_level(polygons[p], spans, degree, spacing, counts) if len(counts) > 1 else -1
             if j < 0 or levels[j, 2] == 0:
                 level[p] = -1 if j < 0 else -2 - j
                 continue
             n = counts[j]
+            measured = 0
             _spline_samples(polygons[p], band, span_first, span_start, levels[j], n, scratch)
+        if from_splines:
+            n = thin_samples(scratch[_PX], scratch[_PY], scratch[_PZ], n, spacing, scratch[_DISTANCE2])
+        if n != measured:
             _chord_lengths(settings[_SPEED_V], scratch, n)
+        sampled[p] = n
         xmin, xmax, ymin, ymax, zmin, zmax = _chords(scratch, n)
         level[p] = j
         m = n - 1
@@ -723,6 +742,60 @@ def _refined_level(polygon, spans, degree, spacing, counts):
         if counts[j] - 1 >= chords:
             return j
     return len(counts) - 1
+
+
+@numba.njit(cache=True)
+def thin_samples(px, py, pz, n, spacing, mark):
+    """Drop the samples of a spline that its chords do not need; returns how many are kept.
+
+    The ``n`` samples (x, y, z rows, compacted in place) lie at uniform parameters, so
+    they crowd where the curve is slow. Walking from the start to the middle sample
+    (the two middle ones when n is even), sample i is dropped when the chord from the
+    last kept sample to sample i + 1 is at most ``spacing`` long and the horizontal
+    piece from i to i + 1 turns from the first piece after the last kept sample by at
+    most 3° (``_THIN_SINE``; a piece without horizontal extent, or one turning back, is
+    a turn); the second half is walked the same way from the goal back to the middle,
+    so that a reversed path keeps the same samples. The start, the goal and the middle
+    are kept. Every chord of the result is then at most ``spacing`` (or the longest
+    given chord), and along a bend of curvature κ the kept chords are about 3°/κ long,
+    so a turn's θ/Δt still reads κ·V (``docs/physics.md``, *Sampling and time*).
+    ``mark`` is scratch of at least n entries. Compiled without contraction: the numpy
+    reference calls this same function, so both keep the same samples.
+    """
+    if n < 3:
+        return n
+    middle = (n - 1) // 2
+    _walk(px, py, pz, 0, middle, 1, spacing, mark)
+    _walk(px, py, pz, n - 1, n - 1 - middle, -1, spacing, mark)
+    kept = 0
+    for i in range(n):
+        if mark[i] > 0.0:
+            px[kept], py[kept], pz[kept] = px[i], py[i], pz[i]
+            kept += 1
+    return kept
+
+
+@numba.njit(cache=True)
+def _walk(px, py, pz, first, last, step, spacing, mark):
+    """:func:`thin_samples`' walk from sample ``first`` to ``last`` by ``step`` (±1): marks
+    in ``mark`` (1 kept, 0 dropped) both ends and the samples between that are kept."""
+    spacing2 = spacing * spacing
+    sine2 = _THIN_SINE * _THIN_SINE
+    mark[first] = mark[last] = 1.0
+    anchor = first
+    rx, ry = px[first + step] - px[first], py[first + step] - py[first]
+    for i in range(first + step, last, step):
+        following = i + step
+        bx, by = px[following] - px[i], py[following] - py[i]
+        dx, dy, dz = px[following] - px[anchor], py[following] - py[anchor], pz[following] - pz[anchor]
+        cross, dot = rx * by - ry * bx, rx * bx + ry * by
+        if (dx * dx + dy * dy + dz * dz <= spacing2 and dot > 0.0
+                and cross * cross <= sine2 * (rx * rx + ry * ry) * (bx * bx + by * by)):
+            mark[i] = 0.0
+            continue
+        mark[i] = 1.0
+        anchor = i
+        rx, ry = bx, by
 
 
 @numba.njit(cache=True, fastmath=_CONTRACT)

@@ -97,6 +97,9 @@ STRAIGHT_SINE = 1e-9
 """The sine of a turn θ < π/2 at a sample (in magnitude) below which the sample is no
 corner: the rounding of a polyline's samples along a segment turns them by ~1e-13 rad,
 a spline's bend by far more."""
+THIN_SINE = math.sin(math.radians(3.0))
+"""A spline's samples are thinned to chords whose pieces turn from their first by at most
+this sine (3°) and that are at most ``sample_spacing`` long (``flight_kernel.thin_samples``)."""
 STALLED_SPEED_FRACTION = 0.05
 """Where the current cannot be beaten, the chord's time is charged at this fraction
 of the vehicle's speed (the path is infeasible anyway; the time stays finite)."""
@@ -400,10 +403,9 @@ class TrajectoryProblem(Problem):
                         samples[i], times[i] = shaped[row], flown_times[row]
         else:
             ladder = self._ladder(interior.shape[1])
-            table, level, shaped, flown_times = ladder.fly(world, self._polygons(interior), keep_samples,
-                                                           cutoff)
+            table, _, counts, shaped, flown_times = ladder.fly(world, self._polygons(interior), keep_samples,
+                                                               cutoff)
             if keep_samples:
-                counts = ladder.counts[level]
                 samples = [shaped[i, :n] for i, n in enumerate(counts)]
                 times = [flown_times[i, :n] for i, n in enumerate(counts)]
         result = dict(zip(OUTPUT_COLUMNS, np.ascontiguousarray(table.T), strict=True))
@@ -439,16 +441,23 @@ class TrajectoryProblem(Problem):
 
         Each individual is sampled at n₀ uniform parameters when all its chords there
         are short enough, else at the first refined level (:meth:`_refined_groups`)
-        whose chords provably are; this depends on the individual only, so a batch and
-        a single evaluation sample it identically.
+        whose chords provably are, and then thinned (``flight_kernel.thin_samples``);
+        this depends on the individual only, so a batch and a single evaluation sample
+        it identically. A group holds the individuals left with the same number of samples.
         """
         polygons = self._polygons(interior)
         samples = evaluate_curves(polygons, self._base_samples())
         fits = np.linalg.norm(np.diff(samples, axis=1), axis=-1).max(axis=1) <= self.sample_spacing
-        if fits.any():
-            yield np.flatnonzero(fits), samples[fits]
-        for indices, n in self._refined_groups(polygons, np.flatnonzero(~fits)):
-            yield indices, evaluate_curves(polygons[indices], n)
+        levels = [(np.flatnonzero(fits), samples[fits])]
+        levels += [(indices, evaluate_curves(polygons[indices], n))
+                   for indices, n in self._refined_groups(polygons, np.flatnonzero(~fits))]
+        thinned: dict[int, list[tuple[int, np.ndarray]]] = {}
+        for indices, level_samples in levels:
+            for i, path in zip(indices, level_samples, strict=True):
+                path = _thinned(path, self.sample_spacing)
+                thinned.setdefault(len(path), []).append((int(i), path))
+        for group in thinned.values():
+            yield np.array([i for i, _ in group]), np.stack([path for _, path in group])
 
     def _refined_groups(self, polygons: np.ndarray, indices: np.ndarray):
         """Yield (indices, n): the individuals among ``indices`` that share a refined count n.
@@ -654,6 +663,15 @@ class TrajectoryProblem(Problem):
             obstacles=ObstacleSet.from_list(obstacles, default_time=start_time),
             **values,
         )
+
+
+def _thinned(samples: np.ndarray, spacing: float) -> np.ndarray:
+    """One spline's samples (n, 3) after ``flight_kernel.thin_samples``, the kernel's own rule."""
+    from riimpii.problems.flight_kernel import thin_samples
+
+    columns = [np.ascontiguousarray(samples[:, d]) for d in range(3)]
+    kept = thin_samples(*columns, len(samples), spacing, np.empty(len(samples)))
+    return np.column_stack([column[:kept] for column in columns])
 
 
 def _point(value: Any, field: str) -> np.ndarray:

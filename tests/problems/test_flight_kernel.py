@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import itertools
 import math
 import subprocess
 import sys
@@ -245,12 +246,36 @@ def test_far_vortices_are_culled_exactly():
     assert kernel["time"] == reference["time"]
 
 
-def test_kernel_samples_are_the_b_spline():
+def test_kernel_samples_are_thinned_uniform_samples_of_the_b_spline():
+    """The flown samples are, in order, some of the spline's samples at uniform parameters
+    (start, middle and goal among them); every chord fits the spacing, and the uniform pieces
+    a chord stands for turn by at most 3° from its first piece before the middle, from its
+    last after it (``thin_samples`` walks from both ends)."""
     problem = TrajectoryProblem(start=[0, 0, 20], goal=[6000, 0, 20], bounds=BOUNDS, n_control=7)
     points = population(problem, np.random.default_rng(5))
     _, samples = problem._fly_splines(points, keep_samples=True)
+    counts = [problem._base_samples(), *problem._refined_counts()]
+    thinned = 0
     for individual, flown in zip(problem._polygons(points), samples, strict=True):
-        np.testing.assert_allclose(flown, evaluate_curves(individual[None], len(flown))[0], rtol=1e-13)
+        for n in counts:
+            uniform = evaluate_curves(individual[None], n)[0]
+            distance = np.linalg.norm(flown[:, None] - uniform[None], axis=-1)
+            if np.all(distance.min(axis=1) <= 1e-6):
+                break
+        else:
+            pytest.fail("the flown samples are no level's uniform samples")
+        index = distance.argmin(axis=1)
+        assert index[0] == 0 and index[-1] == n - 1 and np.all(np.diff(index) > 0)
+        assert (n - 1) // 2 in index and n // 2 in index
+        assert np.linalg.norm(np.diff(flown, axis=0), axis=1).max() <= problem.sample_spacing * (1 + 1e-12)
+        pieces = np.diff(uniform[:, :2], axis=0)
+        for first, last in itertools.pairwise(index):
+            heading = np.arctan2(pieces[first:last, 1], pieces[first:last, 0])
+            reference = heading[0] if last <= (n - 1) // 2 else heading[-1]
+            turn = np.abs(np.angle(np.exp(1j * (heading - reference))))
+            assert turn.max() <= math.radians(3.0) + 1e-9
+        thinned += len(flown) < n
+    assert thinned >= len(points) // 2  # bent paths lose samples where they are slow
 
 
 def test_gridded_current_is_compiled():
@@ -467,7 +492,7 @@ def test_one_ladder_call_flies_each_path_at_its_own_level(seed, kind):
                      problem.bounds_high)
     polygons = problem._polygons(points)
     world, ladder = problem._flight_world(), problem._ladder(problem.n_control)
-    rows, level, _, _ = ladder.fly(world, polygons)
+    rows, level, _, _, _ = ladder.fly(world, polygons)
     expected = np.zeros(len(points), dtype=np.int64)
     fits = np.array([fly_splines(world, polygon[None], problem._base_samples(), problem.sample_spacing,
                                  False)[1][0] for polygon in polygons])
@@ -479,7 +504,7 @@ def test_one_ladder_call_flies_each_path_at_its_own_level(seed, kind):
         np.testing.assert_array_equal(rows[i], alone[0][0])
     loaded = ladder.bank[3][:, 2] > 0
     assert set(np.flatnonzero(loaded)) >= set(level.tolist())
-    again, level_again, _, _ = ladder.fly(world, polygons)
+    again, level_again, _, _, _ = ladder.fly(world, polygons)
     np.testing.assert_array_equal(again, rows)
     np.testing.assert_array_equal(level_again, level)
 

@@ -50,11 +50,11 @@ def kernel_arguments(world, ladder, polygons, cutoff) -> tuple:
 
 def same_flight(ladder, mine: tuple, theirs: tuple) -> bool:
     """Whether two ``ladder.fly(..., keep=True)`` results have the same bytes: rows, levels,
-    and each path's samples and times as far as its level has them."""
-    (rows, level, samples, times), (rows_b, level_b, samples_b, times_b) = mine, theirs
-    if rows.tobytes() != rows_b.tobytes() or level.tobytes() != level_b.tobytes():
+    sample counts, and each path's samples and times as far as it kept them."""
+    (rows, level, counts, samples, times), (rows_b, level_b, counts_b, samples_b, times_b) = mine, theirs
+    if (rows.tobytes() != rows_b.tobytes() or level.tobytes() != level_b.tobytes()
+            or counts.tobytes() != counts_b.tobytes()):
         return False
-    counts = ladder.counts[level]
     return all(samples[p, :n].tobytes() == samples_b[p, :n].tobytes()
                and times[p, :n].tobytes() == times_b[p, :n].tobytes() for p, n in enumerate(counts))
 
@@ -62,10 +62,10 @@ def same_flight(ladder, mine: tuple, theirs: tuple) -> bool:
 def run_kernel(arguments: tuple, runs: int, pool=None) -> list[bytes]:
     """Fly the batch in ``runs`` contiguous runs (on ``pool``'s threads at once, or one after
     another) on fresh zeroed outputs; their bytes (samples a path leaves unwritten are 0)."""
-    outputs = [np.zeros_like(array) for array in arguments[-4:]]
+    outputs = [np.zeros_like(array) for array in arguments[-5:]]
     pop = len(outputs[0])
     bounds = [run * pop // runs for run in range(runs + 1)]
-    calls = [(bounds[run], bounds[run + 1], *arguments[:-4], *outputs) for run in range(runs)]
+    calls = [(bounds[run], bounds[run + 1], *arguments[:-5], *outputs) for run in range(runs)]
     if pool is None:
         for call in calls:
             flight_kernel._fly_batch(*call)
@@ -81,7 +81,7 @@ def test_any_split_of_a_batch_into_runs_gives_the_serial_bits(seed, kind, chunks
     their cutoff, are the same bytes flown in one run or in ``chunks`` runs, one after
     another or on as many threads at once."""
     world, ladder, polygons = ladder_batch(seed, kind)
-    rows, _, _, _ = ladder.fly(world, polygons)
+    rows, _, _, _, _ = ladder.fly(world, polygons)
     cutoff = rows[:, 6] * np.random.default_rng(seed).choice([0.5, 1.0, 2.0], size=len(polygons))
     arguments = kernel_arguments(world, ladder, polygons, cutoff)
     serial = run_kernel(arguments, 1)

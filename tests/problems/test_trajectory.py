@@ -163,15 +163,28 @@ def test_a_path_too_fast_for_the_first_level_takes_the_first_refined_level_its_s
     problem = leg(sample_spacing=25.0)
     greville = np.array([1 / 9, 1 / 3, 2 / 3, 8 / 9])  # mean of knots i+1 … i+3
     line = problem.start + greville[:, None] * (problem.goal - problem.start)
-    assert len(problem.evaluate({"control_points": line.tolist()})["samples"]) == 361  # uniform speed
+    assert level_samples(problem, line) == 361  # uniform speed
+    assert len(problem.evaluate({"control_points": line.tolist()})["samples"]) == 361  # 16.7 m chords
     fast = line.copy()
     fast[0, 0] = 1500.0  # Q₀ = 9 · 1500 = 13,500 m per unit parameter: 540 chords of 25 m
+    assert level_samples(problem, fast) == 607  # 606 chords ≥ 540; 510 would not be enough
     samples = np.array(problem.evaluate({"control_points": fast.tolist()})["samples"])[:, :3]
     chords = np.linalg.norm(np.diff(samples, axis=0), axis=1)
-    assert len(samples) == 607  # 606 chords ≥ 540; 510 would not be enough
-    assert 22.0 < chords.max() <= 13_500 / 606  # the bound, nearly reached by the first chord
+    assert 22.0 < chords[0] <= 13_500 / 606  # the bound, nearly reached by the first chord
+    # the curve stays on the line: thinning keeps chords of at most 25 m, and a sample only
+    # where two of the level's chords together would exceed that
+    assert chords.max() <= 25.0 and np.all(chords[:-1] + chords[1:] > 25.0)
+    assert 6000 / 25 + 1 <= len(samples) < 361
     even = problem.straight_control_points()  # P₁ at 1200 m: Q₀ = 10,800, 432 chords
-    assert len(problem.evaluate({"control_points": even.tolist()})["samples"]) == 511
+    assert level_samples(problem, even) == 511
+
+
+def level_samples(problem: TrajectoryProblem, points: np.ndarray) -> int:
+    """How many uniform samples the level that ``points``' spline is flown at has (before thinning)."""
+    ladder = problem._ladder(len(points))
+    polygons = problem._polygons(np.asarray(points, float)[None])
+    _, level, _, _, _ = ladder.fly(problem._flight_world(), polygons)
+    return int(ladder.counts[level[0]])
 
 
 @given(st.integers(0, 2**31))
@@ -282,7 +295,7 @@ def test_batch_rows_follow_the_population_whichever_sampling_each_takes():
     for population, counts in (([fast, line, even, bent, line], [607, 361, 511, 361, 361]),
                                ([line, bent], [361, 361])):
         singles = [problem.evaluate({"control_points": points.tolist()}) for points in population]
-        assert [len(single["samples"]) for single in singles] == counts
+        assert [level_samples(problem, points) for points in population] == counts
         batch = problem.evaluate_batch(np.array(population))
         assert batch.cost.tolist() == [single["cost"] for single in singles]  # exactly
         assert batch.time.tolist() == [single["time"] for single in singles]  # exactly
