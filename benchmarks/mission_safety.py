@@ -19,9 +19,9 @@ check, in-leg re-plans and their triggers, re-routes, median prize and wall time
 ``--out FILE`` keeps one JSON row per mission.
 
 Run: ``python benchmarks/mission_safety.py [--seeds 1-20] [--pairs ga+de pso+bbo ...]
-[--depth 5-60] [--compute] [--out rows.json]`` (``--depth 5-60``: the worlds the generator drew
-before it followed Eq. 4's U(0, 100), for comparisons with runs on those). Needs shapely
-(the ``extract`` extra).
+[--depth 5-60] [--compute] [--setting leg_stall=null ...] [--out rows.json]``
+(``--depth 5-60``: the worlds the generator drew before it followed Eq. 4's U(0, 100), for
+comparisons with runs on those). Needs shapely (the ``extract`` extra).
 """
 
 from __future__ import annotations
@@ -97,13 +97,15 @@ def obstacle_depth(obstacles: list[dict[str, Any]], samples: Any) -> float:
 
 
 def fly(pair: str, seed: int, land: Any, depth: tuple[float, float] | None = None,
-        compute: bool = False) -> dict[str, Any]:
+        compute: bool = False, settings: dict[str, Any] | None = None) -> dict[str, Any]:
     """One mission of ``pair`` on world ``seed`` (waypoint depths from U(``depth``), default
-    the generator's; ``compute``: compute time on the clock) and its checks, as a row."""
+    the generator's; ``compute``: compute time on the clock; ``settings``: other
+    ``MissionSettings`` fields) and its checks, as a row."""
     tamp, opp = pair.split("+")
     world = generate_mission_scenario(seed=seed, **({} if depth is None else {"depth": depth}))
     started = time.perf_counter()
-    report = run_mission(world, MissionSettings(tamp=tamp, opp=opp, count_compute=compute), seed=seed)
+    chosen = MissionSettings(tamp=tamp, opp=opp, count_compute=compute, **(settings or {}))
+    report = run_mission(world, chosen, seed=seed)
     wall = time.perf_counter() - started
     obstacles = world.obstacles.to_list()
     lands = [land_depth(land, leg.samples) for leg in report.legs]
@@ -162,13 +164,16 @@ def main() -> None:
                         help="waypoint depths, e.g. 5-60 (default: the generator's)")
     parser.add_argument("--compute", action="store_true",
                         help="compute time on the mission clock (riimpii mission's default)")
+    parser.add_argument("--setting", action="append", default=[], metavar="KEY=JSON",
+                        help="a MissionSettings field, e.g. leg_stall=null (repeatable)")
     parser.add_argument("--out", help="JSON file of one row per mission")
     args = parser.parse_args()
+    settings = {key: json.loads(value) for key, value in (item.split("=", 1) for item in args.setting)}
     land = land_geometry(generate_mission_scenario(seed=1).window)
     rows = []
     for pair in args.pairs:
         for seed in args.seeds:
-            rows.append(fly(pair, seed, land, args.depth, args.compute))
+            rows.append(fly(pair, seed, land, args.depth, args.compute, settings))
             print(json.dumps({k: rows[-1][k] for k in ("pair", "seed", "status", "prize", "legs",
                                                        "sensed_bad", "true_bad", "land_bad",
                                                        "obstacle_bad", "replans", "wall")}), flush=True)

@@ -98,6 +98,12 @@ SWAY_MARGIN = 0.05
 brings to a leg in flight is rarely more (chosen by measurement on generated worlds)."""
 REPLAN_ITER = 20
 """Default generations of a warm-started re-route (MissionSettings.replan_iter)."""
+LEG_STALL = 15
+"""Default ``MissionSettings.leg_stall``: generations without a better best after which
+OPP's search of a leg stops. A leg's search starts from its water path or an earlier plan
+and most find their best early; chosen on the default sweep's runs 0–3, it took 0.62 of
+OPP's time at the same median prize on its runs 4–11 and 0.74–0.80 of the mission wall
+time on the ``mission_safety`` worlds 1–20 (docs/tutorials/mission.md)."""
 DEPARTURE_REPLANS = 2
 """Plans made again at a waypoint when the vehicle is ready to leave later than its leg
 was planned for and the plan no longer keeps the limits then (:meth:`_Mission.departing`);
@@ -167,6 +173,11 @@ class MissionSettings:
         (``tamp_options`` or its default). ``None``: re-routes get that budget too.
         Chosen by measurement (``benchmarks/mission.py --compare``,
         docs/tutorials/mission.md).
+    leg_stall
+        Generations without a better best after which OPP's search of a leg stops (the
+        ``stall_generations`` option of every backend in the leg's fallback chain that
+        has one, unless ``opp_options`` sets it). ``None``: the backends' own (they run
+        every iteration on paths). Chosen by measurement (``LEG_STALL``).
     replan_rules
         When to re-route (:mod:`riimpii.mission.rules`): asked in order on arrival at
         each waypoint and before each leg is flown; the first reason wins and is
@@ -198,6 +209,7 @@ class MissionSettings:
     leg_padding: float = 1000.0
     count_compute: bool = True
     replan_iter: int | None = REPLAN_ITER
+    leg_stall: int | None = LEG_STALL
     replan_rules: tuple[ReplanRule, ...] = DEFAULT_RULES
     sway_margin: float = SWAY_MARGIN
     concurrent_planning: bool = False
@@ -221,10 +233,11 @@ class MissionSettings:
         for name in ("count_compute", "concurrent_planning"):
             if not isinstance(getattr(self, name), bool):
                 raise OptionError(f"{name}: expected true or false, got {getattr(self, name)!r}")
-        if self.replan_iter is not None:
-            set_("replan_iter", integer(self.replan_iter, "replan_iter", OptionError))
-            if self.replan_iter < 1:
-                raise OptionError(f"replan_iter: must be >= 1 or None, got {self.replan_iter}")
+        for name in ("replan_iter", "leg_stall"):
+            if getattr(self, name) is not None:
+                set_(name, integer(getattr(self, name), name, OptionError))
+                if getattr(self, name) < 1:
+                    raise OptionError(f"{name}: must be >= 1 or None, got {getattr(self, name)}")
         set_("replan_rules", _check_rules(self.replan_rules))
         set_("sway_margin", non_negative(self.sway_margin, "sway_margin", OptionError))
 
@@ -654,6 +667,7 @@ class _Mission:
                 if step in CHECK_SKIPPED_STEPS and opp.iteration_option is not None:
                     continue
                 options = self.check_options(name, options)
+            options = self.leg_options(name, options)
             if step == "plan":
                 warm = self.warm_start(problem, earlier, goal, reference)
             else:
@@ -932,6 +946,15 @@ class _Mission:
         if not evaluation["feasible"]:
             return None
         return PlannedLeg(problem, warm, evaluation["time"], time.perf_counter() - started, "feasible")
+
+    def leg_options(self, name: str, options: Mapping[str, Any]) -> dict[str, Any]:
+        """``options`` of the trajectory backend ``name`` with ``stall_generations`` set to
+        ``MissionSettings.leg_stall`` where the backend has that option and they leave it unset."""
+        stall = self.settings.leg_stall
+        fields = getattr(get_backend(name, "trajectory").Options, "__dataclass_fields__", {})
+        if stall is None or "stall_generations" not in fields or "stall_generations" in options:
+            return dict(options)
+        return {**options, "stall_generations": stall}
 
     def check_options(self, name: str, options: Mapping[str, Any]) -> dict[str, Any]:
         """``options`` of the trajectory backend ``name`` with ``CHECK_BUDGET_FACTOR`` of

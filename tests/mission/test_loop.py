@@ -5,10 +5,12 @@ from __future__ import annotations
 import itertools
 import json
 import math
+from unittest import mock
 
 import numpy as np
 import pytest
 
+from riimpii.api import solve
 from riimpii.io import dumps
 from riimpii.mission.loop import MissionSettings, expected_times, run_mission
 from riimpii.mission.report import MissionReport
@@ -142,6 +144,34 @@ def test_replan_iter_is_validated(value, message):
 
     with pytest.raises(OptionError, match=message):
         MissionSettings(tamp="greedy", opp="straight", replan_iter=value).resolved()
+
+
+def test_a_leg_search_stops_after_leg_stall_generations_unless_told_otherwise(scenario):
+    """``leg_stall`` becomes the ``stall_generations`` of every backend in a leg's chain that
+    has the option; a backend without it, ``opp_options`` that set it, and ``None`` keep theirs.
+    A DE leg then stops on stall well before its 100 generations, at the same plan quality."""
+    from riimpii.mission.loop import LEG_STALL, _Mission
+
+    mission = _Mission(scenario, MissionSettings(tamp="greedy", opp="de").resolved(),
+                       np.random.SeedSequence(0), None)
+    assert mission.leg_options("de", {"max_iter": 50}) == {"max_iter": 50, "stall_generations": LEG_STALL}
+    assert mission.leg_options("pso", {}) == {"stall_generations": LEG_STALL}
+    assert mission.leg_options("de", {"stall_generations": None}) == {"stall_generations": None}
+    assert mission.leg_options("straight", {}) == {} and mission.leg_options("lattice", {}) == {}
+    unset = _Mission(scenario, MissionSettings(tamp="greedy", opp="de", leg_stall=None).resolved(),
+                     np.random.SeedSequence(0), None)
+    assert unset.leg_options("de", {}) == {}
+    results = []
+
+    def recorded(*args, **kwargs):
+        results.append(solve(*args, **kwargs))
+        return results[-1]
+
+    mission.route("start")
+    with mock.patch("riimpii.mission.loop.solve", recorded):
+        mission.plan_leg(mission.plan[1], None)
+    assert results[0].stop_reason == "stall" and len(results[0].history) - 1 < 100
+    assert results[0].evaluation["feasible"]
 
 
 def test_a_reroute_starts_from_the_plan_and_never_loses_its_prize(scenario):

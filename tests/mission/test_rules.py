@@ -146,6 +146,8 @@ def test_a_rule_that_answers_no_text_is_a_one_line_error(scenario):
     ({"leg_padding": -5.0}, OptionError, r"^leg_padding: must be >= 0, got -5$"),
     ({"count_compute": 1}, OptionError, r"^count_compute: expected true or false, got 1$"),
     ({"replan_iter": 0}, OptionError, r"^replan_iter: must be >= 1 or None, got 0$"),
+    ({"leg_stall": 0}, OptionError, r"^leg_stall: must be >= 1 or None, got 0$"),
+    ({"leg_stall": 1.5}, OptionError, r"^leg_stall: expected an integer, got 1.5$"),
     ({"replan_rules": MapUpdated()}, OptionError, r"^replan_rules: expected a sequence of rules"),
     ({"replan_rules": (AheadOfPlan,)}, OptionError,
      r"^replan_rules\[0\]: got the class AheadOfPlan; pass an instance of it$"),
