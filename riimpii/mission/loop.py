@@ -102,7 +102,7 @@ LEG_STALL = 15
 """Default ``MissionSettings.leg_stall``: generations without a better best after which
 OPP's search of a leg stops. A leg's search starts from its water path or an earlier plan
 and most find their best early; chosen on the default sweep's runs 0–3, it took 0.62 of
-OPP's time at the same median prize on its runs 4–11 and 0.74–0.80 of the mission wall
+OPP's time at the same median prize on its runs 4–11 and 0.74–0.83 of the mission wall
 time on the ``mission_safety`` worlds 1–20 (docs/tutorials/mission.md)."""
 DEPARTURE_REPLANS = 2
 """Plans made again at a waypoint when the vehicle is ready to leave later than its leg

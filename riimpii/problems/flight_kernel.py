@@ -91,6 +91,7 @@ from riimpii.models.currents import (
 from riimpii.models.land import LandMask
 from riimpii.models.obstacles import ObstacleSet
 from riimpii.models.vehicle import Vehicle
+from riimpii.problems.trajectory import THIN_SINE as _THIN_SINE
 
 __all__ = ["OUTPUT_COLUMNS", "FlightWorld", "SplineLadder", "flight_world", "fly_samples", "fly_splines",
            "set_threads", "threads"]
@@ -149,8 +150,6 @@ _STRAIGHT_SINE = 1e-9
 _LAND_PIECE = 0.25
 """``LandMask.chord_penetration``: chords are read at points at most this many cells apart."""
 
-_THIN_SINE = 0.052335956242943835
-"""``trajectory.THIN_SINE``: sin 3°, how far a thinned chord's pieces may turn from its first."""
 
 _NO_CUTOFF = np.full(1, np.inf)
 """The kernel's ``cutoff`` that checks every path (writable, as a caller's is: one compiled type)."""
