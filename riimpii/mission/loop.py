@@ -24,7 +24,9 @@ closed and the mission re-routes without it. A leg is flown only if the fastest 
 way home from its goal (the reserve, every leg of it known to be feasible by a plan
 made in the current map) still fits the budget after it; otherwise
 the mission re-routes, and once the re-routes at a waypoint are spent
-(``MAX_REROUTES_PER_NODE``) it follows the reserve from there. A mission ends
+(``MAX_REROUTES_PER_NODE``) it follows the reserve from there. A leg that would be in
+flight at a scheduled current-map update waits for it at its waypoint when the wait is
+short (``MissionSettings.update_hold``), and is planned in the new map. A mission ends
 ``over_budget`` only when the fastest known way home could not make it, ``infeasible``
 (without flying) when none from the start can.
 """
@@ -98,6 +100,11 @@ SWAY_MARGIN = 0.05
 brings to a leg in flight is rarely more (chosen by measurement on generated worlds)."""
 REPLAN_ITER = 20
 """Default generations of a warm-started re-route (MissionSettings.replan_iter)."""
+UPDATE_HOLD = 0.03
+"""Default ``MissionSettings.update_hold``: the longest hold for a current-map update, as a
+share of the budget (324 s of the generators' 3 h). Chosen on the ``mission_safety``
+worlds 1–20 (docs/tutorials/mission.md): it kept 3 of the 4 legs that broke the sway limit
+at the update from being flown through it, at 0.999 of the mean prize."""
 LEG_STALL = 15
 """Default ``MissionSettings.leg_stall``: generations without a better best after which
 OPP's search of a leg stops. A leg's search starts from its water path or an earlier plan
@@ -191,6 +198,17 @@ class MissionSettings:
         ocean can differ from the true one (a forecast, or a map update still to come:
         ``_Mission.sway_margin``); after the last update the sensed map is the truth
         and legs are planned to the vehicle's own limits.
+    update_hold
+        The longest hold at a waypoint for a scheduled current-map update
+        (``MissionScenario.update_times``), as a share of the budget (0: never hold). A
+        leg that would still be in flight at an update is not started when waiting for
+        the update takes at most this and the known way home through the leg still fits
+        after it: the vehicle holds and plans in the new map (:meth:`_Mission.hold`,
+        ``LegRecord.hold``). The true ocean switches maps at the update, and a fresh map
+        can meet a leg in flight broadside, with a cross-current over the sway limit
+        before any sensor reads it and before the vehicle can turn: no sway margin covers
+        it. A longer wait is not worth its time; such a leg is flown and re-planned
+        inside (:mod:`riimpii.mission.online`). Chosen by measurement (``UPDATE_HOLD``).
 
     Notes
     -----
@@ -213,6 +231,7 @@ class MissionSettings:
     replan_rules: tuple[ReplanRule, ...] = DEFAULT_RULES
     sway_margin: float = SWAY_MARGIN
     concurrent_planning: bool = False
+    update_hold: float = UPDATE_HOLD
 
     def __post_init__(self) -> None:
         def set_(name: str, value: Any) -> None:
@@ -230,6 +249,7 @@ class MissionSettings:
         if not 1 <= self.n_control <= MAX_CONTROL_POINTS:
             raise OptionError(f"n_control: must be in [1, {MAX_CONTROL_POINTS}], got {self.n_control}")
         set_("leg_padding", non_negative(self.leg_padding, "leg_padding", OptionError))
+        set_("update_hold", non_negative(self.update_hold, "update_hold", OptionError))
         for name in ("count_compute", "concurrent_planning"):
             if not isinstance(getattr(self, name), bool):
                 raise OptionError(f"{name}: expected true or false, got {getattr(self, name)!r}")
@@ -381,6 +401,9 @@ class _Mission:
         self.detected: set[int] = set()  # unknown obstacles the sonar has detected
         self.stop_note = ""  # where and why the vehicle stopped mid-leg, if it did
         self.carried_compute = 0.0  # TAMP compute of a re-route made mid-leg, charged on arrival
+        self.arrived = 0.0  # when the vehicle reached the node it is at
+        self.held = 0.0  # s held at this node for current-map updates
+        self.held_compute = (0.0, 0.0)  # TAMP and OPP compute made here before those holds
         self.sense(scenario.waypoints[scenario.start], 0.0)
         self.estimate_edges()
 
@@ -818,6 +841,9 @@ class _Mission:
             if overrun > 0 and not self.late_note:
                 self.late_note = (f"at waypoint {self.node} (t = {self.clock:.0f} s) the fastest known "
                                   f"way home ends {overrun:.0f} s past the budget")
+            if overrun <= 0 and self.hold(leg, reserve, tamp_compute, opp_compute):
+                tamp_compute, opp_compute, planned, reserves = self.after_leg(), 0.0, {}, set()
+                continue
             self.fly(leg, tamp_compute, opp_compute)
             tamp_compute, reroutes_here, opp_compute, planned, reserves = 0.0, 0, 0.0, {}, set()
             if len(self.plan) > 1:
@@ -916,6 +942,33 @@ class _Mission:
         note = (f"no plan of the leg {self.node}-{goal} keeps the limits at the time the vehicle "
                 f"is ready to leave, t = {ready:.0f} s ({broken or 'planned for a later departure'})")
         return leg._replace(feasible=False, note=note), compute
+
+    def hold(self, leg: PlannedLeg, reserve: float, tamp_compute: float, opp_compute: float) -> bool:
+        """Hold here until the first scheduled current-map update that ``leg``, flown from
+        here when the vehicle is ready, would still be in flight at, when the hold takes at
+        most ``MissionSettings.update_hold`` of the budget and the way home through ``leg`` (its
+        planned time, then ``reserve`` s) still fits the budget after it; ``True`` when the
+        vehicle held (the clock is then the update's time).
+
+        While it holds, the vehicle follows no path (it loiters, as while it waits for its
+        planners), so no limit of a path applies. The planners' compute made here so far
+        is waited for inside the hold; it is charged to the leg finally flown from here,
+        whose ``wait`` includes the hold.
+        """
+        ready = self.clock + self.wait(tamp_compute, opp_compute)
+        depart = max(ready, leg.problem.start_time)
+        update = min((t for t in self.scenario.update_times if depart < t < depart + leg.time), default=None)
+        if (update is None or update - ready > self.settings.update_hold * self.scenario.budget
+                or update + leg.time + reserve > self.scenario.budget):
+            return False
+        tamp, opp = self.held_compute
+        self.held_compute = (tamp + tamp_compute, opp + opp_compute)
+        self.held += update - ready
+        self.progress(f"holding at waypoint {self.node} from t = {ready:.0f} s for the current-map "
+                      f"update at t = {update:.0f} s")
+        self.clock = update
+        self.sense(self.scenario.waypoints[self.node], update)
+        return True
 
     def leg_at(self, problem: TrajectoryProblem, start_time: float) -> TrajectoryProblem:
         """``problem`` departing at ``start_time`` (s) in the map sensed then; raises
@@ -1024,24 +1077,25 @@ class _Mission:
         """
         goal = self.plan[1]
         depart = max(self.clock + self.wait(tamp_compute, opp_compute), leg.problem.start_time)
-        wait = depart - self.clock
         flight = fly_leg(self, leg, goal, depart)
         flown = flight.evaluation
         edge = (min(self.node, goal), max(self.node, goal))
         self.legs.append(LegRecord(
             start=self.node, goal=goal if flight.reached is None else flight.reached, start_time=depart,
             expected_time=float(self.plan_arrivals[1] - self.plan_arrivals[0]),
-            planned_time=leg.time, flown_time=flown["time"], wait=wait,
-            tamp_compute=tamp_compute, opp_compute=opp_compute, opp_status=leg.status,
+            planned_time=leg.time, flown_time=flown["time"], wait=depart - self.arrived,
+            tamp_compute=tamp_compute + self.held_compute[0], opp_compute=opp_compute + self.held_compute[1],
+            opp_status=leg.status,
             feasible=flown["feasible"], cost=flown["cost"], violations=flown["violations"],
             planned_feasible=leg.feasible, attempts=leg.attempts,
             prize=self.tasks.pop(edge, 0.0) if flight.reached == goal else 0.0,
             kept_up=not self.legs or opp_compute <= self.legs[-1].flown_time,
             samples=flown["samples"],
             samples_lonlat=self.scenario.lonlat(flown["samples"]) if self.scenario.report_lonlat else None,
-            replans=tuple(flight.replans),
+            replans=tuple(flight.replans), hold=self.held,
         ))
-        self.clock = depart + flown["time"]
+        self.clock = self.arrived = depart + flown["time"]
+        self.held, self.held_compute = 0.0, (0.0, 0.0)
         if flight.reached != goal:
             a, b = int(self.node), int(goal)
             if flight.reached is None:

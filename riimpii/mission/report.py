@@ -56,7 +56,7 @@ class LegRecord:
 
     The vehicle waits ``wait`` seconds at the leg's first waypoint for its planners
     (:func:`planning_wait` of ``tamp_compute`` and ``opp_compute`` when compute time is
-    counted, else 0) and departs at ``start_time``; ``opp_compute`` includes plans of
+    counted, else 0) and any ``hold``, and departs at ``start_time``; ``opp_compute`` includes plans of
     this leg dropped by a re-route. ``kept_up``: ``opp_compute`` is at most the previous
     leg's flown time (always true for the first leg), so OPP planning this leg during the
     previous one would have been ready on arrival.
@@ -70,7 +70,9 @@ class LegRecord:
     to where the next took over), and a leg the vehicle turned back on ends at its first
     waypoint (``goal`` = ``start``), one it stopped on short of ``goal``. ``samples_lonlat``:
     ``[[lon, lat], ...]`` of the samples, for a scenario given in lon/lat (else ``None``,
-    and left out of the dict).
+    and left out of the dict). ``hold``: the part of ``wait`` the vehicle held at the
+    waypoint for a scheduled current-map update (``MissionSettings.hold_for_updates``);
+    the compute made before the hold is in ``tamp_compute`` and ``opp_compute``.
     """
 
     start: int
@@ -93,6 +95,7 @@ class LegRecord:
     attempts: Sequence[Mapping[str, Any]] = ()
     samples_lonlat: Sequence[Sequence[float]] | None = None
     replans: Sequence[Mapping[str, Any]] = ()
+    hold: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
         data = dataclasses.asdict(self)

@@ -69,7 +69,8 @@ def test_compute_time_changes_the_mission_cost():
 
 def test_concurrent_planning_sets_the_departures():
     scenario = generate_mission_scenario(seed=3, n_waypoints=12, n_tasks=6)
-    settings = MissionSettings(tamp="greedy", opp="straight", count_compute=True, concurrent_planning=True)
+    settings = MissionSettings(tamp="greedy", opp="straight", count_compute=True, concurrent_planning=True,
+                               update_hold=0.0)
     mission = run_mission(scenario, settings, seed=5)
     legs = mission.legs
     assert len(legs) >= 2

@@ -24,6 +24,9 @@ from ..cli_helpers import assert_one_line_error
 from ..cli_helpers import run as run_cli
 
 SETTINGS = MissionSettings(tamp="greedy", opp="de", count_compute=False)
+THROUGH_UPDATES = dataclasses.replace(SETTINGS, update_hold=0.0, sway_margin=0.0, time_margin=1.0)
+"""Legs are flown through a current-map update (and re-planned inside it), planned
+without margins as the single-map baseline is."""
 POPUP_RADIUS = 60.0
 """m: the pop-up obstacle's disc, placed on the middle of a planned leg."""
 
@@ -116,7 +119,7 @@ def test_a_map_update_during_a_leg_triggers_a_replan(world, baseline):
     scenario = dataclasses.replace(world, currents=(world.currents[0], (update, other)))
     # the baseline's one map is the true ocean, so it plans without margins: so does this
     # run, whose legs before the update are then the baseline's
-    report = run_mission(scenario, dataclasses.replace(SETTINGS, sway_margin=0.0, time_margin=1.0), seed=5)
+    report = run_mission(scenario, THROUGH_UPDATES, seed=5)
     flown = report.legs[1]
     assert (flown.start, flown.goal, flown.start_time) == (leg.start, leg.goal, leg.start_time)
     assert flown.replans
@@ -241,6 +244,35 @@ def test_a_turn_away_may_sweep_the_sway_up_to_the_cross_current_beyond_the_limit
     assert online._turn_allowance(mission, points, (0.0, 10.0), LinearCurrent((0.3, 0.0))) == 0.0
 
 
+def test_a_leg_that_would_fly_through_a_map_update_waits_for_it_at_its_waypoint(world, baseline):
+    """A leg that would be in flight at an update is not started when the wait for it
+    is within ``update_hold`` of the budget: the vehicle holds at the leg's first waypoint
+    until the update and plans the leg in the new map (no in-leg re-plan; its wait is
+    the hold, compute being off the clock). A longer wait is not taken: the leg is flown
+    through the update and re-planned inside."""
+    leg = baseline.legs[1]
+    update = leg.start_time + 0.5 * leg.flown_time
+    other = generate_mission_scenario(seed=11, n_waypoints=16, n_tasks=10).currents[0][1]
+    scenario = dataclasses.replace(world, currents=(world.currents[0], (update, other)))
+    share = (update - leg.start_time) / scenario.budget
+    settings = dataclasses.replace(SETTINGS, sway_margin=0.0, time_margin=1.0, update_hold=1.01 * share)
+    report = run_mission(scenario, settings, seed=5)
+    assert report.legs[0].hold == 0.0 and report.legs[0].goal == leg.start
+    flown = report.legs[1]
+    assert flown.start == leg.start and flown.replans == ()
+    assert flown.hold == pytest.approx(update - leg.start_time)
+    assert flown.wait == pytest.approx(flown.hold)
+    assert flown.start_time == pytest.approx(update)
+    assert report.status == "completed"
+    assert [plan.time for plan in report.plans if plan.reason.startswith("current map")] == [update]
+    assert sum(entry.hold for entry in report.legs) == flown.hold
+
+    shorter = run_mission(scenario, dataclasses.replace(settings, update_hold=0.99 * share), seed=5)
+    assert (shorter.legs[1].start, shorter.legs[1].start_time) == (leg.start, leg.start_time)
+    assert shorter.legs[1].replans[0]["reason"].startswith("current map update")
+    assert all(entry.hold == 0.0 for entry in shorter.legs)
+
+
 def test_a_map_update_just_before_the_goal_is_flown_to_the_goal(world, baseline):
     """An update that takes effect between a leg's last two samples leaves nothing to
     re-plan: the vehicle is at the goal at the first sample in the new map."""
@@ -249,7 +281,7 @@ def test_a_map_update_just_before_the_goal_is_flown_to_the_goal(world, baseline)
     update = 0.5 * (times[-2] + times[-1])
     other = generate_mission_scenario(seed=11, n_waypoints=16, n_tasks=10).currents[0][1]
     scenario = dataclasses.replace(world, currents=(world.currents[0], (update, other)))
-    report = run_mission(scenario, dataclasses.replace(SETTINGS, sway_margin=0.0, time_margin=1.0), seed=5)
+    report = run_mission(scenario, THROUGH_UPDATES, seed=5)
     flown = report.legs[1]
     assert (flown.start, flown.goal) == (leg.start, leg.goal)
     assert flown.replans == ()

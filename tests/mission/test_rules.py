@@ -92,7 +92,8 @@ class EveryArrival:
 
 def test_a_custom_rule_replans_with_its_reason_in_the_report(scenario):
     report = run_mission(scenario, dataclasses.replace(FAST, replan_rules=(EveryArrival(),)), seed=5)
-    arrivals = [leg.goal for leg in report.legs[:-1]]
+    # asked on arrival at each waypoint and again after a hold there for a map update
+    arrivals = [node for leg in report.legs[1:] for node in [leg.start] * (1 + (leg.hold > 0))]
     assert report.plans[0].reason == "start"
     checkpoints = [plan for plan in report.plans if plan.reason.startswith("checkpoint at ")]
     assert [plan.reason for plan in checkpoints] == [f"checkpoint at {n}" for n in arrivals]
@@ -144,6 +145,8 @@ def test_a_rule_that_answers_no_text_is_a_one_line_error(scenario):
     ({"n_control": 0}, OptionError, r"^n_control: must be in \[1, \d+\], got 0$"),
     ({"n_control": 2.5}, OptionError, r"^n_control: expected an integer, got 2.5$"),
     ({"leg_padding": -5.0}, OptionError, r"^leg_padding: must be >= 0, got -5$"),
+    ({"update_hold": -0.1}, OptionError, r"^update_hold: must be >= 0, got -0.1$"),
+    ({"update_hold": float("nan")}, OptionError, r"^update_hold: must be finite"),
     ({"count_compute": 1}, OptionError, r"^count_compute: expected true or false, got 1$"),
     ({"replan_iter": 0}, OptionError, r"^replan_iter: must be >= 1 or None, got 0$"),
     ({"leg_stall": 0}, OptionError, r"^leg_stall: must be >= 1 or None, got 0$"),
