@@ -118,6 +118,9 @@ after that many the edge is closed."""
 DEPARTURE_SLACK = 1.5
 """A leg planned again for departure is planned for ``DEPARTURE_SLACK`` × the last plan's
 compute after the vehicle is ready: the vehicle holds until then if the plan comes sooner."""
+DEPARTURE_MATCH = 1e-6
+"""s: a way home's leg priced for a departure this close to the one it now has is priced
+for it (:meth:`_Mission.priced`)."""
 UNREACHABLE_FACTOR = 100.0
 """An edge whose straight line meets a current stronger than the vehicle is estimated
 at this many budgets (finite, so TAMP never picks it while anything else fits)."""
@@ -394,13 +397,16 @@ class _Mission:
         self.previous_leg: tuple[TrajectoryProblem, np.ndarray] | None = None
         self.sensed_map = sum(1 for t in scenario.update_times if t <= 0.0)
         self.closed: set[tuple[int, int]] = set()  # edges no OPP plan could fly safely
-        self.known: dict[tuple[int, int], int] = {}  # planned edge times: edge -> sensed map
+        # planned edge times: edge -> (sensed map, departure, s)
+        self.known: dict[tuple[int, int], tuple[int, float]] = {}
         # the plans that priced edges of a way home: edge -> (sensed map, control points)
         self.checked: dict[tuple[int, int], tuple[int, np.ndarray]] = {}
         self.late_note = ""  # why the mission could not end on time, once it knows
         self.detected: set[int] = set()  # unknown obstacles the sonar has detected
         self.stop_note = ""  # where and why the vehicle stopped mid-leg, if it did
         self.carried_compute = 0.0  # TAMP compute of a re-route made mid-leg, charged on arrival
+        self.obstacles_change = any(np.any(obstacle.velocity) or obstacle.growth
+                                    for obstacle in scenario.obstacles.obstacles)
         self.arrived = 0.0  # when the vehicle reached the node it is at
         self.held = 0.0  # s held at this node for current-map updates
         self.held_compute = (0.0, 0.0)  # TAMP and OPP compute made here before those holds
@@ -810,7 +816,7 @@ class _Mission:
                 tamp_compute += self.close_edge(leg)
                 continue
             self.estimates[self.node, goal] = leg.time
-            self.known[self.node, goal] = self.sensed_map
+            self.known[self.node, goal] = (self.sensed_map, leg.problem.start_time)
             wait = self.wait(tamp_compute, opp_compute)
             arrival = self.clock + wait + leg.time
             reserve, compute = self.known_reserve_time(goal, arrival)
@@ -867,21 +873,26 @@ class _Mission:
         OPP's own plan would then be no slower), else by OPP (:meth:`plan_leg`,
         ``checking``: a short search first, then the fallback chain up to the first plan
         that keeps the vehicle's own limits). Its time replaces the estimate, or its edge is closed when
-        no plan keeps the limits, and the way home is sought again. A leg of the way home
+        no plan keeps the limits, and the way home is sought again. Where obstacles move or
+        grow, a leg is known only as planned for the departure the way home now gives it
+        (:meth:`priced`): a plan made for another departure is priced again. A leg of the way home
         that is later flown is planned again in full, warm-started from that plan
         (:meth:`warm_start`).
         """
         compute = 0.0
+        priced_now: set[tuple[int, int]] = set()
         while source != self.scenario.end:
             path = self.reserve(source)
             if path is None:
                 return math.inf, compute
             legs = list(itertools.pairwise(path))
-            unknown = [i for i, edge in enumerate(legs) if self.known.get(edge) != self.sensed_map]
+            departs = arrival + np.concatenate([[0.0], np.cumsum([self.estimates[e] for e in legs[:-1]])])
+            unknown = [i for i, edge in enumerate(legs) if not self.priced(edge, departs[i], priced_now)]
             if not unknown:
                 return self.reserve_time(source), compute
             edge = legs[unknown[0]]
-            depart = arrival + sum(self.estimates[a, b] for a, b in legs[:unknown[0]])
+            depart = float(departs[unknown[0]])
+            priced_now.add(edge)
             node, clock = self.node, self.clock
             sensed = self.scenario.sensed_current(clock)  # the map known now, not the one then
             self.node, self.clock = edge[0], depart  # plan as if there
@@ -890,7 +901,7 @@ class _Mission:
             finally:
                 self.node, self.clock = node, clock
             compute += leg.compute
-            self.known[edge] = self.sensed_map
+            self.known[edge] = (self.sensed_map, depart)
             if leg.feasible:
                 self.estimates[edge] = leg.time
                 points = leg.solution.get("control_points")
@@ -899,6 +910,16 @@ class _Mission:
             else:
                 self.closed.add((min(edge), max(edge)))
         return 0.0, compute
+
+    def priced(self, edge: tuple[int, int], depart: float, priced_now: set[tuple[int, int]]) -> bool:
+        """Whether ``edge``'s estimate is a plan's, made in the current map sensed now for a
+        departure at ``depart`` (s): where obstacles move or grow, a plan made for another
+        departure may meet one at this (``priced_now``: edges priced in this search of a way
+        home, whose departures moved only as the legs before them were priced)."""
+        known = self.known.get(edge)
+        if known is None or known[0] != self.sensed_map:
+            return False
+        return edge in priced_now or not self.obstacles_change or abs(known[1] - depart) <= DEPARTURE_MATCH
 
     def departing(self, goal: int, leg: PlannedLeg, tamp_compute: float, opp_compute: float
                   ) -> tuple[PlannedLeg, float]:

@@ -88,7 +88,7 @@ def test_a_leg_of_the_checked_way_home_is_planned_no_slower_than_it_was_priced(w
     mission.known_reserve_time(source, mission.clock)
     path = mission.reserve(source)
     edge = (path[0], path[1])
-    assert edge in mission.checked and mission.known[edge] == mission.sensed_map
+    assert edge in mission.checked and mission.known[edge] == (mission.sensed_map, mission.clock)
     priced = mission.estimates[edge]
     leg = mission.plan_leg(path[1], None)
     assert leg.feasible

@@ -114,9 +114,73 @@ def test_every_leg_of_the_known_way_home_has_a_plan_that_keeps_the_limits(world,
     path = mission.reserve(source)
     assert path[0] == source and path[-1] == world.end
     assert expected == pytest.approx(sum(mission.estimates[a, b] for a, b in itertools.pairwise(path)))
+    departure = 0.0
     for edge in itertools.pairwise(path):
-        assert mission.known[edge] == mission.sensed_map
+        assert mission.known[edge] == (mission.sensed_map, pytest.approx(departure))
+        departure += mission.estimates[edge]
         leg = plans[edge]
         assert mission.estimates[edge] == leg.time
         flown = leg.problem.evaluate(leg.solution)
         assert flown["feasible"] and flown["time"] == pytest.approx(leg.time, rel=1e-12)
+
+
+def _recording_planners(mission: _Mission, monkeypatch) -> list[tuple[int, int, float]]:
+    """(node, goal, departure) of every leg the mission plans from now on."""
+    calls: list[tuple[int, int, float]] = []
+    for name in ("seed_plan", "plan_leg"):
+        real = getattr(mission, name)
+
+        def record(goal, *args, _real=real, _name=name, **options):
+            if _name == "seed_plan":
+                calls.append((mission.node, goal, mission.clock))
+            return _real(goal, *args, **options)
+
+        monkeypatch.setattr(mission, name, record)
+    return calls
+
+
+@pytest.mark.parametrize("moving", [True, False])
+def test_a_way_home_priced_for_one_departure_is_priced_again_for_another_where_obstacles_change(
+        world, moving, monkeypatch):
+    """A plan that kept the limits for one departure may meet a moving (or growing)
+    obstacle at another, so a way home is known only as priced for the departures it
+    now has; among static obstacles a plan's verdict holds at any departure."""
+    if not moving:
+        still = tuple(dataclasses.replace(obstacle, velocity=(0.0, 0.0, 0.0), growth=0.0)
+                      for obstacle in world.obstacles.obstacles)
+        world = dataclasses.replace(world, obstacles=dataclasses.replace(world.obstacles, obstacles=still))
+    mission = _Mission(world, SETTINGS.resolved(), np.random.SeedSequence(4), None)
+    assert mission.obstacles_change == moving
+    source = mission.node
+    mission.known_reserve_time(source, 0.0)
+    before = dict(mission.known)
+    calls = _recording_planners(mission, monkeypatch)
+    expected, _ = mission.known_reserve_time(source, 500.0)
+    path = mission.reserve(source)
+    times = [mission.estimates[edge] for edge in itertools.pairwise(path)]
+    departs = 500.0 + np.concatenate([[0.0], np.cumsum(times)])
+    if moving:
+        assert calls and calls[0][:2] == tuple(path[:2]) and calls[0][2] == pytest.approx(500.0)
+        for edge, depart in zip(itertools.pairwise(path), departs, strict=False):
+            assert mission.known[edge] == (mission.sensed_map, pytest.approx(depart))
+    else:
+        assert calls == [] and mission.known == before  # priced for departures from 0 s
+    assert expected == pytest.approx(departs[-1] - 500.0)
+
+
+def test_a_sweep_mission_whose_way_home_was_priced_for_another_departure_ends_on_time():
+    """The default sweep's run 50 with aco + fa (compute off the clock): a way home priced
+    from an earlier waypoint for another departure met a moving obstacle by 0.6 m when
+    the vehicle got there, and its only other way home ended 196 s past the budget."""
+    from riimpii.mission.sweep import SweepSpec, _mission_settings
+
+    spec = SweepSpec(runs=51, tamp=("ga", "pso", "aco", "bbo"), opp=("pso", "bbo", "de", "fa"))
+    task = next(task for task in spec.tasks() if task["key"] == "run=50/tamp=aco/opp=fa")
+    data = spec.to_dict()
+    scenario = generate_mission_scenario(
+        seed=task["world_seed"], n_waypoints=task["n_waypoints"], n_tasks=data["n_tasks"],
+        budget=data["budget"], depth=tuple(data["depth"]))
+    settings = dataclasses.replace(_mission_settings(data, "aco", "fa"), count_compute=False)
+    seed = np.random.SeedSequence(task["seed"]["entropy"], spawn_key=tuple(task["seed"]["spawn_key"]))
+    report = loop.run_mission(scenario, settings, seed=seed)
+    assert report.status == "completed" and report.elapsed <= report.budget
