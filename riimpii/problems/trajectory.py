@@ -353,15 +353,29 @@ class TrajectoryProblem(Problem):
         Eq. 10 cost exceeds the cutoff too, being at least its time); ``time`` and
         ``objective`` stay its travel time. Every other individual is evaluated in full.
         """
-        points = finite_array(population, "population", error=SolutionError)
-        if points.ndim != 3 or points.shape[2] != 3:
-            raise SolutionError(f"population: expected shape (pop, m, 3), got {points.shape}")
-        self._check_inside(points, "population")
+        points = self._population(population)
         if cutoff is not None:
             cutoff = _cutoff(cutoff, len(points))
         result, _ = self._fly_splines(points, cutoff=cutoff)
         return BatchEvaluation(result["cost"], result["violation"], result["feasible"],
                                result["time"].copy(), result["time"])
+
+    def _population(self, population: Any) -> np.ndarray:
+        """``population`` as a float array (pop, m, 3) of points in the box; else a
+        :class:`~riimpii.errors.SolutionError` naming what is wrong.
+
+        A search's population is a float array inside the box, and inside the (finite)
+        box means finite too: that case takes two comparisons, the rest the full checks.
+        """
+        if (type(population) is np.ndarray and population.dtype == np.float64 and population.ndim == 3
+                and population.shape[2] == 3 and (population >= self._inside_low).all()
+                and (population <= self._inside_high).all()):
+            return population
+        points = finite_array(population, "population", error=SolutionError)
+        if points.ndim != 3 or points.shape[2] != 3:
+            raise SolutionError(f"population: expected shape (pop, m, 3), got {points.shape}")
+        self._check_inside(points, "population")
+        return points
 
     def _base_samples(self) -> int:
         """n₀ = max(16, ⌈1.5 d / sample_spacing⌉) + 1 for the start-to-goal distance d (set once)."""

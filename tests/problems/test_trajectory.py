@@ -271,6 +271,14 @@ def test_batch_rejects_points_outside_bounds():
         problem.evaluate_batch(population)
 
 
+@pytest.mark.parametrize("value", [float("nan"), float("inf"), -float("inf")])
+def test_batch_rejects_a_population_that_is_not_finite(value):
+    population = np.repeat(leg().straight_control_points()[None], 2, axis=0)
+    population[1, 2, 1] = value
+    with pytest.raises(SolutionError, match=r"^population: must be finite"):
+        leg().evaluate_batch(population)
+
+
 def test_points_within_rounding_of_the_box_count_as_inside():
     problem = leg()
     slack = 1e-9 * (1.0 + 8000.0)  # x spans 8000 m in BOUNDS
