@@ -15,7 +15,8 @@ flown leg is checked twice:
 
 Printed per pairing: missions over budget and infeasible, legs, legs breaking a limit in
 the sensed and in the true ocean, legs through land or an obstacle by the independent
-check, in-leg re-plans and their triggers, re-routes, median prize and wall time.
+check, in-leg re-plans and their triggers, re-routes, holds for a current-map update
+(how many, and the seconds held), median prize and wall time.
 ``--out FILE`` keeps one JSON row per mission.
 
 Run: ``python benchmarks/mission_safety.py [--seeds 1-20] [--pairs ga+de pso+bbo ...]
@@ -123,6 +124,7 @@ def fly(pair: str, seed: int, land: Any, depth: tuple[float, float] | None = Non
         "obstacle_bad": sum(depth > 0.0 for depth in hits), "obstacle_max": max(hits, default=0.0),
         "replans": len(replans), "replan_reasons": [entry["reason"] for entry in replans],
         "reroutes": len(report.plans) - 1, "wall": wall,
+        "holds": sum(leg.hold > 0 for leg in report.legs), "held": sum(leg.hold for leg in report.legs),
     }
 
 
@@ -141,6 +143,7 @@ def summary(rows: list[dict[str, Any]]) -> str:
             f"({100 * true_bad / max(legs, 1):.1f} %)  land {sum(r['land_bad'] for r in rs)}  "
             f"obstacle {sum(r['obstacle_bad'] for r in rs)}  in-leg replans {sum(r['replans'] for r in rs)} "
             f"{dict(triggers)}  reroutes {sum(r['reroutes'] for r in rs)}  "
+            f"holds {sum(r.get('holds', 0) for r in rs)} ({sum(r.get('held', 0.0) for r in rs):.0f} s)  "
             f"median prize {np.median([r['prize'] for r in rs]):.1f}  "
             f"median wall {np.median([r['wall'] for r in rs]):.2f} s")
     return "\n".join(lines)
