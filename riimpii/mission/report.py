@@ -71,7 +71,7 @@ class LegRecord:
     waypoint (``goal`` = ``start``), one it stopped on short of ``goal``. ``samples_lonlat``:
     ``[[lon, lat], ...]`` of the samples, for a scenario given in lon/lat (else ``None``,
     and left out of the dict). ``hold``: the part of ``wait`` the vehicle held at the
-    waypoint for a scheduled current-map update (``MissionSettings.hold_for_updates``);
+    waypoint for a scheduled current-map update (``MissionSettings.update_hold``);
     the compute made before the hold is in ``tamp_compute`` and ``opp_compute``.
     """
 

@@ -125,17 +125,16 @@ def test_every_leg_of_the_known_way_home_has_a_plan_that_keeps_the_limits(world,
 
 
 def _recording_planners(mission: _Mission, monkeypatch) -> list[tuple[int, int, float]]:
-    """(node, goal, departure) of every leg the mission plans from now on."""
+    """(node, goal, departure) of every leg of a way home the mission prices from now on
+    (each is tried by ``seed_plan`` first)."""
     calls: list[tuple[int, int, float]] = []
-    for name in ("seed_plan", "plan_leg"):
-        real = getattr(mission, name)
+    real = mission.seed_plan
 
-        def record(goal, *args, _real=real, _name=name, **options):
-            if _name == "seed_plan":
-                calls.append((mission.node, goal, mission.clock))
-            return _real(goal, *args, **options)
+    def record(goal, *args, **options):
+        calls.append((mission.node, goal, mission.clock))
+        return real(goal, *args, **options)
 
-        monkeypatch.setattr(mission, name, record)
+    monkeypatch.setattr(mission, "seed_plan", record)
     return calls
 
 
