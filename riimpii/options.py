@@ -10,6 +10,7 @@ into that dataclass: an unknown name or a value out of range raises
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import typing
 from collections.abc import Mapping
@@ -37,9 +38,16 @@ class NoOptions:
     """A backend without options."""
 
 
+@functools.cache
+def option_types(options_class: type) -> Mapping[str, Any]:
+    """Each option's type, resolved once per class (``typing.get_type_hints`` evaluates the
+    annotations' strings anew on every call, a cost a mission's hundreds of solves would repeat)."""
+    return typing.get_type_hints(options_class)
+
+
 def option_docs(options_class: type) -> list[tuple[str, str, Any, str]]:
     """(name, type, default, doc) for every option, for ``riimpii backends`` and the docs."""
-    hints = typing.get_type_hints(options_class)
+    hints = option_types(options_class)
     return [
         (f.name, _type_name(hints[f.name]), f.default, f.metadata.get("doc", ""))
         for f in dataclasses.fields(options_class)
@@ -51,7 +59,7 @@ def resolve_options(
 ) -> Any:
     """Build ``options_class`` from ``given``, converting and checking every value."""
     fields = {f.name: f for f in dataclasses.fields(options_class)}
-    hints = typing.get_type_hints(options_class)
+    hints = option_types(options_class)
     values = {}
     for name, value in given.items():
         if name not in fields:

@@ -58,7 +58,7 @@ from riimpii.models.bspline import fit_interior_points
 from riimpii.models.currents import CurrentField
 from riimpii.models.kinematics import ground_speed
 from riimpii.models.obstacles import ObstacleSet
-from riimpii.options import resolve_options
+from riimpii.options import option_types, resolve_options
 from riimpii.problems.route import MAX_EDGE_TIME, RouteProblem
 from riimpii.problems.trajectory import MAX_CONTROL_POINTS, TrajectoryProblem
 from riimpii.registry import backends, get_backend
@@ -789,7 +789,7 @@ class _Mission:
             yield "reference", "lattice", dict(FALLBACK_REFERENCE_OPTIONS)
         frame = getattr(defaults, "frame", None)
         if frame is not None:
-            frames = typing.get_args(typing.get_type_hints(opp.Options)["frame"])
+            frames = typing.get_args(option_types(opp.Options)["frame"])
             yield "encoding", name, {**own, "frame": next(value for value in frames if value != frame)}
         if name != "straight":
             yield "backend", "straight", {}
