@@ -26,8 +26,10 @@ from __future__ import annotations
 
 import dataclasses
 
+import numba
 import numpy as np
 
+from riimpii import _numba_cache  # noqa: F401  (numba's cache folder: set before any @njit(cache=True))
 from riimpii.options import option
 from riimpii.registry import register_backend
 from riimpii.solvers.metaheuristics.encodings import Evaluated
@@ -67,12 +69,57 @@ def emigrants(rng: np.random.Generator, emigration: np.ndarray, habitats: np.nda
     inverse transform over the cumulative μ with i's own slice cut out (a uniform in
     [0, Σμ − μ_i) that reaches the start of i's slice is moved past it).
     """
-    cumulative = np.cumsum(emigration)
-    own = emigration[habitats][:, None]
-    own_start = (cumulative - emigration)[habitats][:, None]
-    uniform = rng.random((len(habitats), draws)) * (cumulative[-1] - own)
-    uniform += own * (uniform >= own_start)
-    return np.minimum(np.searchsorted(cumulative, uniform, side="right"), len(emigration) - 1)
+    uniform = rng.random((len(habitats), draws))
+    return _emigrant_sources(np.cumsum(emigration), emigration, habitats, uniform)
+
+
+@numba.njit(cache=True)
+def _emigrant(cumulative, emigration, habitat, uniform):
+    """The habitat a uniform in [0, 1) draws for ``habitat`` (:func:`emigrants`' transform):
+    the first j whose cumulative μ exceeds it (``searchsorted(side="right")``)."""
+    own = emigration[habitat]
+    value = uniform * (cumulative[-1] - own)
+    if value >= cumulative[habitat] - own:
+        value += own
+    low, high = 0, len(cumulative)
+    while low < high:
+        middle = (low + high) // 2
+        if cumulative[middle] <= value:
+            low = middle + 1
+        else:
+            high = middle
+    return min(low, len(cumulative) - 1)
+
+
+@numba.njit(cache=True)
+def _emigrant_sources(cumulative, emigration, habitats, uniform):
+    sources = np.empty(uniform.shape, dtype=np.int64)
+    for a in range(uniform.shape[0]):
+        for b in range(uniform.shape[1]):
+            sources[a, b] = _emigrant(cumulative, emigration, habitats[a], uniform[a, b])
+    return sources
+
+
+@numba.njit(cache=True)
+def _migrate(old, new, rows, cumulative, emigration, uniform, accept, sivs):
+    """Fig. 3's migration into ``new`` (a copy of ``old``): habitat rows[a]'s draw b comes
+    from :func:`_emigrant` of uniform[a, b] and, when accept[a, b] < its μ, copies SIV
+    sivs[a, b] of it as it was at the generation's start (later draws win)."""
+    for a in range(len(rows)):
+        for b in range(uniform.shape[1]):
+            source = _emigrant(cumulative, emigration, rows[a], uniform[a, b])
+            if accept[a, b] < emigration[source]:
+                new[rows[a], sivs[a, b]] = old[source, sivs[a, b]]
+
+
+@numba.njit(cache=True)
+def _mutate(new, draws, mutation, uniform, low, high):
+    """Eq. 16 in place: SIV k of habitat i becomes low + (high − low)·uniform[i, k] (what
+    ``Generator.uniform`` returns for that draw) when draws[i, k] < mutation[i]."""
+    for i in range(new.shape[0]):
+        for k in range(new.shape[1]):
+            if draws[i, k] < mutation[i]:
+                new[i, k] = low[k] + (high[k] - low[k]) * uniform[i, k]
 
 
 def mutation_rates(probabilities: np.ndarray, mutation_max: float) -> np.ndarray:
@@ -80,16 +127,29 @@ def mutation_rates(probabilities: np.ndarray, mutation_max: float) -> np.ndarray
     return mutation_max * (1 - probabilities / probabilities.max())
 
 
+PATH_FINAL_POPULATION = 30
+"""``final_population`` on paths when left at None: the least suitable habitats leave, 50
+shrinking to 30 over the generations (20, as DE, PSO and FA, gave longer paths on both
+families measured: docs/backends/metaheuristics.md, *Stopping on convergence and a
+shrinking population*)."""
+
+
 class Biogeography(Algorithm):
     """Eq. 14–16 with elitism over a box."""
 
+    shrinks = True
+    path_final_population = PATH_FINAL_POPULATION
+
     def start(self, population: np.ndarray, evaluated: Evaluated) -> None:
-        n = len(population)
+        self._rates(len(population))
+        self._sort(population, evaluated.cost, evaluated.violation)
+
+    def _rates(self, n: int) -> None:
+        """λ, μ (Eq. 14) and the mutation chances (Eq. 16) by rank for ``n`` habitats."""
         o = self.options
         self.immigration, self.emigration = migration_rates(n, o.immigration, o.emigration)
         by_species = species_probabilities(self.immigration[::-1], self.emigration[::-1])
         self.mutation = mutation_rates(by_species, o.mutation_max)[::-1]  # by rank, best first
-        self._sort(population, evaluated.cost, evaluated.violation)
 
     def _sort(self, population: np.ndarray, cost: np.ndarray, violation: np.ndarray) -> None:
         order = np.lexsort((cost, violation))
@@ -100,21 +160,24 @@ class Biogeography(Algorithm):
         old = self.population
         n, d = old.shape
         new = old.copy()
-        immigrates = rng.random(n) < self.immigration
-        rows = np.flatnonzero(immigrates)
+        rows = np.flatnonzero(rng.random(n) < self.immigration)
         if len(rows) and self.emigration.sum() > 0:
-            source = emigrants(rng, self.emigration, rows, n)
-            accepted = rng.random(source.shape) < self.emigration[source]
-            siv = rng.integers(d, size=source.shape)
-            target = np.broadcast_to(rows[:, None], source.shape)
-            new[target[accepted], siv[accepted]] = old[source[accepted], siv[accepted]]
-        mutate = rng.random((n, d)) < self.mutation[:, None]  # Eq. 16
-        uniform = rng.uniform(self.search.low, self.search.high, size=(n, d))
-        return np.where(mutate, uniform, new)
+            uniform = rng.random((len(rows), n))  # the draws of emigrants(rng, μ, rows, n)
+            accept = rng.random(uniform.shape)
+            sivs = rng.integers(d, size=uniform.shape)
+            _migrate(old, new, rows, np.cumsum(self.emigration), self.emigration, uniform, accept, sivs)
+        draws = rng.random((n, d))
+        _mutate(new, draws, self.mutation, rng.random((n, d)), self.search.low, self.search.high)  # Eq. 16
+        return new
 
     def accept(self, candidates: np.ndarray, evaluated: Evaluated) -> None:
         elites = min(self.options.elites, len(candidates) - 1)
         self.keep_best(elites, candidates, evaluated, len(candidates))
+
+    def shrink(self, size: int) -> None:
+        """Keep the ``size`` most suitable habitats, ranked again from S_max = size − 1."""
+        if self.keep_first_best(size):
+            self._rates(size)
 
 
 @register_backend

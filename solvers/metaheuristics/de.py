@@ -175,10 +175,7 @@ class DifferentialEvolution(Algorithm):
 
     def shrink(self, size: int) -> None:
         """Keep the best ``size`` individuals; the next generations propose as many trials."""
-        if size < len(self.cost):
-            order = Evaluated(self.cost, self.violation).order()[:size]
-            self.population, self.cost, self.violation = (self.population[order], self.cost[order],
-                                                          self.violation[order])
+        if self.keep_first_best(size):
             self.batch_size = size * (2 if self.options.evaluate_mutant else 1)
 
     def cutoffs(self) -> np.ndarray:

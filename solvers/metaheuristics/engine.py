@@ -71,7 +71,7 @@ class EngineOptions:
     final_population: int | None = option(
         None, "trajectories: the population shrinks linearly to this many individuals, its best, "
         "over max_iter generations (L-SHADE's linear population size reduction; 0: constant; "
-        "None: the algorithm's path_final_population, de 20, the others 0)", low=0, high=MAX_POPULATION)
+        "None: the algorithm's path_final_population, bbo 30, de, pso and fa 20)", low=0, high=MAX_POPULATION)
     constraints: Literal["feasibility", "penalty"] = option(
         "feasibility", "how the algorithm compares individuals: feasibility first (Deb's rules) "
         "or by the penalised cost of Eq. 10 alone (the paper); the returned best is always "
@@ -119,7 +119,8 @@ class Algorithm(ABC):
     """
 
     path_final_population: ClassVar[int] = 0
-    """``final_population`` on paths when the option is None (0: a constant population)."""
+    """``final_population`` on paths when the option is None (0: a constant population;
+    a rule that ``shrinks`` sets its own, chosen by measurement)."""
     shrinks: ClassVar[bool] = False
     """Whether the rule can drop its worst individuals (:meth:`shrink`)."""
 
@@ -142,8 +143,21 @@ class Algorithm(ABC):
         """Take the proposed candidates back with their evaluation."""
 
     def shrink(self, size: int) -> None:
-        """Keep only the best ``size`` individuals (feasibility first, then cost)."""
+        """Keep only the best ``size`` individuals (feasibility first, then cost); the next
+        generations propose as many candidates. A rule with ``shrinks`` implements it."""
         raise NotImplementedError(f"{type(self).__name__} keeps no population it can shrink")
+
+    def keep_first_best(self, size: int) -> bool:
+        """Keep the best ``size`` of ``population`` / ``cost`` / ``violation`` (feasibility
+        first, then cost), best first, and propose ``size`` candidates from now on; False
+        when there were no more than that."""
+        if size >= len(self.cost):
+            return False
+        order = Evaluated(self.cost, self.violation).order()[:size]
+        self.population, self.cost = self.population[order], self.cost[order]
+        self.violation = self.violation[order]
+        self.batch_size = size
+        return True
 
     def kept(self) -> Evaluated | None:
         """The evaluation of the individuals the rule keeps between generations (``None``: none).

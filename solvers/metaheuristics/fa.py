@@ -74,8 +74,17 @@ def attract(unit, order, attraction, absorption):
                 unit[i, c] += beta * (unit[j, c] - unit[i, c])
 
 
+PATH_FINAL_POPULATION = 20
+"""``final_population`` on paths when left at None: the dimmest fireflies leave, 50
+shrinking to 20 over the generations (docs/backends/metaheuristics.md, *Stopping on
+convergence and a shrinking population*)."""
+
+
 class Fireflies(Algorithm):
     """Eq. 23 over a box, evaluated once per firefly per generation."""
+
+    shrinks = True
+    path_final_population = PATH_FINAL_POPULATION
 
     def __init__(self, options, search, rng) -> None:
         super().__init__(options, search, rng)
@@ -104,6 +113,10 @@ class Fireflies(Algorithm):
         self.population = candidates.copy()
         self.cost = evaluated.cost.copy()
         self.violation = evaluated.violation.copy()
+
+    def shrink(self, size: int) -> None:
+        """Keep the ``size`` brightest fireflies."""
+        self.keep_first_best(size)
 
 
 @register_backend

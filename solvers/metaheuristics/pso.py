@@ -35,8 +35,18 @@ class PSOOptions(EngineOptions):
     velocity_max: float = option(0.2, "velocity clamp, times the box width", low=0.0, low_open=True)
 
 
+PATH_FINAL_POPULATION = 20
+"""``final_population`` on paths when left at None: the swarm keeps the particles of its
+best personal bests, 50 shrinking to 20 over the generations (about 35 evaluations per
+generation at the same travel times: docs/backends/metaheuristics.md, *Stopping on
+convergence and a shrinking population*)."""
+
+
 class ParticleSwarm(Algorithm):
     """Eq. 17 over a box."""
+
+    shrinks = True
+    path_final_population = PATH_FINAL_POPULATION
 
     def start(self, population: np.ndarray, evaluated: Evaluated) -> None:
         width = self.search.high - self.search.low
@@ -72,6 +82,14 @@ class ParticleSwarm(Algorithm):
         self.best_position[better] = candidates[better]
         self.best_cost[better] = evaluated.cost[better]
         self.best_violation[better] = evaluated.violation[better]
+
+    def shrink(self, size: int) -> None:
+        """Keep the ``size`` particles of the best personal bests, with their positions and velocities."""
+        if size < len(self.best_cost):
+            order = Evaluated(self.best_cost, self.best_violation).order()[:size]
+            for name in ("position", "velocity", "best_position", "best_cost", "best_violation"):
+                setattr(self, name, getattr(self, name)[order])
+            self.batch_size = size
 
 
 @register_backend

@@ -627,24 +627,61 @@ def test_the_shrinking_population_follows_the_linear_schedule():
     assert route.n_evals == 10 * 21  # routes keep their population
 
 
-def test_de_shrinks_to_its_best_individuals_feasibility_first():
+@pytest.mark.parametrize(("rule", "options"), [
+    (de.DifferentialEvolution, de.DEOptions), (fa.Fireflies, fa.FAOptions), (bbo.Biogeography, bbo.BBOOptions),
+    (ParticleSwarm, PSOOptions),
+])
+def test_a_rule_shrinks_to_its_best_individuals_feasibility_first(rule, options):
+    """The kept individuals (PSO: the particles of the best personal bests, with their
+    positions and velocities) are the best by feasibility first, then cost, best first."""
     problem = tiny_trajectory_problems()[0]
     search = TrajectorySearch(problem, 0.75, 0.5, "corridor")
-    options = de.DEOptions(population=6)
-    algorithm = de.DifferentialEvolution(options, search, np.random.default_rng(0))
-    population = np.arange(6.0)[:, None] * np.ones(search.dimension)
+    algorithm = rule(options(population=6), search, np.random.default_rng(0))
+    population = search.low + np.linspace(0.1, 0.6, 6)[:, None] * (search.high - search.low)
     algorithm.start(population, Evaluated(np.array([5.0, 1.0, 3.0, 2.0, 0.5, 4.0]),
                                           np.array([0.0, 0.0, 0.0, 0.0, 1.0, 0.0])))
+    velocity = getattr(algorithm, "velocity", None)
     algorithm.shrink(3)
-    assert algorithm.population[:, 0].tolist() == [1.0, 3.0, 2.0]  # costs 1, 2, 3; 0.5 breaks a limit
-    assert algorithm.cost.tolist() == [1.0, 2.0, 3.0] and algorithm.batch_size == 3
-    assert len(algorithm.propose()) == 3
+    kept = [1, 3, 2]  # costs 1, 2, 3; 0.5 breaks a limit
+    if rule is ParticleSwarm:
+        assert np.array_equal(algorithm.best_position, population[kept])
+        assert np.array_equal(algorithm.position, population[kept])
+        assert np.array_equal(algorithm.velocity, velocity[kept])
+        assert algorithm.best_cost.tolist() == [1.0, 2.0, 3.0]
+    else:
+        assert np.array_equal(algorithm.population, population[kept])
+        assert algorithm.cost.tolist() == [1.0, 2.0, 3.0]
+    assert algorithm.batch_size == 3 and len(algorithm.propose()) == 3
+    algorithm.shrink(4)  # never grows
+    assert algorithm.batch_size == 3
+
+
+def test_biogeography_ranks_a_shrunk_population_from_its_new_size():
+    problem = tiny_trajectory_problems()[0]
+    search = TrajectorySearch(problem, 0.75, 0.5, "corridor")
+    algorithm = bbo.Biogeography(bbo.BBOOptions(population=6), search, np.random.default_rng(0))
+    algorithm.start(search.random(np.random.default_rng(1), 6), Evaluated(np.arange(6.0), np.zeros(6)))
+    algorithm.shrink(4)
+    immigration, emigration = bbo.migration_rates(4, 1.0, 1.0)
+    assert np.array_equal(algorithm.immigration, immigration)
+    assert np.array_equal(algorithm.emigration, emigration) and len(algorithm.mutation) == 4
+
+
+@pytest.mark.parametrize(("backend", "final"), [("pso", 20), ("fa", 20), ("bbo", 30), ("de", 20)])
+def test_paths_shrink_by_default_and_routes_keep_their_population(backend, final):
+    assert backends()[backend].algorithm.path_final_population == final
+    result = riimpii.solve(tiny_trajectory_problems()[0], backend, seed=0, max_iter=10)
+    spent = np.diff([0] + [row["n_evals"] for row in result.history]).tolist()
+    assert spent == [50] + [engine.shrunk_size(50, final, g, 10) for g in range(0, 10)]
+    route = riimpii.solve(tiny_route_problems()[0], backend, seed=0, population=10, max_iter=5,
+                          local_search=False)
+    assert route.n_evals == 10 * 6
 
 
 def test_final_population_needs_a_rule_that_shrinks_and_two_individuals():
     problem = tiny_trajectory_problems()[0]
-    with pytest.raises(OptionError, match="final_population: pso"):
-        riimpii.solve(problem, "pso", seed=0, final_population=10)
+    with pytest.raises(OptionError, match="final_population: ga keeps no population"):
+        riimpii.solve(tiny_route_problems()[0], "ga", seed=0, final_population=10)
     with pytest.raises(OptionError, match="final_population: at least 2"):
         riimpii.solve(problem, "de", seed=0, final_population=1)
     paper = riimpii.solve(problem, "de", seed=0, population=12, max_iter=20, **PAPER)
