@@ -411,7 +411,9 @@ def _fly(*arguments: object) -> None:
     safely, and a forked child makes its own.
     """
     pop = arguments[-5].shape[0]  # rows
-    runs = min(threads(), pop // PARALLEL_MIN_PATHS)
+    runs = pop // PARALLEL_MIN_PATHS
+    if runs > 1:  # a batch too small to split asks no thread count
+        runs = min(threads(), runs)
     if runs <= 1:
         _fly_batch(0, pop, *arguments)
         return
@@ -424,6 +426,19 @@ def _fly(*arguments: object) -> None:
             _fly_batch(bounds[run], bounds[run + 1], *arguments)
         else:
             future.result()
+
+
+@numba.njit(cache=True)
+def inside_box(points, low, high):
+    """Whether every point of ``points`` (pop, m, 3) lies in [``low``, ``high``] (3,), NaN
+    nowhere: ``(points >= low).all() and (points <= high).all()`` in one pass, stopping
+    at the first point outside."""
+    for p in range(points.shape[0]):
+        for i in range(points.shape[1]):
+            for d in range(3):
+                if not (low[d] <= points[p, i, d] <= high[d]):
+                    return False
+    return True
 
 
 def fly_samples(world: FlightWorld, samples: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -535,8 +550,8 @@ class SplineLadder:
         polygons = np.ascontiguousarray(polygons, dtype=float)
         cutoff = _NO_CUTOFF if cutoff is None else cutoff
         rows, level, sampled, samples, times = self._fly(world, polygons, keep, cutoff)
-        waiting = np.flatnonzero(level < -1)  # −2 − j: needs level j, not loaded yet
-        if len(waiting):
+        if len(level) and level.min() < -1:  # −2 − j: needs level j, not loaded yet
+            waiting = np.flatnonzero(level < -1)
             self.load(-2 - level[waiting])
             if keep:  # the samples' width grows: fly all again (a level's first use only)
                 return self._fly(world, polygons, keep, cutoff)

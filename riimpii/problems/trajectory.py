@@ -365,12 +365,14 @@ class TrajectoryProblem(Problem):
         :class:`~riimpii.errors.SolutionError` naming what is wrong.
 
         A search's population is a float array inside the box, and inside the (finite)
-        box means finite too: that case takes two comparisons, the rest the full checks.
+        box means finite too: that case takes one compiled pass, the rest the full checks.
         """
-        if (type(population) is np.ndarray and population.dtype == np.float64 and population.ndim == 3
-                and population.shape[2] == 3 and (population >= self._inside_low).all()
-                and (population <= self._inside_high).all()):
-            return population
+        if type(population) is np.ndarray and population.dtype == np.float64 and population.ndim == 3 \
+                and population.shape[2] == 3:
+            from riimpii.problems.flight_kernel import inside_box
+
+            if inside_box(population, self._inside_low, self._inside_high):
+                return population
         points = finite_array(population, "population", error=SolutionError)
         if points.ndim != 3 or points.shape[2] != 3:
             raise SolutionError(f"population: expected shape (pop, m, 3), got {points.shape}")

@@ -32,7 +32,12 @@ from riimpii import _numba_cache  # noqa: F401  (numba's cache folder: set befor
 from riimpii.options import option
 from riimpii.registry import register_backend
 from riimpii.solvers.metaheuristics.encodings import Evaluated, best_index
-from riimpii.solvers.metaheuristics.engine import Algorithm, EngineOptions, MetaheuristicBackend, no_worse
+from riimpii.solvers.metaheuristics.engine import (
+    Algorithm,
+    EngineOptions,
+    MetaheuristicBackend,
+    replace_no_worse,
+)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -190,10 +195,8 @@ class DifferentialEvolution(Algorithm):
         n = len(self.population)
         for part in range(len(candidates) // n):  # the trials, then the mutants (Eq. 22)
             rows = slice(part * n, (part + 1) * n)
-            better = no_worse(evaluated.violation[rows], evaluated.cost[rows], self.violation, self.cost)
-            self.population[better] = candidates[rows][better]
-            self.cost[better] = evaluated.cost[rows][better]
-            self.violation[better] = evaluated.violation[rows][better]
+            replace_no_worse(self.population, self.cost, self.violation, candidates[rows],
+                             evaluated.cost[rows], evaluated.violation[rows])
 
 
 @register_backend

@@ -209,6 +209,20 @@ def no_worse(violation_a: np.ndarray, cost_a: np.ndarray, violation_b: np.ndarra
     return better
 
 
+@numba.njit(cache=True)
+def replace_no_worse(members: np.ndarray, cost: np.ndarray, violation: np.ndarray, candidates: np.ndarray,
+                     candidate_cost: np.ndarray, candidate_violation: np.ndarray) -> None:
+    """Member i becomes candidate i, with its cost and violation, where the candidate is
+    :func:`no_worse` than it (Eq. 22's selection, PSO's personal bests): in place, in one
+    compiled pass instead of the mask and three masked copies."""
+    for i in range(len(cost)):
+        if candidate_violation[i] < violation[i] or (candidate_violation[i] == violation[i]
+                                                     and candidate_cost[i] <= cost[i]):
+            members[i] = candidates[i]
+            cost[i] = candidate_cost[i]
+            violation[i] = candidate_violation[i]
+
+
 class _Incumbent:
     """The best individual seen, its solution built only when it improves."""
 

@@ -22,7 +22,12 @@ import numpy as np
 from riimpii.options import option
 from riimpii.registry import register_backend
 from riimpii.solvers.metaheuristics.encodings import Evaluated
-from riimpii.solvers.metaheuristics.engine import Algorithm, EngineOptions, MetaheuristicBackend, no_worse
+from riimpii.solvers.metaheuristics.engine import (
+    Algorithm,
+    EngineOptions,
+    MetaheuristicBackend,
+    replace_no_worse,
+)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -78,10 +83,8 @@ class ParticleSwarm(Algorithm):
         return np.where(self.best_violation == 0.0, self.best_cost, np.inf)
 
     def accept(self, candidates: np.ndarray, evaluated: Evaluated) -> None:
-        better = no_worse(evaluated.violation, evaluated.cost, self.best_violation, self.best_cost)
-        self.best_position[better] = candidates[better]
-        self.best_cost[better] = evaluated.cost[better]
-        self.best_violation[better] = evaluated.violation[better]
+        replace_no_worse(self.best_position, self.best_cost, self.best_violation, candidates, evaluated.cost,
+                         evaluated.violation)
 
     def shrink(self, size: int) -> None:
         """Keep the ``size`` particles of the best personal bests, with their positions and velocities."""

@@ -30,7 +30,7 @@ from riimpii.solvers.metaheuristics.encodings import (
     route_of,
     uniform_line,
 )
-from riimpii.solvers.metaheuristics.engine import PAPER, EngineOptions, comparable, no_worse
+from riimpii.solvers.metaheuristics.engine import PAPER, EngineOptions, comparable, no_worse, replace_no_worse
 from riimpii.solvers.metaheuristics.pso import ParticleSwarm, PSOOptions
 from riimpii.testing import (
     brute_force_route,
@@ -535,6 +535,11 @@ def test_no_worse_is_feasibility_first_then_cost():
     violation_b, cost_b = np.array([0.0, 0.0, 0.0, 1.0]), np.array([1.0, 1.0, 9.0, 0.0])
     # equal; a costs more; a breaks more; a breaks less (its cost does not matter)
     assert no_worse(violation_a, cost_a, violation_b, cost_b).tolist() == [True, False, False, True]
+    members, candidates = np.arange(8.0).reshape(4, 2), -np.arange(8.0).reshape(4, 2)
+    cost, violation = cost_b.copy(), violation_b.copy()
+    replace_no_worse(members, cost, violation, candidates, cost_a, violation_a)  # the members are b
+    assert members.tolist() == [[-0.0, -1.0], [2.0, 3.0], [4.0, 5.0], [-6.0, -7.0]]
+    assert cost.tolist() == [1.0, 1.0, 9.0, 5.0] and violation.tolist() == [0.0, 0.0, 0.0, 0.5]
 
 
 def test_the_paper_preset_is_accepted_by_every_backend_and_reproduces_the_literal_encoding():
@@ -628,8 +633,8 @@ def test_the_shrinking_population_follows_the_linear_schedule():
 
 
 @pytest.mark.parametrize(("rule", "options"), [
-    (de.DifferentialEvolution, de.DEOptions), (fa.Fireflies, fa.FAOptions), (bbo.Biogeography, bbo.BBOOptions),
-    (ParticleSwarm, PSOOptions),
+    (de.DifferentialEvolution, de.DEOptions), (fa.Fireflies, fa.FAOptions),
+    (bbo.Biogeography, bbo.BBOOptions), (ParticleSwarm, PSOOptions),
 ])
 def test_a_rule_shrinks_to_its_best_individuals_feasibility_first(rule, options):
     """The kept individuals (PSO: the particles of the best personal bests, with their
