@@ -81,14 +81,7 @@ def _emigrant(cumulative, emigration, habitat, uniform):
     value = uniform * (cumulative[-1] - own)
     if value >= cumulative[habitat] - own:
         value += own
-    low, high = 0, len(cumulative)
-    while low < high:
-        middle = (low + high) // 2
-        if cumulative[middle] <= value:
-            low = middle + 1
-        else:
-            high = middle
-    return min(low, len(cumulative) - 1)
+    return min(np.searchsorted(cumulative, value, side="right"), len(cumulative) - 1)
 
 
 @numba.njit(cache=True)
