@@ -195,26 +195,11 @@ class Algorithm(ABC):
 
 
 @numba.njit(cache=True)
-def no_worse(violation_a: np.ndarray, cost_a: np.ndarray, violation_b: np.ndarray,
-             cost_b: np.ndarray) -> np.ndarray:
-    """Elementwise: a is at least as good as b (feasibility first, then cost).
-
-    Compiled: one pass instead of the five array operations of
-    ``(va < vb) | ((va == vb) & (ca <= cb))``, which it returns.
-    """
-    better = np.empty(len(violation_a), dtype=np.bool_)
-    for i in range(len(better)):
-        better[i] = violation_a[i] < violation_b[i] or (violation_a[i] == violation_b[i]
-                                                        and cost_a[i] <= cost_b[i])
-    return better
-
-
-@numba.njit(cache=True)
 def replace_no_worse(members: np.ndarray, cost: np.ndarray, violation: np.ndarray, candidates: np.ndarray,
                      candidate_cost: np.ndarray, candidate_violation: np.ndarray) -> None:
     """Member i becomes candidate i, with its cost and violation, where the candidate is
-    :func:`no_worse` than it (Eq. 22's selection, PSO's personal bests): in place, in one
-    compiled pass instead of the mask and three masked copies."""
+    no worse than it, feasibility first, then cost (Eq. 22's selection, PSO's personal
+    bests): in place, in one compiled pass instead of a mask and three masked copies."""
     for i in range(len(cost)):
         if candidate_violation[i] < violation[i] or (candidate_violation[i] == violation[i]
                                                      and candidate_cost[i] <= cost[i]):

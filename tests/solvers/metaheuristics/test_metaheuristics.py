@@ -30,7 +30,7 @@ from riimpii.solvers.metaheuristics.encodings import (
     route_of,
     uniform_line,
 )
-from riimpii.solvers.metaheuristics.engine import PAPER, EngineOptions, comparable, no_worse, replace_no_worse
+from riimpii.solvers.metaheuristics.engine import PAPER, EngineOptions, comparable, replace_no_worse
 from riimpii.solvers.metaheuristics.pso import ParticleSwarm, PSOOptions
 from riimpii.testing import (
     brute_force_route,
@@ -530,11 +530,10 @@ def test_the_generation_best_is_lexsorts_first_feasibility_then_cost_nan_last(pa
     assert best_index(violation, cost) == np.lexsort((cost, violation))[0]
 
 
-def test_no_worse_is_feasibility_first_then_cost():
+def test_a_candidate_no_worse_replaces_its_member_feasibility_first_then_cost():
     violation_a, cost_a = np.array([0.0, 0.0, 1.0, 0.5]), np.array([1.0, 2.0, 0.0, 5.0])
     violation_b, cost_b = np.array([0.0, 0.0, 0.0, 1.0]), np.array([1.0, 1.0, 9.0, 0.0])
     # equal; a costs more; a breaks more; a breaks less (its cost does not matter)
-    assert no_worse(violation_a, cost_a, violation_b, cost_b).tolist() == [True, False, False, True]
     members, candidates = np.arange(8.0).reshape(4, 2), -np.arange(8.0).reshape(4, 2)
     cost, violation = cost_b.copy(), violation_b.copy()
     replace_no_worse(members, cost, violation, candidates, cost_a, violation_a)  # the members are b
