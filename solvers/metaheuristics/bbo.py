@@ -74,33 +74,29 @@ def emigrants(rng: np.random.Generator, emigration: np.ndarray, habitats: np.nda
 
 
 @numba.njit(cache=True)
-def _emigrant(cumulative, emigration, habitat, uniform):
-    """The habitat a uniform in [0, 1) draws for ``habitat`` (:func:`emigrants`' transform):
-    the first j whose cumulative μ exceeds it (``searchsorted(side="right")``)."""
-    own = emigration[habitat]
-    value = uniform * (cumulative[-1] - own)
-    if value >= cumulative[habitat] - own:
-        value += own
-    return min(np.searchsorted(cumulative, value, side="right"), len(cumulative) - 1)
-
-
-@numba.njit(cache=True)
 def _emigrant_sources(cumulative, emigration, habitats, uniform):
+    """:func:`emigrants`' transform of its uniforms (len(habitats), draws): each the first j
+    whose cumulative μ exceeds it (``searchsorted(side="right")``)."""
     sources = np.empty(uniform.shape, dtype=np.int64)
     for a in range(uniform.shape[0]):
+        own = emigration[habitats[a]]
+        own_start = cumulative[habitats[a]] - own
         for b in range(uniform.shape[1]):
-            sources[a, b] = _emigrant(cumulative, emigration, habitats[a], uniform[a, b])
+            value = uniform[a, b] * (cumulative[-1] - own)
+            if value >= own_start:
+                value += own
+            sources[a, b] = min(np.searchsorted(cumulative, value, side="right"), len(cumulative) - 1)
     return sources
 
 
 @numba.njit(cache=True)
-def _migrate(old, new, rows, cumulative, emigration, uniform, accept, sivs):
-    """Fig. 3's migration into ``new`` (a copy of ``old``): habitat rows[a]'s draw b comes
-    from :func:`_emigrant` of uniform[a, b] and, when accept[a, b] < its μ, copies SIV
-    sivs[a, b] of it as it was at the generation's start (later draws win)."""
+def _migrate(old, new, rows, sources, accept, emigration, sivs):
+    """Fig. 3's migration into ``new`` (a copy of ``old``): habitat rows[a]'s draw b copies
+    SIV sivs[a, b] of habitat sources[a, b], as it was at the generation's start, when
+    accept[a, b] < that habitat's μ (later draws win)."""
     for a in range(len(rows)):
-        for b in range(uniform.shape[1]):
-            source = _emigrant(cumulative, emigration, rows[a], uniform[a, b])
+        for b in range(sources.shape[1]):
+            source = sources[a, b]
             if accept[a, b] < emigration[source]:
                 new[rows[a], sivs[a, b]] = old[source, sivs[a, b]]
 
@@ -155,10 +151,10 @@ class Biogeography(Algorithm):
         new = old.copy()
         rows = np.flatnonzero(rng.random(n) < self.immigration)
         if len(rows) and self.emigration.sum() > 0:
-            uniform = rng.random((len(rows), n))  # the draws of emigrants(rng, μ, rows, n)
-            accept = rng.random(uniform.shape)
-            sivs = rng.integers(d, size=uniform.shape)
-            _migrate(old, new, rows, np.cumsum(self.emigration), self.emigration, uniform, accept, sivs)
+            sources = emigrants(rng, self.emigration, rows, n)
+            accept = rng.random(sources.shape)
+            sivs = rng.integers(d, size=sources.shape)
+            _migrate(old, new, rows, sources, accept, self.emigration, sivs)
         draws = rng.random((n, d))
         _mutate(new, draws, self.mutation, rng.random((n, d)), self.search.low, self.search.high)  # Eq. 16
         return new
