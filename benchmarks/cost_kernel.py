@@ -1,6 +1,6 @@
 """Benchmark of the trajectory cost kernel against a plain numpy cost, in one process.
 
-The case: a 6 km leg of the Whitsunday window sampled with exactly 200 samples,
+The case: a 6 km leg of the Whitsunday window sampled with at most 200 samples,
 10 Lamb vortices (Eq. 8), 10 obstacles (half of them moving, uncertainty growing), the
 real coast as land, every Eq. 10 violation term active. It times, in one process:
 
@@ -104,7 +104,7 @@ def main() -> None:
     import numba
 
     print(f"case: {problem.name}: {np.linalg.norm(problem.goal - problem.start):.0f} m leg, "
-          f"{SAMPLES} samples, {describe(problem.current)}, "
+          f"at most {SAMPLES} samples, {describe(problem.current)}, "
           f"{len(problem.obstacles)} obstacles ({moving(problem)} moving), Whitsunday coast")
     print(f"population: {BATCH} individuals; violations active in it: {active_terms(problem, population)}")
     print(f"numba {numba.__version__}, threads {numba.get_num_threads()}, "
@@ -127,7 +127,8 @@ def main() -> None:
 
 
 def kernel_problem(seed: int):
-    """The paper scenario with 10 vortices and 10 obstacles on a 6 km leg, 200 samples."""
+    """The paper scenario with 10 vortices and 10 obstacles on a 6 km leg, its sample
+    spacing 1.5 d / 198.5 (about 45 m: a leg's nominal count n₀ of 200 samples)."""
     import dataclasses
 
     import numpy as np
@@ -185,17 +186,15 @@ def rng_population(problem, rng):
 
 
 def population_at_200_samples(problem, rng):
-    """A batch whose every individual is flown at the base 200 samples (no refinement)."""
+    """A batch whose every individual is sampled at most 200 times before thinning (its
+    knot spans' steps, ``TrajectoryProblem._span_chords``, sum to at most 199)."""
     import numpy as np
-
-    from riimpii.models.bspline import evaluate_curves
 
     kept = np.zeros((0, problem.n_control, 3))
     while len(kept) < BATCH:
         points = rng_population(problem, rng)
-        samples = evaluate_curves(problem._polygons(points), SAMPLES)
-        chords = np.linalg.norm(np.diff(samples, axis=1), axis=-1).max(axis=1)
-        kept = np.concatenate([kept, points[chords <= problem.sample_spacing]])
+        steps = problem._span_chords(problem._polygons(points)).sum(axis=1)
+        kept = np.concatenate([kept, points[steps + 1 <= SAMPLES]])
     return kept[:BATCH]
 
 
@@ -212,10 +211,11 @@ def simpler_cost(samples, problem):
 
 
 def fly_splines(problem, polygons):
-    """The kernel on whole control polygons at the base sample count, without the wrapper."""
+    """The kernel on whole control polygons, sampled span by span, without the wrapper."""
     from riimpii.problems import flight_kernel
 
-    return flight_kernel.fly_splines(problem._flight_world(), polygons, SAMPLES, problem.sample_spacing, True)
+    return flight_kernel.fly_splines(problem._flight_world(), polygons, problem.sample_spacing,
+                                     problem._span_cap(polygons.shape[1]))
 
 
 def median_per_individual(call, repeats: int) -> tuple[float, float]:

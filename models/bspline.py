@@ -12,6 +12,7 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
+from numpy.polynomial import Polynomial
 from scipy.interpolate import BSpline
 
 MAX_DEGREE = 3
@@ -60,6 +61,48 @@ def basis_matrix(n_points: int, n_samples: int) -> np.ndarray:
     matrix = BSpline.design_matrix(parameters, knots, degree).toarray()
     matrix.flags.writeable = False
     return matrix
+
+
+@lru_cache(maxsize=64)
+def span_polynomials(n_points: int) -> np.ndarray:
+    """The basis on each knot span as polynomials in the span's own parameter t ∈ [0, 1].
+
+    Returns (K, p + 1, p + 1), K = n_points − p spans of width 1/K: entry [k, i, d] is
+    the coefficient of t^d of basis function N_{k+i} (control point k + i) on span k,
+    u = (k + t)/K, so that there C(u) = Σ_i Σ_d [k, i, d] t^d P_{k+i}. Built by the
+    Cox–de Boor recursion in polynomial arithmetic (exact but for rounding); the
+    returned array is read-only and shared.
+    """
+    if n_points < 2:
+        raise ValueError("a B-spline needs at least two control points")
+    degree = spline_degree(n_points)
+    knots = clamped_knots(n_points, degree)
+    spans = np.zeros((n_points - degree, degree + 1, degree + 1))
+    for k in range(n_points - degree):
+        j = k + degree  # knots[j] <= u < knots[j + 1]
+        low, width = knots[j], knots[j + 1] - knots[j]
+        basis = {j: Polynomial([1.0])}
+        for q in range(1, degree + 1):
+            basis = {i: _ramp(knots, i, q, low, width, basis.get(i))
+                     + _ramp(knots, i + 1, q, low, width, basis.get(i + 1), falling=True)
+                     for i in range(j - q, j + 1)}
+        for i, polynomial in basis.items():
+            coefficients = polynomial.coef
+            spans[k, i - k, :len(coefficients)] = coefficients
+    spans.flags.writeable = False
+    return spans
+
+
+def _ramp(knots: np.ndarray, i: int, q: int, low: float, width: float, lower: Polynomial | None,
+          falling: bool = False) -> Polynomial:
+    """One term of Cox–de Boor's N_{i,q}: (u − u_i)/(u_{i+q} − u_i) · N_{i,q−1}, or with
+    ``falling`` (u_{i+q} − u)/(u_{i+q} − u_i) · N_{i,q−1}, for u = low + width · t."""
+    span = knots[i + q] - knots[i]
+    if lower is None or span == 0.0:
+        return Polynomial([0.0])
+    if falling:
+        return Polynomial([(knots[i + q] - low) / span, -width / span]) * lower
+    return Polynomial([(low - knots[i]) / span, width / span]) * lower
 
 
 def evaluate_curves(control_polygons: np.ndarray, n_samples: int) -> np.ndarray:

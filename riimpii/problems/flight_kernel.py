@@ -1,8 +1,9 @@
 """Compiled flight of sampled paths: the fast twin of ``TrajectoryProblem``'s numpy evaluator.
 
 One numba kernel flies a whole batch of paths (a loop over individuals and samples),
-fusing what the numpy reference does in ~40 array passes: B-spline sampling (Eq. 9)
-with the chord-length check of the sampling ladder, chord tangents and headings,
+fusing what the numpy reference does in ~40 array passes: B-spline sampling (Eq. 9),
+span by span, and thinning (both compiled functions the reference calls too), chord
+tangents and headings,
 currents at chord midpoints (Eq. 8, linear and gridded fields, sums and schedules of
 them; a grid at the chord's depth and time),
 ground speed, times (fixed-point passes in unsteady currents), surge, sway, yaw rate,
@@ -26,7 +27,6 @@ numbers, to about 1e-11 of itself), for these reasons only:
 - sums are regrouped: nested sums inside schedules are flattened (w·a + w·b for
   w·(a + b)), and a path's length is summed in four interleaved partial sums (numpy
   sums pairwise); vortex contributions are summed in the field's order;
-- B-spline samples are summed over the few non-zero basis functions of each sample.
 
 Extremes are exact whatever the order (min and max of finite numbers), and the depth
 excess is taken from the shallowest and deepest sample (rounding is monotone, so
@@ -69,7 +69,6 @@ import threading
 import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numba
 import numpy as np
@@ -79,7 +78,7 @@ from numba.extending import intrinsic
 
 from riimpii import _numba_cache  # noqa: F401  (numba's cache folder: set before any @njit(cache=True))
 from riimpii.errors import OptionError, ProblemError
-from riimpii.models.bspline import clamped_knots, leg_spans, spline_degree
+from riimpii.models.bspline import leg_spans, span_polynomials, spline_degree
 from riimpii.models.currents import (
     CurrentField,
     GridTerm,
@@ -93,8 +92,8 @@ from riimpii.models.obstacles import ObstacleSet
 from riimpii.models.vehicle import Vehicle
 from riimpii.problems.trajectory import THIN_SINE as _THIN_SINE
 
-__all__ = ["OUTPUT_COLUMNS", "FlightWorld", "SplineLadder", "flight_world", "fly_samples", "fly_splines",
-           "set_threads", "threads"]
+__all__ = ["OUTPUT_COLUMNS", "FlightWorld", "SplineSampler", "flight_world", "fly_samples", "fly_splines",
+           "set_threads", "span_chords", "threads"]
 
 OUTPUT_COLUMNS = ("depth", "surge", "sway", "yaw_rate", "collision", "current",
                   "time", "length", "violation", "cost")
@@ -410,7 +409,7 @@ def _fly(*arguments: object) -> None:
     Python threads at once (``solve_portfolio``'s solves) share the helper threads
     safely, and a forked child makes its own.
     """
-    pop = arguments[-5].shape[0]  # rows
+    pop = arguments[-4].shape[0]  # rows
     runs = pop // PARALLEL_MIN_PATHS
     if runs > 1:  # a batch too small to split asks no thread count
         runs = min(threads(), runs)
@@ -453,220 +452,183 @@ def fly_samples(world: FlightWorld, samples: np.ndarray) -> tuple[np.ndarray, np
     """
     samples = np.require(samples, float, ("C", "W"))  # the kernel's type for them; only read
     pop, n = samples.shape[:2]
-    rows, level, times = np.empty((pop, len(OUTPUT_COLUMNS))), np.empty(pop, np.int64), np.empty((pop, n))
-    _fly(np.zeros((0, 0, 3)), np.zeros((0, n)), np.zeros(0, np.int64), np.zeros(1, np.int64),
-         np.zeros((1, 4), np.int64), np.array([n]), np.inf, np.ones(0), 0.0, False, True,
-         *world.arrays(), _NO_CUTOFF, rows, level, np.empty(pop, np.int64), samples, times)
+    rows, times = np.empty((pop, len(OUTPUT_COLUMNS))), np.empty((pop, n))
+    _fly(np.zeros((0, 0, 3)), np.zeros((1, 1, 1)), np.zeros((0, 1), np.int64), np.inf, False, True,
+         *world.arrays(), _NO_CUTOFF, rows, np.empty(pop, np.int64), samples, times)
     return rows, times
 
 
-def fly_splines(world: FlightWorld, polygons: np.ndarray, n_samples: int, spacing: float,
-                final: bool, keep: bool = False,
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Sample the clamped B-splines of control polygons (pop, k, 3) at ``n_samples`` points,
-    thin them (:func:`thin_samples`) and fly them.
+def fly_splines(world: FlightWorld, polygons: np.ndarray, spacing: float, max_span_chords: int,
+                keep: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Sample the clamped B-splines of control polygons (pop, k, 3) span by span
+    (:class:`SplineSampler`), thin the samples (:func:`thin_samples`) and fly them.
 
-    A path whose longest chord exceeds ``spacing`` (metres) is not flown unless ``final``:
-    ``done`` is False for it, and the caller samples it again, finer
-    (:class:`SplineLadder` does that in the same compiled call).
-
-    Returns
-    -------
-    rows : ndarray (pop, len(OUTPUT_COLUMNS))
-        Per flown path, the ``OUTPUT_COLUMNS``.
-    done : ndarray (pop,) of bool
-        Which paths were flown.
-    counts : ndarray (pop,) of int
-        How many samples each flown path kept.
-    samples, times : ndarray (pop, n_samples, 3), (pop, n_samples)
-        The kept samples and their clock times, path p's in its first ``counts[p]``
-        entries, when ``keep`` (else empty).
+    Returns the rows (pop, len(OUTPUT_COLUMNS)), how many samples each path kept, and
+    with ``keep`` the kept samples (pop, n, 3) and their clock times (pop, n), path p's
+    in its first kept entries (else both empty).
     """
-    # final: a second level of the same count, which a path too coarse for the first always
-    # takes, so that it is flown at n_samples all the same (and thinned within ``spacing``)
-    ladder = SplineLadder(np.shape(polygons)[1], [n_samples] * (2 if final else 1), spacing)
-    rows, level, counts, samples, times = ladder.fly(world, polygons, keep)
-    return rows, level >= 0, counts, samples, times
+    return SplineSampler(np.shape(polygons)[1], spacing, max_span_chords).fly(world, polygons, keep)
 
 
-class SplineLadder:
-    """The sampling levels of one problem's B-splines and the basis bands loaded for them.
+class SplineSampler:
+    """How one problem's B-splines of ``n_points`` control points are sampled and flown.
 
-    Every path is sampled at ``counts[0]`` uniform parameters first; one whose longest
-    chord there exceeds ``spacing`` (metres) is sampled at the refined level j ≥ 1 its
-    speed bound picks (:func:`_refined_level`, the rule of
-    ``TrajectoryProblem._refined_groups``), thinned (:func:`thin_samples`) and flown there. A level's band
-    (:func:`_banded_basis`) is built the first time a path needs it and kept, so that
-    once a problem's usual levels are loaded a whole batch is one compiled call.
+    Knot span k of a clamped uniform B-spline (width 1/K, K = n_points − p spans) is
+    sampled at c_k equal parameter steps, c_k = max(1, ⌈max |Q_i| / (K · spacing)⌉)
+    over the span's derivative control points Q_k … Q_{k+p−1} (:func:`span_chords`): the
+    curve's velocity there is a convex combination of them, so every chord is at most
+    ``spacing`` metres (``docs/physics.md``, *Sampling and time*). A span takes at most
+    ``max_span_chords`` steps; one faster than that is flown with longer chords. The
+    samples are then thinned (:func:`thin_samples`) and flown, a whole batch in one
+    compiled call.
     """
 
-    def __init__(self, n_points: int, counts: Sequence[int], spacing: float) -> None:
+    def __init__(self, n_points: int, spacing: float, max_span_chords: int) -> None:
         self.n_points = int(n_points)
-        self.counts = np.array(counts, dtype=np.int64)
         self.spacing = float(spacing)
+        self.max_span_chords = int(max_span_chords)
         self.degree = float(spline_degree(self.n_points))
         self.leg_spans = np.ascontiguousarray(leg_spans(self.n_points), dtype=float)
-        self._loaded: list[int] = []
-        self.bank: tuple[np.ndarray, ...] = ()
-        self.widest = 0
-        self.load([0])
+        self.basis = np.ascontiguousarray(span_polynomials(self.n_points))
 
-    def load(self, levels: Sequence[int]) -> None:
-        """Build the bands of ``levels`` not loaded yet into the bank the kernel reads.
-
-        ``bank``: the bands side by side (width, Σ n_j), the runs' first control points
-        and starts, per level (band column, first run, number of runs (0: not loaded),
-        first run start); ``widest``: the most samples of a loaded level.
-        """
-        new = sorted(set(int(j) for j in levels) - set(self._loaded))
-        if not new:
-            return
-        self._loaded = sorted(self._loaded + new)
-        parts = [(j, *_banded_basis(self.n_points, int(self.counts[j]))) for j in self._loaded]
-        table = np.zeros((len(self.counts), 4), dtype=np.int64)
-        column = first = start = 0
-        for j, band, span_first, span_start in parts:
-            table[j] = (column, first, len(span_first), start)
-            column, first, start = column + band.shape[1], first + len(span_first), start + len(span_start)
-        self.bank = (np.ascontiguousarray(np.hstack([band for _, band, _, _ in parts])),
-                     np.concatenate([span_first for _, _, span_first, _ in parts]),
-                     np.concatenate([span_start for _, _, _, span_start in parts]), table)
-        self.widest = max(band.shape[1] for _, band, _, _ in parts)
+    def chords(self, polygons: np.ndarray) -> np.ndarray:
+        """Parameter steps per knot span (pop, K) of control polygons (pop, n_points, 3)."""
+        return span_chords(polygons, self.leg_spans, self.degree, self.basis.shape[0], self.spacing,
+                           self.max_span_chords)
 
     def fly(self, world: FlightWorld, polygons: np.ndarray, keep: bool = False,
             cutoff: np.ndarray | None = None,
             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Fly the B-splines of control polygons (pop, k, 3), each at its level of the ladder.
+        """Fly the B-splines of control polygons (pop, n_points, 3).
 
-        Returns the rows (pop, len(OUTPUT_COLUMNS)), each path's level (−1: not flown,
-        with a single level whose chords are too long), how many samples each kept after
+        Returns the rows (pop, len(OUTPUT_COLUMNS)), how many samples each path kept after
         :func:`thin_samples`, and with ``keep`` the samples (pop, n, 3) and their clock
-        times (pop, n), n the most samples of a level flown, path p's in its first kept
-        entries (else both empty). ``cutoff`` (pop,)
-        float, seconds: a path whose travel time exceeds it is left unchecked, its
-        violations NaN and its weighted violation and cost +inf (``None``: every path
-        is checked).
+        times (pop, n), n the most samples of a path before thinning, path p's in its
+        first kept entries (else both empty). ``cutoff`` (pop,) float, seconds: a path
+        whose travel time exceeds it is left unchecked, its violations NaN and its
+        weighted violation and cost +inf (``None``: every path is checked).
         """
         polygons = np.ascontiguousarray(polygons, dtype=float)
-        cutoff = _NO_CUTOFF if cutoff is None else cutoff
-        rows, level, sampled, samples, times = self._fly(world, polygons, keep, cutoff)
-        if len(level) and level.min() < -1:  # −2 − j: needs level j, not loaded yet
-            waiting = np.flatnonzero(level < -1)
-            self.load(-2 - level[waiting])
-            if keep:  # the samples' width grows: fly all again (a level's first use only)
-                return self._fly(world, polygons, keep, cutoff)
-            part = cutoff if len(cutoff) == 1 else cutoff[waiting]
-            rows[waiting], level[waiting], sampled[waiting], _, _ = self._fly(world, polygons[waiting], keep,
-                                                                              part)
-        return rows, level, sampled, samples, times
-
-    def _fly(self, world: FlightWorld, polygons: np.ndarray, keep: bool, cutoff: np.ndarray,
-             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        band, span_first, span_start, table = self.bank
+        chords = self.chords(polygons)
         pop = len(polygons)
-        kept = self.widest if keep else 0
+        widest = 1 + int(chords.sum(axis=1).max()) if keep and pop else 0
         rows = np.empty((pop, len(OUTPUT_COLUMNS)))
-        level, sampled = np.empty(pop, np.int64), np.empty(pop, np.int64)
-        samples, times = np.empty((pop, kept, 3)), np.empty((pop, kept))
-        _fly(polygons, band, span_first, span_start, table, self.counts, self.spacing, self.leg_spans,
-             self.degree, True, keep, *world.arrays(), cutoff, rows, level, sampled, samples, times)
-        return rows, level, sampled, samples, times
+        sampled = np.empty(pop, np.int64)
+        samples, times = np.empty((pop, widest, 3)), np.empty((pop, widest))
+        _fly(polygons, self.basis, chords, self.spacing, True, keep, *world.arrays(),
+             _NO_CUTOFF if cutoff is None else cutoff, rows, sampled, samples, times)
+        return rows, sampled, samples, times
 
-
-@lru_cache(maxsize=64)
-def _banded_basis(n_points: int, n_samples: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The B-spline basis as its band and spans.
-
-    Returns ``band`` (width, n_samples): row i holds each sample's weight of control
-    point first + i, with width = min(4, n_points) non-zero basis functions per sample;
-    ``span_first``: the first control point of each run of samples sharing it, and
-    ``span_start``: where each run starts (one more entry: n_samples).
-    """
-    degree = spline_degree(n_points)
-    band, first = _basis_band(clamped_knots(n_points, degree), degree, np.linspace(0.0, 1.0, n_samples),
-                              n_points)
-    starts = np.flatnonzero(np.diff(first, prepend=-1))
-    return band, first[starts], np.append(starts, n_samples).astype(np.int64)
+    def samples(self, polygon: np.ndarray, chords: np.ndarray) -> np.ndarray:
+        """The samples (n, 3) of one control polygon (n_points, 3) at ``chords`` (K,) steps
+        per span (:meth:`chords`), before thinning: what the kernel flies them from."""
+        polygon = np.ascontiguousarray(polygon, dtype=float)
+        chords = np.ascontiguousarray(chords, dtype=np.int64)
+        scratch = np.empty((3, 1 + int(chords.sum())))
+        _span_samples(polygon, self.basis, chords, scratch)
+        return np.ascontiguousarray(scratch.T)
 
 
 @numba.njit(cache=True)
-def _basis_band(knots, degree, parameters, n_points):
-    """The band (degree + 1, len(parameters)) of ``bspline.basis_matrix`` and each sample's first column.
+def span_chords(polygons, leg_spans, degree, n_spans, spacing, cap):
+    """c_k = min(cap, max(1, ⌈max_{i=k…k+p−1} |Q_i| / (K · spacing)⌉)) per polygon and
+    knot span (pop, K), Q_i = p (P_{i+1} − P_i) / leg_spans[i] (de Boor's derivative
+    control points). Compiled without contraction: the numpy reference computes the same."""
+    pop, n_points = polygons.shape[0], polygons.shape[1]
+    chords = np.empty((pop, n_spans), dtype=np.int64)
+    speed = np.empty(n_points - 1)
+    width = n_points - n_spans  # p: each span's derivative control points
+    for p in range(pop):
+        polygon = polygons[p]
+        for i in range(n_points - 1):
+            dx, dy, dz = polygon[i + 1, 0] - polygon[i, 0], polygon[i + 1, 1] - polygon[i, 1], \
+                polygon[i + 1, 2] - polygon[i, 2]
+            speed[i] = degree * math.sqrt(dx * dx + dy * dy + dz * dz) / leg_spans[i]
+        for k in range(n_spans):
+            fastest = 0.0
+            for i in range(k, k + width):
+                fastest = max(fastest, speed[i])
+            needed = fastest / (n_spans * spacing)
+            chords[p, k] = cap if needed >= cap else max(1, math.ceil(needed))
+    return chords
 
-    A sample's first column is that of its first non-zero basis value, at most
-    n_points − degree − 1; band row i holds its basis value at column first + i. The
-    values come from the recurrence of scipy's ``BSpline.design_matrix`` (de Boor's,
-    in its order of operations, compiled without contraction), so they are the
-    matrix's to the bit, in a fraction of the time scipy takes to build and densify
-    it (a new leg loads some ten levels of up to thousands of samples).
+
+@numba.njit(cache=True, fastmath=_CONTRACT, inline="always")
+def _span_polynomial(basis, polygon, k, dim):
+    """Coefficients of t⁰ … t³ of span k's coordinate ``dim`` about the span's first control
+    point (0 above the spline's degree)."""
+    origin = polygon[k, dim]
+    c0 = c1 = c2 = c3 = 0.0
+    width = basis.shape[1]
+    for i in range(width):
+        offset = polygon[k + i, dim] - origin
+        c0 += basis[k, i, 0] * offset
+        if width > 1:
+            c1 += basis[k, i, 1] * offset
+        if width > 2:
+            c2 += basis[k, i, 2] * offset
+        if width > 3:
+            c3 += basis[k, i, 3] * offset
+    return c0, c1, c2, c3
+
+
+@numba.njit(cache=True, fastmath=_CONTRACT)
+def _span_samples(polygon, basis, chords, scratch):
+    """Samples of a clamped B-spline (Eq. 9) span by span; returns how many were written.
+
+    Span k contributes ``chords[k]`` points at equal steps of its parameter t ∈ (0, 1],
+    each its polynomial (``bspline.span_polynomials``, ``basis``) in Horner form about the
+    span's first control point; the first and last samples are the polygon's ends, where
+    the clamped curve starts and ends. Written to the scratch rows x, y, z.
     """
-    n = len(knots) - degree - 1
-    width = degree + 1
-    band = np.zeros((width, len(parameters)))
-    first = np.empty(len(parameters), dtype=np.int64)
-    h = np.empty(width)
-    hh = np.empty(width)
-    for s in range(len(parameters)):
-        x = parameters[s]
-        ell = degree  # knots[ell] <= x < knots[ell + 1], the last interval for x = knots[n]
-        while ell < n - 1 and knots[ell + 1] <= x:
-            ell += 1
-        h[0] = 1.0
-        for j in range(1, width):
-            hh[:j] = h[:j]
-            h[0] = 0.0
-            for m in range(1, j + 1):
-                xb, xa = knots[ell + m], knots[ell + m - j]
-                if xb == xa:
-                    h[m] = 0.0
-                    continue
-                w = hh[m - 1] / (xb - xa)
-                h[m - 1] += w * (xb - x)
-                h[m] = w * (x - xa)
-        lead = 0  # the row's values sit in columns ell − degree … ell
-        while lead < degree and h[lead] == 0.0:
-            lead += 1
-        column = min(ell - degree + lead, n_points - width)
-        first[s] = column
-        for i in range(width):
-            k = column + i - (ell - degree)
-            band[i, s] = h[k] if 0 <= k <= degree else 0.0
-    return band, first
+    px, py, pz = scratch[_PX], scratch[_PY], scratch[_PZ]
+    px[0], py[0], pz[0] = polygon[0, 0], polygon[0, 1], polygon[0, 2]
+    start = 1
+    for k in range(basis.shape[0]):
+        count = chords[k]
+        step = 1.0 / count
+        ox, oy, oz = polygon[k, 0], polygon[k, 1], polygon[k, 2]
+        x0, x1, x2, x3 = _span_polynomial(basis, polygon, k, 0)
+        y0, y1, y2, y3 = _span_polynomial(basis, polygon, k, 1)
+        z0, z1, z2, z3 = _span_polynomial(basis, polygon, k, 2)
+        for j in range(count):
+            t = (j + 1) * step
+            px[start + j] = ox + (x0 + t * (x1 + t * (x2 + t * x3)))
+            py[start + j] = oy + (y0 + t * (y1 + t * (y2 + t * y3)))
+            pz[start + j] = oz + (z0 + t * (z1 + t * (z2 + t * z3)))
+        start += count
+    last = polygon.shape[0] - 1
+    px[start - 1], py[start - 1], pz[start - 1] = polygon[last, 0], polygon[last, 1], polygon[last, 2]
+    return start
 
 
 # ------------------------------------------------------------------------ kernels
 
 
 @numba.njit(cache=True, fastmath=_CONTRACT, nogil=True)
-def _fly_batch(first, stop, polygons, band, span_first, span_start, levels, counts, spacing, spans,
-               degree, from_splines, keep, settings,
+def _fly_batch(first, stop, polygons, basis, chords, spacing, from_splines, keep, settings,
                node_kind, node_first, node_count, node_gate, params,
                gate_schedule, gate_position, gate_parent, schedule_times, schedule_count,
                schedule_linear, grid_shape, grid_axes, grid_steps, grid_values,
                land_distance, land_frame, land_block_min, obstacles, cutoff,
-               rows, level, sampled, samples, times):
+               rows, sampled, samples, times):
     """Paths ``first`` to ``stop`` − 1 of the batch, one after another, each in one scratch
     block (samples as rows x, y, z) of this call's own; without the GIL, so that calls on
     other runs of the same batch proceed at once on other threads (:func:`_fly`).
 
-    Splines (``from_splines``) are sampled at level 0 of a :class:`SplineLadder` (its
-    ``bank``: ``band``, ``span_first``, ``span_start``, the per-level table ``levels``;
-    ``counts`` samples per level) and, where a chord there exceeds ``spacing``, at the
-    refined level :func:`_refined_level` picks (``spans``, ``degree``: the polygon's
-    knot spans and the spline's degree). ``level[p]`` gets the level path p was flown
-    at, −1 when its chords are too long and the ladder has no refined level, −2 − j
-    when it needs level j and j is not loaded (neither is flown). Given samples
-    (not ``from_splines``) are read from ``samples`` and flown as they are; a spline's
-    are thinned first (:func:`thin_samples`), and ``sampled[p]`` gets how many path p
-    kept. ``samples`` (spline samples) and ``times`` are written when ``keep``. ``cutoff`` (pop,)
+    Splines (``from_splines``) are sampled span by span (:func:`_span_samples`: ``basis``
+    the span polynomials, ``chords`` (pop, K) the steps per span) and thinned
+    (:func:`thin_samples`); ``sampled[p]`` gets how many samples path p kept. Given
+    samples (not ``from_splines``) are read from ``samples`` and flown as they are.
+    ``samples`` (spline samples) and ``times`` are written when ``keep``. ``cutoff`` (pop,)
     or one value for every path, seconds: a path whose travel time exceeds its cutoff
     (so does its Eq. 10 cost, which is at least its time) is not checked: its six
     violations are NaN, its weighted violation and cost +inf.
     """
     n_max = samples.shape[1] if not from_splines else 0
-    for j in range(len(counts)):
-        if from_splines and levels[j, 2] > 0:
-            n_max = max(n_max, counts[j])
+    if from_splines:
+        for p in range(first, stop):
+            n_max = max(n_max, 1 + chords[p].sum())
     scratch = np.empty((_SCRATCH_ROWS, n_max))
     path_times = scratch[_TIMES]
     start_time = settings[_START]
@@ -674,30 +636,17 @@ def _fly_batch(first, stop, polygons, band, span_first, span_start, levels, coun
     for g in range(grid_shape.shape[0]):
         timed = timed or grid_shape[g, 0] > 1
     for p in range(first, stop):
-        j, n = 0, n_max
+        n = n_max
         if from_splines:
-            n = counts[0]
-            _spline_samples(polygons[p], band, span_first, span_start, levels[0], n, scratch)
+            n = _span_samples(polygons[p], basis, chords[p], scratch)
+            n = thin_samples(scratch[_PX], scratch[_PY], scratch[_PZ], n, spacing, scratch[_DISTANCE2])
         else:
             for s in range(n):
                 scratch[_PX, s], scratch[_PY, s] = samples[p, s, 0], samples[p, s, 1]
                 scratch[_PZ, s] = samples[p, s, 2]
-        measured = n  # the samples whose chords are measured
-        if _chord_lengths(settings[_SPEED_V], scratch, n) > spacing:
-            j = _refined_level(polygons[p], spans, degree, spacing, counts) if len(counts) > 1 else -1
-            if j < 0 or levels[j, 2] == 0:
-                level[p] = -1 if j < 0 else -2 - j
-                continue
-            n = counts[j]
-            measured = 0
-            _spline_samples(polygons[p], band, span_first, span_start, levels[j], n, scratch)
-        if from_splines:
-            n = thin_samples(scratch[_PX], scratch[_PY], scratch[_PZ], n, spacing, scratch[_DISTANCE2])
-        if n != measured:
-            _chord_lengths(settings[_SPEED_V], scratch, n)
+        _chord_lengths(settings[_SPEED_V], scratch, n)
         sampled[p] = n
         xmin, xmax, ymin, ymax, zmin, zmax = _chords(scratch, n)
-        level[p] = j
         m = n - 1
         for _ in range(int(settings[_PASSES])):
             if timed:
@@ -735,27 +684,6 @@ def _fly_batch(first, stop, polygons, band, span_first, span_start, levels, coun
             violation += settings[_PENALTY + k] * worst
         out[8] = violation
         out[9] = out[6] + violation  # Eq. 10
-
-
-@numba.njit(cache=True)
-def _refined_level(polygon, spans, degree, spacing, counts):
-    """``TrajectoryProblem._refined_groups``' level of one control polygon (k, 3), 1 … len(counts) − 1.
-
-    The bound max_i p |P_{i+1} − P_i| / span_i of the spline's speed (m per unit
-    parameter) over ``spacing``, searched among the refined counts − 1 as
-    ``np.searchsorted`` does (the first not below it; the last level when none is).
-    Compiled without contraction, so that every rounding is numpy's.
-    """
-    speed = 0.0
-    for i in range(polygon.shape[0] - 1):
-        dx, dy, dz = polygon[i + 1, 0] - polygon[i, 0], polygon[i + 1, 1] - polygon[i, 1], \
-            polygon[i + 1, 2] - polygon[i, 2]
-        speed = max(speed, degree * math.sqrt(dx * dx + dy * dy + dz * dz) / spans[i])
-    chords = speed / spacing
-    for j in range(1, len(counts)):
-        if counts[j] - 1 >= chords:
-            return j
-    return len(counts) - 1
 
 
 @numba.njit(cache=True)
@@ -813,44 +741,8 @@ def _walk(px, py, pz, first, last, step, spacing, mark):
 
 
 @numba.njit(cache=True, fastmath=_CONTRACT)
-def _spline_samples(polygon, band, span_first, span_start, level, n, scratch):
-    """Samples of a clamped B-spline (Eq. 9): band of the basis × control polygon, span by span.
-
-    ``level``: the level's row of the ladder's table (band column, first run, runs,
-    first run start); its ``n`` samples are written to the scratch rows.
-    """
-    width = band.shape[0]
-    column, first, runs, start = level[0], level[1], level[2], level[3]
-    px, py, pz = scratch[_PX], scratch[_PY], scratch[_PZ]
-    for span in range(runs):
-        f, s0, s1 = span_first[first + span], span_start[start + span], span_start[start + span + 1]
-        if width == 4:  # cubic: the four terms written out
-            x0, x1, x2, x3 = polygon[f, 0], polygon[f + 1, 0], polygon[f + 2, 0], polygon[f + 3, 0]
-            y0, y1, y2, y3 = polygon[f, 1], polygon[f + 1, 1], polygon[f + 2, 1], polygon[f + 3, 1]
-            z0, z1, z2, z3 = polygon[f, 2], polygon[f + 1, 2], polygon[f + 2, 2], polygon[f + 3, 2]
-            for s in range(s0, s1):
-                b0, b1, b2, b3 = (band[0, column + s], band[1, column + s], band[2, column + s],
-                                  band[3, column + s])
-                px[s] = b0 * x0 + b1 * x1 + b2 * x2 + b3 * x3
-                py[s] = b0 * y0 + b1 * y1 + b2 * y2 + b3 * y3
-                pz[s] = b0 * z0 + b1 * z1 + b2 * z2 + b3 * z3
-        else:
-            for d in range(3):
-                out = scratch[_PX + d]
-                out[s0:s1] = 0.0
-                for i in range(width):
-                    point = polygon[f + i, d]
-                    for s in range(s0, s1):
-                        out[s] += band[i, column + s] * point
-
-
-@numba.njit(cache=True, fastmath=_CONTRACT)
 def _chord_lengths(speed, scratch, n):
-    """Chord lengths and still-water times of the n samples; returns the longest chord (0: none).
-
-    All a sampling level's check needs: a path sampled too coarsely is sampled again
-    before :func:`_chords` builds the rest.
-    """
+    """Chord lengths and still-water times of the n samples (:func:`_chords` builds the rest)."""
     m = n - 1
     px, py, pz = scratch[_PX], scratch[_PY], scratch[_PZ]
     length_row, chord_time = scratch[_LENGTH], scratch[_CHORD_TIME]
@@ -860,7 +752,6 @@ def _chord_lengths(speed, scratch, n):
         length = math.sqrt(dx * dx + dy * dy + dz * dz)
         length_row[j] = length
         chord_time[j] = length * inverse_speed
-    return _extremes(length_row, m)[1] if m else 0.0
 
 
 @numba.njit(cache=True, fastmath=_CONTRACT)

@@ -32,7 +32,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from riimpii.errors import ProblemError, SolutionError
-from riimpii.models.bspline import evaluate_curves, leg_spans, spline_degree
+from riimpii.models.bspline import leg_spans, spline_degree
 from riimpii.models.currents import CurrentField, StillWater, current_from_dict
 from riimpii.models.kinematics import ground_speed
 from riimpii.models.land import LandMask
@@ -79,10 +79,9 @@ VIOLATION_TOLERANCE = 1e-9
 UNSTEADY_ITERATIONS = 3
 """Fixed-point passes of (times → currents → times) in a time-varying current."""
 
-LEVELS_PER_DOUBLING = 4
-"""Refined sampling levels per doubling of the chords (consecutive counts differ by 2^(1/4))."""
-MAX_REFINEMENTS = 32
-"""Refined levels above the first: at most 2⁸ times its chords."""
+MAX_CHORD_FACTOR = 256
+"""A knot span takes at most ⌈2⁸ (n₀ − 1) / K⌉ parameter steps (K spans, n₀ − 1 the
+leg's nominal chords): a path has at most 2⁸ times a straight leg's chords."""
 MAX_CONTROL_POINTS = 1000
 """Most interior control points (more is a memory error, not a path)."""
 MAX_SAMPLES = 100_000
@@ -400,7 +399,7 @@ class TrajectoryProblem(Problem):
         ``feasible``, every violation and per-sample ``times`` (the latter, and the
         samples, only with ``keep_samples``: one array per individual). The kernel
         flies a whole batch, whatever level each individual takes, in one call
-        (``flight_kernel.SplineLadder``); it leaves unchecked the individuals whose
+        (``flight_kernel.SplineSampler``); it leaves unchecked the individuals whose
         travel time exceeds their ``cutoff`` (pop,), s (:meth:`evaluate_batch`), the
         numpy reference checks all.
         """
@@ -418,9 +417,9 @@ class TrajectoryProblem(Problem):
                     for row, i in enumerate(indices):
                         samples[i], times[i] = shaped[row], flown_times[row]
         else:
-            ladder = self._ladder(interior.shape[1])
-            table, _, counts, shaped, flown_times = ladder.fly(world, self._polygons(interior), keep_samples,
-                                                               cutoff)
+            sampler = self._sampler(interior.shape[1])
+            table, counts, shaped, flown_times = sampler.fly(world, self._polygons(interior), keep_samples,
+                                                             cutoff)
             if keep_samples:
                 samples = [shaped[i, :n] for i, n in enumerate(counts)]
                 times = [flown_times[i, :n] for i, n in enumerate(counts)]
@@ -429,17 +428,22 @@ class TrajectoryProblem(Problem):
         result["times"] = times
         return result, (samples if keep_samples else None)
 
-    def _ladder(self, n_interior: int) -> Any:
-        """The kernel's ``SplineLadder`` of this problem's sampling levels for splines of
-        ``n_interior`` interior control points (``n_control``, or another count a solution
-        brings: a reference planner's fitted spline), built on first use."""
-        from riimpii.problems.flight_kernel import SplineLadder
+    def _sampler(self, n_interior: int) -> Any:
+        """The kernel's ``SplineSampler`` for splines of ``n_interior`` interior control
+        points (``n_control``, or another count a solution brings: a reference planner's
+        fitted spline), built on first use."""
+        from riimpii.problems.flight_kernel import SplineSampler
 
-        ladders = self.__dict__.setdefault("_spline_ladders", {})
-        if n_interior not in ladders:
-            counts = [self._base_samples(), *self._refined_counts()]
-            ladders[n_interior] = SplineLadder(n_interior + 2, counts, self.sample_spacing)
-        return ladders[n_interior]
+        samplers = self.__dict__.setdefault("_spline_samplers", {})
+        if n_interior not in samplers:
+            samplers[n_interior] = SplineSampler(n_interior + 2, self.sample_spacing,
+                                                 self._span_cap(n_interior + 2))
+        return samplers[n_interior]
+
+    def _span_cap(self, n_points: int) -> int:
+        """Most parameter steps of one knot span: ⌈``MAX_CHORD_FACTOR`` (n₀ − 1) / K⌉."""
+        n_spans = n_points - spline_degree(n_points)
+        return math.ceil(MAX_CHORD_FACTOR * (self._base_samples() - 1) / n_spans)
 
     def _numpy_groups(self, interior: np.ndarray):
         """(indices, rows, samples, times) of :meth:`_spline_groups`' groups, flown by :meth:`_fly_numpy`.
@@ -455,52 +459,40 @@ class TrajectoryProblem(Problem):
     def _spline_groups(self, interior: np.ndarray):
         """Yield (indices, samples) so that every individual's chords are ≤ sample_spacing.
 
-        Each individual is sampled at n₀ uniform parameters when all its chords there
-        are short enough, else at the first refined level (:meth:`_refined_groups`)
-        whose chords provably are, and then thinned (``flight_kernel.thin_samples``);
-        this depends on the individual only, so a batch and a single evaluation sample
-        it identically. A group holds the individuals left with the same number of samples.
+        Each individual's knot spans are sampled at the steps :meth:`_span_chords` gives
+        (by the kernel's compiled span polynomials, ``SplineSampler.samples``) and then
+        thinned (``flight_kernel.thin_samples``); this depends on the individual only, so
+        a batch and a single evaluation sample it identically. A group holds the
+        individuals left with the same number of samples.
         """
         polygons = self._polygons(interior)
-        samples = evaluate_curves(polygons, self._base_samples())
-        fits = np.linalg.norm(np.diff(samples, axis=1), axis=-1).max(axis=1) <= self.sample_spacing
-        levels = [(np.flatnonzero(fits), samples[fits])]
-        levels += [(indices, evaluate_curves(polygons[indices], n))
-                   for indices, n in self._refined_groups(polygons, np.flatnonzero(~fits))]
+        sampler = self._sampler(interior.shape[1])
         thinned: dict[int, list[tuple[int, np.ndarray]]] = {}
-        for indices, level_samples in levels:
-            for i, path in zip(indices, level_samples, strict=True):
-                path = _thinned(path, self.sample_spacing)
-                thinned.setdefault(len(path), []).append((int(i), path))
+        for i, (polygon, steps) in enumerate(zip(polygons, self._span_chords(polygons), strict=True)):
+            path = _thinned(sampler.samples(polygon, steps), self.sample_spacing)
+            thinned.setdefault(len(path), []).append((i, path))
         for group in thinned.values():
             yield np.array([i for i, _ in group]), np.stack([path for _, path in group])
 
-    def _refined_groups(self, polygons: np.ndarray, indices: np.ndarray):
-        """Yield (indices, n): the individuals among ``indices`` that share a refined count n.
+    def _span_chords(self, polygons: np.ndarray) -> np.ndarray:
+        """Parameter steps c_k of each individual's knot spans (pop, K).
 
         A clamped B-spline's velocity C′(u) is the B-spline of the derivative control
-        points Q_i = p (P_{i+1} − P_i) / (u_{i+p+1} − u_{i+1}), a convex combination of
-        them at every u, so a chord between samples Δu apart is at most Δu · max |Q_i|.
-        The refined levels n_j = ⌈(n₀ − 1) 2^(j/4)⌉ + 1 (j = 1 … ``MAX_REFINEMENTS``)
-        are tried in order and the first whose (n_j − 1) · ``sample_spacing`` reaches
-        max |Q_i| is taken, so its chords are all short enough without sampling the
-        coarser levels first (the last level is taken when none does).
+        points Q_i = p (P_{i+1} − P_i) / (u_{i+p+1} − u_{i+1}); on knot span k (width
+        1/K) it is a convex combination of Q_k … Q_{k+p−1}, so a chord between samples
+        1/(K c) apart there is at most max |Q_i| / (K c), and c_k = max(1,
+        ⌈max_i |Q_i| / (K · sample_spacing)⌉) steps make every chord fit (at most
+        :meth:`_span_cap`).
         """
-        if len(indices) == 0:
-            return
-        degree = spline_degree(polygons.shape[1])
-        legs = np.linalg.norm(np.diff(polygons[indices], axis=1), axis=-1)
-        speed = (degree * legs / leg_spans(polygons.shape[1])).max(axis=1)  # m per unit u, ≥ max |C′(u)|
-        counts = self._refined_counts()
-        level = np.minimum(np.searchsorted(counts - 1, speed / self.sample_spacing), MAX_REFINEMENTS - 1)
-        for j in np.unique(level):
-            yield indices[level == j], int(counts[j])
-
-    def _refined_counts(self) -> np.ndarray:
-        """Samples n_j = ⌈(n₀ − 1) 2^(j/4)⌉ + 1 of the refined levels j = 1 … ``MAX_REFINEMENTS``."""
-        first = self._base_samples() - 1
-        return np.array([math.ceil(first * 2.0 ** (j / LEVELS_PER_DOUBLING)) + 1
-                         for j in range(1, MAX_REFINEMENTS + 1)])
+        n_points = polygons.shape[1]
+        degree = spline_degree(n_points)
+        n_spans = n_points - degree
+        legs = np.linalg.norm(np.diff(polygons, axis=1), axis=-1)
+        speed = degree * legs / leg_spans(n_points)  # |Q_i|, m per unit u
+        fastest = np.lib.stride_tricks.sliding_window_view(speed, degree, axis=1).max(axis=-1)
+        needed = fastest / (n_spans * self.sample_spacing)
+        cap = self._span_cap(n_points)
+        return np.where(needed >= cap, cap, np.maximum(1.0, np.ceil(needed))).astype(np.int64)
 
     def _polyline_samples(self, waypoints: np.ndarray) -> np.ndarray:
         """Samples (n, 3) of the polyline start, waypoints, goal: each segment cut into

@@ -486,7 +486,7 @@ def end_taper(n_control: int) -> np.ndarray:
     p δ / s, s the knot span u_{i+p+1} − u_{i+1} of the leg; the spans are shortest at
     the clamped ends (1/7 and 2/7 against 3/7 inside, cubic with 8 interior points), so
     the same move makes the curve up to three times faster there, and a path's samples
-    grow with its top speed (``TrajectoryProblem._refined_groups``). Scaling P_i's
+    grow with its speed (``TrajectoryProblem._span_chords``). Scaling P_i's
     reach by min(s_{i−1}, s_i) / max s (1/3, 2/3, 1, …, 1, 2/3, 1/3) keeps a move's
     effect on the speed the same all along the leg.
     """

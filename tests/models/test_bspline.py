@@ -5,7 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from riimpii.models.bspline import basis_matrix, clamped_knots, evaluate_curves, spline_degree
+from riimpii.models.bspline import (
+    basis_matrix,
+    clamped_knots,
+    evaluate_curves,
+    span_polynomials,
+    spline_degree,
+)
 
 
 @pytest.mark.parametrize("n_points", [2, 3, 4, 10])
@@ -42,3 +48,20 @@ def test_a_single_interior_point_pulls_the_curve_towards_it():
     middle = evaluate_curves(polygon, 3)[0, 1]
     # quadratic Bézier at u = 1/2: (P0 + 2 P1 + P2) / 4
     assert np.allclose(middle, [50.0, 50.0, 0.0])
+
+
+@pytest.mark.parametrize("n_points", [2, 3, 4, 5, 10, 23])
+def test_span_polynomials_are_the_basis_on_each_span(n_points):
+    """Span k's polynomials at t = (u K − k) are the design matrix's rows there (to rounding);
+    on every span they sum to 1 (partition of unity: t⁰'s coefficients 1, the others 0)."""
+    spans = span_polynomials(n_points)
+    degree = spline_degree(n_points)
+    n_spans = n_points - degree
+    assert spans.shape == (n_spans, degree + 1, degree + 1) and not spans.flags.writeable
+    basis = basis_matrix(n_points, 8 * n_spans + 1)
+    for s, u in enumerate(np.linspace(0.0, 1.0, 8 * n_spans + 1)):
+        k = min(int(u * n_spans), n_spans - 1)
+        row = np.zeros(n_points)
+        row[k:k + degree + 1] = spans[k] @ (u * n_spans - k) ** np.arange(degree + 1)
+        np.testing.assert_allclose(row, basis[s], rtol=0, atol=1e-14)
+    np.testing.assert_allclose(spans.sum(axis=1), np.eye(degree + 1)[[0] * n_spans], rtol=0, atol=1e-15)

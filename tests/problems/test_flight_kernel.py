@@ -17,7 +17,6 @@ from hypothesis import strategies as st
 
 from riimpii import TrajectoryProblem
 from riimpii.errors import PerformanceWarning, ProblemError, SolutionError
-from riimpii.models.bspline import evaluate_curves
 from riimpii.models.currents import (
     CurrentField,
     GridCurrent,
@@ -246,24 +245,36 @@ def test_far_vortices_are_culled_exactly():
     assert kernel["time"] == reference["time"]
 
 
-def test_kernel_samples_are_thinned_uniform_samples_of_the_b_spline():
-    """The flown samples are, in order, some of the spline's samples at uniform parameters
-    (start, middle and goal among them); every chord fits the spacing, and the uniform pieces
-    a chord stands for turn by at most 3° from its first piece before the middle, from its
-    last after it (``thin_samples`` walks from both ends)."""
+def span_parameters(steps: np.ndarray) -> np.ndarray:
+    """The parameters u of the span samples: 0, then (k + j / c_k) / K for j = 1 … c_k per span k."""
+    n_spans = len(steps)
+    inner = [(k + np.arange(1, c + 1) / c) / n_spans for k, c in enumerate(steps)]
+    return np.concatenate([[0.0], *inner])
+
+
+def test_kernel_samples_are_thinned_span_samples_of_the_b_spline():
+    """The flown samples are, in order, some of the spline's span samples (scipy's B-spline at
+    each span's equal parameter steps; start, middle and goal among them); every chord fits
+    the spacing, and the pieces a chord stands for turn by at most 3° from its first piece
+    before the middle, from its last after it (``thin_samples`` walks from both ends)."""
+    from scipy.interpolate import BSpline
+
+    from riimpii.models.bspline import clamped_knots
+
     problem = TrajectoryProblem(start=[0, 0, 20], goal=[6000, 0, 20], bounds=BOUNDS, n_control=7)
     points = population(problem, np.random.default_rng(5))
     _, samples = problem._fly_splines(points, keep_samples=True)
-    counts = [problem._base_samples(), *problem._refined_counts()]
+    sampler = problem._sampler(problem.n_control)
+    knots = clamped_knots(problem.n_control + 2, 3)
     thinned = 0
-    for individual, flown in zip(problem._polygons(points), samples, strict=True):
-        for n in counts:
-            uniform = evaluate_curves(individual[None], n)[0]
-            distance = np.linalg.norm(flown[:, None] - uniform[None], axis=-1)
-            if np.all(distance.min(axis=1) <= 1e-6):
-                break
-        else:
-            pytest.fail("the flown samples are no level's uniform samples")
+    polygons = problem._polygons(points)
+    for individual, steps, flown in zip(polygons, problem._span_chords(polygons), samples, strict=True):
+        uniform = BSpline(knots, individual, 3)(span_parameters(steps))
+        np.testing.assert_allclose(sampler.samples(individual, steps), uniform, rtol=0, atol=1e-8)
+        assert np.linalg.norm(np.diff(uniform, axis=0), axis=1).max() <= problem.sample_spacing * (1 + 1e-12)
+        n = len(uniform)
+        distance = np.linalg.norm(flown[:, None] - uniform[None], axis=-1)
+        assert np.all(distance.min(axis=1) <= 1e-6)
         index = distance.argmin(axis=1)
         assert index[0] == 0 and index[-1] == n - 1 and np.all(np.diff(index) > 0)
         assert (n - 1) // 2 in index and n // 2 in index
@@ -474,13 +485,12 @@ def test_interleaved_extremes_and_sums(count):
 
 
 @given(st.integers(0, 2**32 - 1), st.sampled_from(CURRENTS))
-def test_one_ladder_call_flies_each_path_at_its_own_level(seed, kind):
-    """The compiled level choice is ``_refined_groups``' and each row is the path flown alone there.
+def test_one_batch_call_flies_each_path_as_it_flies_alone(seed, kind):
+    """The compiled span steps are the numpy rule's (``_span_chords``), and each row of a batch
+    is exactly the one ``fly_splines`` gives for the path alone.
 
-    Paths of all levels in one batch (spreads from metres to the box): a path whose
-    chords fit n₀ is flown at n₀, any other at the level the numpy rule picks, and its
-    row is exactly the one ``fly_splines`` gives at that count for the path alone.
-    Levels are loaded as they are first needed, then kept.
+    Paths of all speeds in one batch (spreads from metres to the box): each span is cut into
+    max(1, ⌈max |Q_i| / (K · spacing)⌉) steps, at most the problem's cap.
     """
     from riimpii.problems.flight_kernel import fly_splines
 
@@ -491,22 +501,16 @@ def test_one_ladder_call_flies_each_path_at_its_own_level(seed, kind):
     points = np.clip(line + spread * rng.normal(0.0, 1.0, (12, *line.shape)), problem.bounds_low,
                      problem.bounds_high)
     polygons = problem._polygons(points)
-    world, ladder = problem._flight_world(), problem._ladder(problem.n_control)
-    rows, level, _, _, _ = ladder.fly(world, polygons)
-    expected = np.zeros(len(points), dtype=np.int64)
-    fits = np.array([fly_splines(world, polygon[None], problem._base_samples(), problem.sample_spacing,
-                                 False)[1][0] for polygon in polygons])
-    for indices, n in problem._refined_groups(polygons, np.flatnonzero(~fits)):
-        expected[indices] = 1 + np.flatnonzero(problem._refined_counts() == n)[0]
-    np.testing.assert_array_equal(level, expected)
+    world, sampler = problem._flight_world(), problem._sampler(problem.n_control)
+    steps = sampler.chords(polygons)
+    np.testing.assert_array_equal(steps, problem._span_chords(polygons))
+    assert steps.min() >= 1 and steps.max() <= problem._span_cap(problem.n_control + 2)
+    assert len(np.unique(steps.sum(axis=1))) > 1  # the batch mixes sample counts
+    rows, _, _, _ = sampler.fly(world, polygons)
+    cap = sampler.max_span_chords
     for i, polygon in enumerate(polygons):
-        alone = fly_splines(world, polygon[None], int(ladder.counts[level[i]]), problem.sample_spacing, True)
+        alone = fly_splines(world, polygon[None], problem.sample_spacing, cap)
         np.testing.assert_array_equal(rows[i], alone[0][0])
-    loaded = ladder.bank[3][:, 2] > 0
-    assert set(np.flatnonzero(loaded)) >= set(level.tolist())
-    again, level_again, _, _, _ = ladder.fly(world, polygons)
-    np.testing.assert_array_equal(again, rows)
-    np.testing.assert_array_equal(level_again, level)
 
 
 @pytest.mark.parametrize("count", [3, 8, 30])
@@ -557,24 +561,25 @@ def test_a_cutoff_is_checked():
 
 
 @pytest.mark.parametrize("n_points", [2, 3, 4, 5, 10, 23])
-def test_compiled_basis_band_is_the_design_matrix_to_the_bit(n_points):
-    """The kernel's bands are cut from ``basis_matrix`` (scipy's design matrix) exactly: each
-    sample's first non-zero column (at most n_points − width) and the width values from it."""
-    from riimpii.models.bspline import basis_matrix
-    from riimpii.problems.flight_kernel import _banded_basis
+def test_compiled_span_samples_are_scipys_b_spline(n_points):
+    """The kernel's span samples are scipy's ``BSpline`` at the span parameters, to 10 nm
+    (about ten ulps of a 7,000 km northing), start and goal exactly, for every degree the
+    evaluator uses."""
+    from scipy.interpolate import BSpline
 
-    width = min(4, n_points)
-    for n_samples in [*range(2, 40), 190, 331, 2345, 9999]:
-        basis = basis_matrix(n_points, n_samples)
-        first = np.minimum(np.argmax(basis != 0.0, axis=1), n_points - width)
-        expected = basis[np.arange(n_samples)[:, None], first[:, None] + np.arange(width)].T
-        band, span_first, span_start = _banded_basis.__wrapped__(n_points, n_samples)
-        np.testing.assert_array_equal(band, expected)
-        assert np.array_equal(np.signbit(band), np.signbit(expected))
-        runs = np.repeat(span_first, np.diff(span_start))
-        np.testing.assert_array_equal(runs, first)
-        assert span_start[0] == 0 and span_start[-1] == n_samples
-        assert np.all(span_first[1:] != span_first[:-1])
+    from riimpii.models.bspline import clamped_knots, spline_degree
+    from riimpii.problems.flight_kernel import SplineSampler
+
+    rng = np.random.default_rng(n_points)
+    degree = spline_degree(n_points)
+    sampler = SplineSampler(n_points, 25.0, 10_000)
+    for scale in (1.0, 1e3, 1e5):
+        polygon = rng.uniform(-scale, scale, (n_points, 3)) + np.array([4e5, 7e6, 0.0])  # projected metres
+        steps = rng.integers(1, 40, n_points - degree)
+        expected = BSpline(clamped_knots(n_points, degree), polygon, degree)(span_parameters(steps))
+        samples = sampler.samples(polygon, steps)
+        np.testing.assert_allclose(samples, expected, rtol=0, atol=1e-8)
+        np.testing.assert_array_equal(samples[[0, -1]], polygon[[0, -1]])
 
 
 @given(st.integers(0, 2**32 - 1), st.sampled_from(("still", "linear", "lamb")))

@@ -153,38 +153,44 @@ def test_samples_are_dense_and_timed():
     assert samples[-1, 3] - samples[0, 3] == pytest.approx(evaluation["time"])
 
 
-def test_a_path_too_fast_for_the_first_level_takes_the_first_refined_level_its_speed_fits():
-    """By hand: leg of 6 km, 4 interior points, knots (0, 0, 0, 0, 1/3, 2/3, 1, 1, 1, 1).
+def test_each_knot_span_is_sampled_by_its_own_speed_bound():
+    """By hand: leg of 6 km along x, 4 interior points, knots (0, 0, 0, 0, 1/3, 2/3, 1, 1, 1, 1),
+    spacing 28 m: K = 3 spans, leg spans u_{i+4} − u_{i+1} = (1/3, 2/3, 1, 2/3, 1/3).
 
-    n₀ = ⌈1.5 · 6000 / 25⌉ + 1 = 361; refined levels n_j = ⌈360 · 2^(j/4)⌉ + 1 = 430, 511,
-    607, … The first leg's derivative control point is Q₀ = 3 |P₁ − P₀| / (1/3), and C′(0)
-    = Q₀, so the bound max |Q_i| is the curve's top speed when Q₀ is the largest.
+    On the control points at the Greville abscissae (0, 1/9, 1/3, 2/3, 8/9, 1) of the leg
+    every Q_i = 3 |P_{i+1} − P_i| / span_i is 6000 m per unit parameter (the curve runs at a
+    uniform speed), so each span takes ⌈6000 / (3 · 28)⌉ = 72 steps of 27.8 m. Moving P₁ to
+    x = 1450 m makes Q₀ = 9 · 1450 = 13,050: the first span takes ⌈13,050 / 84⌉ = 156 steps,
+    the others keep 72 (Q₁ = 4.5 · 550 = 2475 is below 6000). The evenly spread points
+    (P₁ … P₄ at 1200, 2400, 3600, 4800 m) give Q = (10,800, 5400, 3600, 5400, 10,800) and
+    ⌈10,800 / 84⌉ = 129, ⌈5400 / 84⌉ = 65, 129.
     """
-    problem = leg(sample_spacing=25.0)
+    problem = leg(sample_spacing=28.0)
     greville = np.array([1 / 9, 1 / 3, 2 / 3, 8 / 9])  # mean of knots i+1 … i+3
     line = problem.start + greville[:, None] * (problem.goal - problem.start)
-    assert level_samples(problem, line) == 361  # uniform speed
-    assert len(problem.evaluate({"control_points": line.tolist()})["samples"]) == 361  # 16.7 m chords
+    assert span_steps(problem, line) == [72, 72, 72]  # uniform speed
+    samples = np.array(problem.evaluate({"control_points": line.tolist()})["samples"])[:, :3]
+    assert len(samples) == 217  # 216 chords of 27.8 m: none can be dropped
     fast = line.copy()
-    fast[0, 0] = 1500.0  # Q₀ = 9 · 1500 = 13,500 m per unit parameter: 540 chords of 25 m
-    assert level_samples(problem, fast) == 607  # 606 chords ≥ 540; 510 would not be enough
+    fast[0, 0] = 1450.0
+    assert span_steps(problem, fast) == [156, 72, 72]
     samples = np.array(problem.evaluate({"control_points": fast.tolist()})["samples"])[:, :3]
     chords = np.linalg.norm(np.diff(samples, axis=0), axis=1)
-    assert 22.0 < chords[0] <= 13_500 / 606  # the bound, nearly reached by the first chord
-    # the curve stays on the line: thinning keeps chords of at most 25 m, and a sample only
-    # where two of the level's chords together would exceed that
-    assert chords.max() <= 25.0 and np.all(chords[:-1] + chords[1:] > 25.0)
-    assert 6000 / 25 + 1 <= len(samples) < 361
-    even = problem.straight_control_points()  # P₁ at 1200 m: Q₀ = 10,800, 432 chords
-    assert level_samples(problem, even) == 511
+    assert 27.0 < chords[0] <= 13_050 / 3 / 156  # C′(0) = Q₀: the bound, nearly reached by the first chord
+    # the curve stays on the line: thinning keeps chords of at most 28 m, and a sample only
+    # where two of the span chords together would exceed that
+    assert chords.max() <= 28.0 and np.all(chords[:-1] + chords[1:] > 28.0)
+    assert 6000 / 28 + 1 <= len(samples) < 301
+    assert span_steps(problem, problem.straight_control_points()) == [129, 65, 129]
 
 
-def level_samples(problem: TrajectoryProblem, points: np.ndarray) -> int:
-    """How many uniform samples the level that ``points``' spline is flown at has (before thinning)."""
-    ladder = problem._ladder(len(points))
+def span_steps(problem: TrajectoryProblem, points: np.ndarray) -> list[int]:
+    """The parameter steps of each knot span of ``points``' spline, compiled and numpy rules
+    both (they must agree)."""
     polygons = problem._polygons(np.asarray(points, float)[None])
-    _, level, _, _, _ = ladder.fly(problem._flight_world(), polygons)
-    return int(ladder.counts[level[0]])
+    steps = problem._sampler(len(points)).chords(polygons)[0]
+    np.testing.assert_array_equal(steps, problem._span_chords(polygons)[0])
+    return steps.tolist()
 
 
 @given(st.integers(0, 2**31))
@@ -291,19 +297,18 @@ def test_points_within_rounding_of_the_box_count_as_inside():
 
 
 def test_batch_rows_follow_the_population_whichever_sampling_each_takes():
-    """Individuals at n₀ = 361 samples and at the refined 511 and 607 (see the test above),
-    interleaved, and a batch all at n₀: each row is its own single evaluation."""
+    """Individuals of different span steps (see the test above), interleaved, and a batch
+    of two: each row is its own single evaluation."""
     problem = leg(current=LinearCurrent(offset=(0.3, -0.2), gradient=((0, 1e-4), (-1e-4, 0))))
     greville = np.array([1 / 9, 1 / 3, 2 / 3, 8 / 9])
     line = problem.start + greville[:, None] * (problem.goal - problem.start)
-    bent = line + np.array([0.0, 150.0, 5.0])  # its chords at n₀ stay under 25 m (16.7 m on the line)
+    bent = line + np.array([0.0, 150.0, 5.0])
     fast = line.copy()
-    fast[0, 0] = 1500.0
+    fast[0, 0] = 1450.0
     even = problem.straight_control_points()
-    for population, counts in (([fast, line, even, bent, line], [607, 361, 511, 361, 361]),
-                               ([line, bent], [361, 361])):
+    assert len({tuple(span_steps(problem, points)) for points in (fast, line, even, bent)}) == 4
+    for population in ([fast, line, even, bent, line], [line, bent]):
         singles = [problem.evaluate({"control_points": points.tolist()}) for points in population]
-        assert [level_samples(problem, points) for points in population] == counts
         batch = problem.evaluate_batch(np.array(population))
         assert batch.cost.tolist() == [single["cost"] for single in singles]  # exactly
         assert batch.time.tolist() == [single["time"] for single in singles]  # exactly
