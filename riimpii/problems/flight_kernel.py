@@ -474,7 +474,7 @@ class SplineSampler:
     """How one problem's B-splines of ``n_points`` control points are sampled and flown.
 
     Knot span k of a clamped uniform B-spline (width 1/K, K = n_points − p spans) is
-    sampled at c_k equal parameter steps, c_k = max(1, ⌈max |Q_i| / (K · spacing)⌉)
+    sampled at c_k equal parameter steps, c_k = max(1, ⌈max ‖Q_i‖ / (K · spacing)⌉)
     over the span's derivative control points Q_k … Q_{k+p−1} (:func:`span_chords`): the
     curve's velocity there is a convex combination of them, so every chord is at most
     ``spacing`` metres (``docs/physics.md``, *Sampling and time*). A span takes at most
@@ -531,7 +531,7 @@ class SplineSampler:
 
 @numba.njit(cache=True)
 def span_chords(polygons, leg_spans, degree, n_spans, spacing, cap):
-    """c_k = min(cap, max(1, ⌈max_{i=k…k+p−1} |Q_i| / (K · spacing)⌉)) per polygon and
+    """c_k = min(cap, max(1, ⌈max_{i=k…k+p−1} ‖Q_i‖ / (K · spacing)⌉)) per polygon and
     knot span (pop, K), Q_i = p (P_{i+1} − P_i) / leg_spans[i] (de Boor's derivative
     control points). Compiled without contraction: the numpy reference computes the same."""
     pop, n_points = polygons.shape[0], polygons.shape[1]

@@ -480,15 +480,15 @@ class TrajectoryProblem(Problem):
         A clamped B-spline's velocity C′(u) is the B-spline of the derivative control
         points Q_i = p (P_{i+1} − P_i) / (u_{i+p+1} − u_{i+1}); on knot span k (width
         1/K) it is a convex combination of Q_k … Q_{k+p−1}, so a chord between samples
-        1/(K c) apart there is at most max |Q_i| / (K c), and c_k = max(1,
-        ⌈max_i |Q_i| / (K · sample_spacing)⌉) steps make every chord fit (at most
+        1/(K c) apart there is at most max ‖Q_i‖ / (K c), and c_k = max(1,
+        ⌈max_i ‖Q_i‖ / (K · sample_spacing)⌉) steps make every chord fit (at most
         :meth:`_span_cap`).
         """
         n_points = polygons.shape[1]
         degree = spline_degree(n_points)
         n_spans = n_points - degree
         legs = np.linalg.norm(np.diff(polygons, axis=1), axis=-1)
-        speed = degree * legs / leg_spans(n_points)  # |Q_i|, m per unit u
+        speed = degree * legs / leg_spans(n_points)  # ‖Q_i‖, m per unit u
         fastest = np.lib.stride_tricks.sliding_window_view(speed, degree, axis=1).max(axis=-1)
         needed = fastest / (n_spans * self.sample_spacing)
         cap = self._span_cap(n_points)
