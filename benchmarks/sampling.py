@@ -19,11 +19,7 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
-
-
-def seeds_from(text: str) -> list[int]:
-    low, high = text.split("-")
-    return list(range(int(low), int(high) + 1))
+from opp_leg import seeds_from  # the sibling script's seed ranges
 
 
 def flown_polygons(problem, seed: int) -> np.ndarray:
@@ -53,8 +49,9 @@ def main() -> None:
     parser.add_argument("--dense", type=int, default=4)
     args = parser.parse_args()
 
-    from riimpii.problems.flight_kernel import fly_samples, thin_samples
+    from riimpii.problems.flight_kernel import fly_samples
     from riimpii.problems.scenarios import paper_trajectory_problem
+    from riimpii.problems.trajectory import _thinned
 
     kept_share, time_change, dense_error = [], [], []
     counts = {"paths": 0, "free unthinned": 0, "free thinned": 0, "free dense": 0,
@@ -69,9 +66,7 @@ def main() -> None:
         shares = []
         for polygon, steps in zip(polygons, sampler.chords(polygons), strict=True):
             uniform = sampler.samples(polygon, steps)
-            x, y, z = (np.array(column) for column in uniform.T)
-            n = thin_samples(x, y, z, len(uniform), problem.sample_spacing, np.empty(len(uniform)))
-            thinned = np.column_stack([x[:n], y[:n], z[:n]])
+            thinned = _thinned(uniform, problem.sample_spacing)
             dense = sampler.samples(polygon, steps * args.dense)
             rows = [fly_samples(world, path[None])[0][0] for path in (uniform, thinned, dense)]
             free = [row[8] == 0 for row in rows]  # weighted violation
@@ -81,7 +76,7 @@ def main() -> None:
             counts["free dense"] += free[2]
             counts["thinned free, dense not"] += free[1] and not free[2]
             counts["dense free, thinned not"] += free[2] and not free[1]
-            shares.append(n / len(uniform))
+            shares.append(len(thinned) / len(uniform))
             time_change.append(abs(rows[1][6] / rows[0][6] - 1))
             dense_error.append(abs(rows[1][6] / rows[2][6] - 1))
         kept_share.append(float(np.mean(shares)))

@@ -85,7 +85,7 @@ leg's nominal chords): a path has at most 2⁸ times a straight leg's chords."""
 MAX_CONTROL_POINTS = 1000
 """Most interior control points (more is a memory error, not a path)."""
 MAX_SAMPLES = 100_000
-"""Most samples of a leg's first sampling level (its length over ``sample_spacing``)."""
+"""Largest nominal count n₀ of a leg (its length over ``sample_spacing``), which the span cap scales."""
 MAX_SAMPLE_SPACING = 50.0
 """Largest ``sample_spacing``, metres: the evaluation's samples are at most 50 m apart
 (``FORMATS.md``), dense enough to check a path independently and to see a small
@@ -398,7 +398,7 @@ class TrajectoryProblem(Problem):
         Returns the per-individual ``cost``, ``violation``, ``time``, ``length``,
         ``feasible``, every violation and per-sample ``times`` (the latter, and the
         samples, only with ``keep_samples``: one array per individual). The kernel
-        flies a whole batch, whatever level each individual takes, in one call
+        flies a whole batch, however finely each individual is sampled, in one call
         (``flight_kernel.SplineSampler``); it leaves unchecked the individuals whose
         travel time exceeds their ``cutoff`` (pop,), s (:meth:`evaluate_batch`), the
         numpy reference checks all.
